@@ -1,0 +1,10 @@
+//! Shoal's acoustic channel: the pure link model ([`model`]), its configuration ([`config`]),
+//! the wire types every process shares ([`wire`]), and the iceoryx2 shell of the emulator
+//! process ([`transport`], [`emulator`]).
+
+pub mod config;
+pub mod model;
+pub mod wire;
+
+pub use config::{ChannelConfig, FieldError};
+pub use model::{DropReason, LinkModel, NodeSpec, PacketRecord};
