@@ -1,1 +1,273 @@
-fn main() {}
+//! `shoal`: cooperative marine-vehicle control over an emulated underwater acoustic channel.
+
+mod bench;
+mod fleet;
+mod inprocess;
+mod launcher;
+mod report;
+mod scenario;
+
+use clap::{Args, Parser, Subcommand};
+use scenario::Override;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "shoal",
+    version,
+    about = "Run fleets of marine vehicles, each its own process, over an emulated acoustic channel",
+    after_help = "Examples:\n  shoal run scenarios/two-lines.toml\n  shoal run scenarios/two-lines.toml --loss 0.3 --delay 1.0 --seed 7\n  shoal run scenarios/two-lines.toml --set channel.bitrate_bps=80 --set vehicle.0.speed_mps=0.7\n  shoal run scenarios/two-lines.toml --realtime=10\n  shoal check scenarios/two-lines.toml\n  shoal bench --quick\n\nExit codes: 0 ok, 1 failure, 2 bad input, 3 a node died, 4 the emulator died, 130/143 interrupted."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+/// Scenario overrides: they change the simulation and are recorded in scenario.resolved.toml.
+#[derive(Args, Clone)]
+struct Overrides {
+    /// Independent loss probability per reception attempt (channel.loss), in [0, 1].
+    #[arg(long, value_name = "P")]
+    loss: Option<String>,
+    /// Extra delay added to every reception (channel.extra_delay_s), s.
+    #[arg(long, value_name = "S")]
+    delay: Option<String>,
+    /// Jitter, uniform in [0, S], added to every reception (channel.jitter_s), s.
+    #[arg(long, value_name = "S")]
+    jitter: Option<String>,
+    /// Modem bit rate (channel.bitrate_bps), bit/s.
+    #[arg(long, value_name = "BPS")]
+    bitrate: Option<String>,
+    /// Seed of every random source (seed).
+    #[arg(long, value_name = "N")]
+    seed: Option<String>,
+    /// Mission length (sim.duration_s), s.
+    #[arg(long, value_name = "S")]
+    duration: Option<String>,
+    /// Set any scenario key, e.g. channel.max_range_m=800 or vehicle.1.speed_mps=0.4.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+impl Overrides {
+    fn list(&self) -> Result<Vec<Override>, String> {
+        let mut v = Vec::new();
+        for (flag, key, val) in [
+            ("--loss", "channel.loss", &self.loss),
+            ("--delay", "channel.extra_delay_s", &self.delay),
+            ("--jitter", "channel.jitter_s", &self.jitter),
+            ("--bitrate", "channel.bitrate_bps", &self.bitrate),
+            ("--seed", "seed", &self.seed),
+            ("--duration", "sim.duration_s", &self.duration),
+        ] {
+            if let Some(x) = val {
+                v.push(Override {
+                    key: key.into(),
+                    value: x.clone(),
+                    origin: format!("command line {flag} {x}"),
+                });
+            }
+        }
+        for s in &self.set {
+            let (k, x) = s
+                .split_once('=')
+                .ok_or_else(|| format!("command line --set {s}: expected KEY=VALUE"))?;
+            v.push(Override {
+                key: k.trim().into(),
+                value: x.trim().into(),
+                origin: format!("command line --set {s}"),
+            });
+        }
+        Ok(v)
+    }
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scenario: one channel-emulator process and one process per vehicle and target.
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        #[command(flatten)]
+        overrides: Overrides,
+        /// Output folder (default runs/<scenario>-<UTC time>).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Pace ticks to the wall clock, FACTOR times real time (default 1).
+        #[arg(long, value_name = "FACTOR", num_args = 0..=1, require_equals = true, default_missing_value = "1")]
+        realtime: Option<f64>,
+        /// Step every node and the channel in this one process, without iceoryx2.
+        #[arg(long)]
+        in_process: bool,
+        /// Print nothing but errors.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Load and validate a scenario without running it.
+    Check {
+        scenario: PathBuf,
+        #[command(flatten)]
+        overrides: Overrides,
+    },
+    /// Measure ticks per second and memory for fleets of 1, 4, 16 and 32 nodes.
+    Bench(bench::BenchArgs),
+    #[command(name = "__emulator", hide = true)]
+    Emulator(ChildArgs),
+    #[command(name = "__node", hide = true)]
+    Node {
+        #[arg(long)]
+        index: usize,
+        #[command(flatten)]
+        child: ChildArgs,
+    },
+}
+
+#[derive(Args)]
+struct ChildArgs {
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long)]
+    prefix: String,
+    #[arg(long)]
+    root: String,
+    #[arg(long)]
+    realtime: Option<f64>,
+}
+
+fn utc_stamp() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
+    format!(
+        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
+fn load_or_exit(path: &std::path::Path, o: &Overrides) -> scenario::Loaded {
+    let list = o.list().unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        std::process::exit(launcher::EXIT_BAD_INPUT)
+    });
+    scenario::load(path, &list).unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        std::process::exit(launcher::EXIT_BAD_INPUT)
+    })
+}
+
+/// Children read the resolved scenario the launcher wrote, so every process sees the same one.
+fn child_scenario(out: &std::path::Path) -> scenario::Scenario {
+    match scenario::load(&out.join("scenario.resolved.toml"), &[]) {
+        Ok(l) => l.scenario,
+        Err(e) => {
+            eprintln!("shoal child: {e}");
+            std::process::exit(launcher::EXIT_FAILURE)
+        }
+    }
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let code = match cli.command {
+        Cmd::Run {
+            scenario,
+            overrides,
+            out,
+            realtime,
+            in_process,
+            quiet,
+        } => {
+            let loaded = load_or_exit(&scenario, &overrides);
+            if let Some(f) = realtime {
+                if !(f.is_finite() && f > 0.0) {
+                    eprintln!("error: command line --realtime={f}: allowed (0, inf)");
+                    std::process::exit(launcher::EXIT_BAD_INPUT);
+                }
+            }
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("runs").join(format!("{}-{}", loaded.scenario.name, utc_stamp()))
+            });
+            launcher::run(
+                &loaded,
+                &launcher::RunOptions {
+                    out,
+                    realtime,
+                    in_process,
+                    quiet,
+                },
+            )
+        }
+        Cmd::Check {
+            scenario,
+            overrides,
+        } => {
+            let l = load_or_exit(&scenario, &overrides);
+            let s = &l.scenario;
+            let w = shoal_channel::model::safe_window_ticks(
+                &s.channel,
+                s.sim.tick_s,
+                s.sim.max_sync_window_ticks,
+            );
+            println!(
+                "{}: ok: {} vehicles, {} targets, {} ticks of {} s, synchronisation window {} ticks",
+                scenario.display(),
+                s.vehicles.len(),
+                s.targets.len(),
+                s.total_ticks(),
+                s.sim.tick_s,
+                w
+            );
+            0
+        }
+        Cmd::Bench(args) => bench::run(&args),
+        Cmd::Emulator(c) => {
+            let s = child_scenario(&c.out);
+            let core = fleet::emulator_core(&s);
+            let shell = shoal_channel::emulator::EmulatorShell {
+                ipc: shoal_channel::transport::RunIpc {
+                    prefix: c.prefix,
+                    root: c.root,
+                },
+                out_dir: c.out,
+                realtime: c.realtime,
+                startup_timeout: std::time::Duration::from_secs(30),
+            };
+            shoal_channel::emulator::run_emulator_process(core, shell)
+        }
+        Cmd::Node { index, child: c } => {
+            let s = child_scenario(&c.out);
+            if index >= s.node_count() {
+                eprintln!("shoal node: index {index} out of range");
+                std::process::exit(launcher::EXIT_FAILURE);
+            }
+            let name = &s.node_names()[index];
+            let (trace_path, part_path) = launcher::node_paths(&c.out, name);
+            let runner = fleet::node_runner(&s, index);
+            let shell = shoal_agents::process::NodeShell {
+                ipc: shoal_channel::transport::RunIpc {
+                    prefix: c.prefix,
+                    root: c.root,
+                },
+                nodes: s.node_count(),
+                trace_path,
+                part_path,
+            };
+            shoal_agents::process::run_node_process(runner, shell)
+        }
+    };
+    std::process::exit(code);
+}

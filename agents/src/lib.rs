@@ -1,1 +1,17 @@
+//! Shoal's node logic: the vehicles and the target as pure state machines driven one tick at a
+//! time ([`node::NodeLogic`]), the window runner shared by the multi-process and in-process
+//! modes ([`node::NodeRunner`]), and the iceoryx2 shell of a node process ([`process`]).
+//!
+//! Models and control laws are plain functions and structs: [`unicycle`] (thesis (5.1)),
+//! [`guidance`] (LOS, (3.15)).
 
+pub mod config;
+pub mod guidance;
+pub mod node;
+pub mod process;
+pub mod target;
+pub mod unicycle;
+pub mod vehicle;
+
+pub use config::{FaultConfig, TargetConfig, VehicleConfig};
+pub use node::{NodeLogic, NodeRunner, NodeSummary, Received};

@@ -3,7 +3,10 @@
 //! process ([`transport`], [`emulator`]).
 
 pub mod config;
+pub mod emulator;
 pub mod model;
+pub mod records;
+pub mod transport;
 pub mod wire;
 
 pub use config::{ChannelConfig, FieldError};

@@ -66,10 +66,11 @@ pub enum Message {
 }
 
 /// Which frame an iceoryx2 sample carries.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 #[repr(C)]
 pub enum FrameKind {
     /// emulator → node: deliveries for a window and the grant to run it.
+    #[default]
     Grant = 1,
     /// emulator → node: the run is over; finish and exit.
     Stop = 2,
@@ -80,7 +81,7 @@ pub enum FrameKind {
 }
 
 /// Routing header of every frame (iceoryx2 user header): enough to route without decoding.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("shoal::FrameHeader")]
 pub struct FrameHeader {

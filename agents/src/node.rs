@@ -1,0 +1,295 @@
+//! The node side of a tick, shared by both execution modes.
+//!
+//! A [`NodeLogic`] is a pure state machine: at each tick it reads the packets delivered to it,
+//! decides what to send, and integrates its physics to the next tick. [`NodeRunner`] drives it
+//! through one synchronisation window at a time, turning a [`Downlink`] into an [`Uplink`];
+//! the iceoryx2 shell ([`crate::process`]) and the in-process runner only move those frames.
+
+use crate::config::{FaultConfig, FaultKind};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use shoal_channel::wire::{self, Downlink, Message, TickReport, Uplink};
+use std::collections::BTreeMap;
+
+/// A packet as the receiving node sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Received {
+    pub src: u32,
+    pub seq: u32,
+    /// Start of the transmission at the sender, s (the modem's time stamp).
+    pub t_tx: f64,
+    /// Time of delivery, s.
+    pub t_rx: f64,
+    pub message: Message,
+}
+
+/// Ground truth the node reports to the emulator at the end of each tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Truth {
+    pub position_m: [f64; 2],
+    pub velocity_mps: [f64; 2],
+}
+
+/// A vehicle or a target: pure, deterministic, driven one tick at a time.
+pub trait NodeLogic {
+    /// One tick starting at `t_s`: read `inbox`, push encoded packets for the modem onto
+    /// `outbox`, then integrate the physics to `t_s + tick_s`.
+    fn step(&mut self, tick: u64, t_s: f64, inbox: &[Received], outbox: &mut Vec<Vec<u8>>);
+    /// True position and velocity now.
+    fn truth(&self) -> Truth;
+    /// Column names of this node's trace CSV.
+    fn trace_header(&self) -> &'static str;
+    /// One trace row for the state at the start of the tick at `t_s` (called before `step`).
+    fn trace_row(&self, t_s: f64, out: &mut String);
+    /// Mission figures for `summary.json`.
+    fn mission_summary(&self) -> serde_json::Value;
+}
+
+/// Fires at ticks `phase, phase + period, ...` (both in ticks); period 0 never fires.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Periodic {
+    pub period_ticks: u64,
+    pub phase_ticks: u64,
+}
+
+impl Periodic {
+    pub fn from_seconds(period_s: f64, phase_s: f64, tick_s: f64) -> Self {
+        let period_ticks = (period_s / tick_s).round() as u64;
+        let phase_ticks = if period_ticks == 0 {
+            0
+        } else {
+            ((phase_s / tick_s).round() as u64) % period_ticks
+        };
+        Self {
+            period_ticks,
+            phase_ticks,
+        }
+    }
+    pub fn fires(&self, tick: u64) -> bool {
+        self.period_ticks > 0
+            && tick >= self.phase_ticks
+            && (tick - self.phase_ticks) % self.period_ticks == 0
+    }
+}
+
+/// Age of information of one neighbour: how old the newest news from it is, sampled per tick.
+#[derive(Debug, Clone, Default)]
+struct NewsAge {
+    newest_t_tx: Option<f64>,
+    sum_s: f64,
+    max_s: f64,
+    samples: u64,
+    received: u64,
+}
+
+/// What `summary.json` says of one node.
+#[derive(Debug, Clone, Serialize)]
+pub struct NodeSummary {
+    pub name: String,
+    pub kind: &'static str,
+    /// Packets the node handed its modem (including faulty ones).
+    pub broadcasts: u64,
+    /// Times of the broadcasts, s.
+    pub broadcast_times_s: Vec<f64>,
+    /// Packets delivered to the node that decoded.
+    pub received: u64,
+    /// Packets delivered to the node that did not decode (should be 0: the channel drops them).
+    pub decode_errors: u64,
+    /// Per neighbour (by name): packets received and age of information, s.
+    pub news: BTreeMap<String, NewsSummary>,
+    pub mission: serde_json::Value,
+    /// Ticks the node ran.
+    pub ticks: u64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct NewsSummary {
+    pub received: u64,
+    /// Mean and max over the ticks after the first reception of how old the newest news was.
+    pub age_mean_s: Option<f64>,
+    pub age_max_s: Option<f64>,
+}
+
+/// Seed stream of node i's generator: 100 + i (the channel uses stream 1).
+pub fn node_rng_stream(index: usize) -> u64 {
+    100 + index as u64
+}
+
+/// Drives one node through synchronisation windows.
+pub struct NodeRunner {
+    pub index: usize,
+    names: Vec<String>,
+    kind: &'static str,
+    logic: Box<dyn NodeLogic>,
+    tick_s: f64,
+    faults: Vec<(FaultConfig, Periodic)>,
+    rng: ChaCha8Rng,
+    news: Vec<NewsAge>,
+    broadcast_times: Vec<f64>,
+    received: u64,
+    decode_errors: u64,
+    ticks_run: u64,
+    trace: String,
+    inbox: Vec<Received>,
+}
+
+impl NodeRunner {
+    /// `names` are all nodes' names in index order; `faults` are this node's.
+    pub fn new(
+        index: usize,
+        names: Vec<String>,
+        kind: &'static str,
+        logic: Box<dyn NodeLogic>,
+        tick_s: f64,
+        seed: u64,
+        faults: Vec<FaultConfig>,
+    ) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(node_rng_stream(index));
+        let mut trace = String::new();
+        trace.push_str(logic.trace_header());
+        trace.push('\n');
+        let faults = faults
+            .into_iter()
+            .map(|f| {
+                let p = Periodic::from_seconds(f.period_s, f.from_s, tick_s);
+                (f, p)
+            })
+            .collect();
+        Self {
+            index,
+            news: vec![NewsAge::default(); names.len()],
+            names,
+            kind,
+            logic,
+            tick_s,
+            faults,
+            rng,
+            broadcast_times: Vec::new(),
+            received: 0,
+            decode_errors: 0,
+            ticks_run: 0,
+            trace,
+            inbox: Vec::new(),
+        }
+    }
+
+    /// Run the window the downlink grants and report it.
+    pub fn run_window(&mut self, down: &Downlink) -> Uplink {
+        let mut ticks = Vec::with_capacity(down.window_len as usize);
+        let mut next = 0;
+        for k in 0..down.window_len as u64 {
+            let tick = down.window_start + k;
+            let t = tick as f64 * self.tick_s;
+            self.inbox.clear();
+            while next < down.deliveries.len() && down.deliveries[next].tick <= tick {
+                let d = &down.deliveries[next];
+                next += 1;
+                match wire::decode::<Message>(&d.bytes) {
+                    Ok(message) => {
+                        self.received += 1;
+                        let n = &mut self.news[d.src as usize];
+                        n.received += 1;
+                        n.newest_t_tx = Some(n.newest_t_tx.map_or(d.t_tx, |x: f64| x.max(d.t_tx)));
+                        self.inbox.push(Received {
+                            src: d.src,
+                            seq: d.seq,
+                            t_tx: d.t_tx,
+                            t_rx: d.t_rx,
+                            message,
+                        });
+                    }
+                    Err(_) => self.decode_errors += 1,
+                }
+            }
+            for n in &mut self.news {
+                if let Some(tx) = n.newest_t_tx {
+                    let age = t - tx;
+                    n.sum_s += age;
+                    n.max_s = n.max_s.max(age);
+                    n.samples += 1;
+                }
+            }
+            self.logic.trace_row(t, &mut self.trace);
+            let mut packets = Vec::new();
+            self.logic.step(tick, t, &self.inbox, &mut packets);
+            for (f, p) in &self.faults {
+                if f.kind == FaultKind::GarbagePackets
+                    && t >= f.from_s
+                    && t < f.to_s
+                    && p.fires(tick)
+                {
+                    let len = self.rng.random_range(1..48);
+                    packets.push((0..len).map(|_| self.rng.random::<u8>()).collect());
+                }
+            }
+            self.broadcast_times
+                .extend(std::iter::repeat_n(t, packets.len()));
+            let truth = self.logic.truth();
+            ticks.push(TickReport {
+                packets,
+                position_m: truth.position_m,
+                velocity_mps: truth.velocity_mps,
+            });
+            self.ticks_run += 1;
+        }
+        Uplink {
+            window_start: down.window_start,
+            ticks,
+        }
+    }
+
+    /// Trace text produced since the last call (CSV rows), for the shell to write out.
+    pub fn take_trace(&mut self) -> String {
+        std::mem::take(&mut self.trace)
+    }
+
+    pub fn summary(&self) -> NodeSummary {
+        let news = self
+            .news
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != self.index)
+            .map(|(j, n)| {
+                let (mean, max) = if n.samples > 0 {
+                    (Some(n.sum_s / n.samples as f64), Some(n.max_s))
+                } else {
+                    (None, None)
+                };
+                (
+                    self.names[j].clone(),
+                    NewsSummary {
+                        received: n.received,
+                        age_mean_s: mean,
+                        age_max_s: max,
+                    },
+                )
+            })
+            .collect();
+        NodeSummary {
+            name: self.names[self.index].clone(),
+            kind: self.kind,
+            broadcasts: self.broadcast_times.len() as u64,
+            broadcast_times_s: self.broadcast_times.clone(),
+            received: self.received,
+            decode_errors: self.decode_errors,
+            news,
+            mission: self.logic.mission_summary(),
+            ticks: self.ticks_run,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn periodic_fires_on_its_phase() {
+        let p = Periodic::from_seconds(1.0, 0.3, 0.1);
+        let fired: Vec<u64> = (0..25).filter(|k| p.fires(*k)).collect();
+        assert_eq!(fired, vec![3, 13, 23]);
+        assert!(!(0..100).any(|k| Periodic::from_seconds(0.0, 0.0, 0.1).fires(k)));
+    }
+}

@@ -1,0 +1,379 @@
+//! The channel emulator: [`EmulatorCore`] owns simulated time and the [`LinkModel`] (pure, used
+//! by both execution modes), and [`run_emulator_process`] is its iceoryx2 shell.
+//!
+//! One window of the lockstep clock: the core finalises what is due in the window and hands
+//! each live node a grant with its deliveries; each node runs the window's ticks and answers
+//! with its report (packets handed at each tick, true positions), which is also its
+//! end-of-window marker; the core waits for every live node's marker, then ingests them all in
+//! node order.
+
+use crate::config::ChannelConfig;
+use crate::model::{safe_window_ticks, LinkModel, NodeSpec};
+use crate::records::{packet_rows, stats_json, PACKETS_CSV_HEADER};
+use crate::transport::{self, RunIpc, Wake};
+use crate::wire::{self, Downlink, FrameHeader, FrameKind, Uplink};
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use serde_json::{json, Value};
+use std::io::Write;
+use std::time::{Duration, Instant};
+
+/// A window granted to the nodes.
+pub struct Grant {
+    pub window_start: u64,
+    pub window_len: u32,
+    /// One per node (empty for dead nodes).
+    pub downlinks: Vec<Downlink>,
+}
+
+pub struct EmulatorCore {
+    model: LinkModel,
+    names: Vec<String>,
+    tick_s: f64,
+    total_ticks: u64,
+    window: u32,
+    next_tick: u64,
+    current: Option<(u64, u32)>,
+    alive: Vec<bool>,
+    deaths: Vec<(String, f64)>,
+    csv: String,
+}
+
+impl EmulatorCore {
+    /// `window_cap` bounds the synchronisation window, ticks (1 = synchronise every tick).
+    pub fn new(
+        cfg: &ChannelConfig,
+        nodes: &[NodeSpec],
+        tick_s: f64,
+        total_ticks: u64,
+        window_cap: u32,
+        seed: u64,
+    ) -> Self {
+        Self {
+            model: LinkModel::new(cfg, nodes, tick_s, seed),
+            names: nodes.iter().map(|n| n.name.clone()).collect(),
+            tick_s,
+            total_ticks,
+            window: safe_window_ticks(cfg, tick_s, window_cap),
+            next_tick: 0,
+            current: None,
+            alive: vec![true; nodes.len()],
+            deaths: Vec::new(),
+            csv: PACKETS_CSV_HEADER.to_string(),
+        }
+    }
+
+    pub fn window_ticks(&self) -> u32 {
+        self.window
+    }
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+    pub fn is_alive(&self, i: usize) -> bool {
+        self.alive[i]
+    }
+    pub fn next_tick(&self) -> u64 {
+        self.next_tick
+    }
+
+    /// The next window and its deliveries, or None when the mission is over.
+    pub fn next_grant(&mut self) -> Option<Grant> {
+        assert!(
+            self.current.is_none(),
+            "complete() the granted window first"
+        );
+        if self.next_tick >= self.total_ticks {
+            return None;
+        }
+        let len = (self.window as u64).min(self.total_ticks - self.next_tick) as u32;
+        let start = self.next_tick;
+        let due = self.model.finalise_until(start + len as u64);
+        let downlinks = due
+            .into_iter()
+            .map(|deliveries| Downlink {
+                window_start: start,
+                window_len: len,
+                deliveries,
+            })
+            .collect();
+        self.current = Some((start, len));
+        Some(Grant {
+            window_start: start,
+            window_len: len,
+            downlinks,
+        })
+    }
+
+    /// Node `i` died while the current window was running (or before it).
+    pub fn node_died(&mut self, i: usize) {
+        if self.alive[i] {
+            self.alive[i] = false;
+            self.model.mark_dead(i);
+            let t = self.current.map_or(self.next_tick, |c| c.0) as f64 * self.tick_s;
+            self.deaths.push((self.names[i].clone(), t));
+        }
+    }
+
+    /// Every live node has reported the granted window (`None` for dead nodes).
+    pub fn complete(&mut self, uplinks: &[Option<Uplink>]) {
+        let (start, len) = self.current.take().expect("a window was granted");
+        self.model.ingest_window(start, len, uplinks);
+        self.next_tick = start + len as u64;
+        let recs = self.model.drain_records();
+        packet_rows(&recs, &self.names, &mut self.csv);
+    }
+
+    /// CSV rows recorded since the last call.
+    pub fn take_csv(&mut self) -> String {
+        std::mem::take(&mut self.csv)
+    }
+
+    /// End the run; everything still in the water is counted `in_flight`. Returns the
+    /// channel's part of `summary.json`.
+    pub fn finish(&mut self, completed: bool) -> Value {
+        self.model.finish(self.next_tick);
+        let recs = self.model.drain_records();
+        packet_rows(&recs, &self.names, &mut self.csv);
+        json!({
+            "completed": completed,
+            "ticks_run": self.next_tick,
+            "sync_window_ticks": self.window,
+            "dead_nodes": self.deaths.iter().map(|(n, t)| json!({"name": n, "detected_at_s": t})).collect::<Vec<_>>(),
+            "malformed_transmissions": self.model.stats().malformed_transmissions,
+            "channel": stats_json(self.model.stats(), &self.names, self.model.adjacency()),
+        })
+    }
+}
+
+/// What the emulator process needs besides the core.
+pub struct EmulatorShell {
+    pub ipc: RunIpc,
+    pub out_dir: std::path::PathBuf,
+    /// Pace windows to the wall clock at this many times real time.
+    pub realtime: Option<f64>,
+    /// Called with the channel part when the run ends (written by the caller's format).
+    pub startup_timeout: Duration,
+}
+
+/// How long a wait blocks before the emulator checks that the nodes it waits for are alive.
+const LIVENESS_CHECK: Duration = Duration::from_millis(100);
+
+/// Exit codes of the emulator process.
+pub const EXIT_OK: i32 = 0;
+pub const EXIT_ERROR: i32 = 1;
+pub const EXIT_SIGINT: i32 = 130;
+pub const EXIT_SIGTERM: i32 = 143;
+
+/// Run the emulator process: create every service, print `READY`, wait for every node's hello,
+/// then run the lockstep clock to the end. Writes `packets.csv` and `parts/channel.json`.
+pub fn run_emulator_process(mut core: EmulatorCore, shell: EmulatorShell) -> i32 {
+    match emulate(&mut core, &shell) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("shoal emulator: {e}");
+            EXIT_ERROR
+        }
+    }
+}
+
+fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String> {
+    let n = core.names.len();
+    let node = shell.ipc.create_node(transport::EMULATOR_NODE_NAME)?;
+    let mut tx_services = Vec::new();
+    let mut rx_services = Vec::new();
+    let mut subs = Vec::new();
+    let mut pubs = Vec::new();
+    let mut wakers = Vec::new();
+    for i in 0..n {
+        let tx = transport::frame_service(&node, &transport::tx_name(i))?;
+        subs.push(transport::frame_subscriber(&tx)?);
+        tx_services.push(tx);
+        let rx = transport::frame_service(&node, &transport::rx_name(i))?;
+        pubs.push(transport::frame_publisher(&rx)?);
+        rx_services.push(rx);
+        let ev = transport::wake_service(&node, &transport::rx_event_name(i), 1)?;
+        wakers.push(
+            ev.notifier_builder()
+                .create()
+                .map_err(|e| format!("notifier: {e:?}"))?,
+        );
+    }
+    let up = transport::wake_service(&node, transport::UPLINK_EVENT, n)?;
+    let listener = up
+        .listener_builder()
+        .create()
+        .map_err(|e| format!("listener: {e:?}"))?;
+
+    let mut csv = std::io::BufWriter::new(
+        std::fs::File::create(shell.out_dir.join("packets.csv"))
+            .map_err(|e| format!("packets.csv: {e}"))?,
+    );
+    let parts = shell.out_dir.join("parts");
+    std::fs::create_dir_all(&parts).map_err(|e| format!("{}: {e}", parts.display()))?;
+    let write_part = |v: &Value| -> Result<(), String> {
+        std::fs::write(
+            parts.join("channel.json"),
+            serde_json::to_string_pretty(v).unwrap(),
+        )
+        .map_err(|e| format!("channel.json: {e}"))
+    };
+
+    println!("READY");
+    let _ = std::io::stdout().flush();
+
+    // Startup: wait (event-driven) for every node's hello; then every port has its peer.
+    let mut hello = vec![false; n];
+    let started = Instant::now();
+    while hello.iter().any(|h| !h) {
+        match transport::wait_on(&node, &listener, LIVENESS_CHECK)? {
+            Wake::Terminate => return Ok(EXIT_SIGTERM),
+            Wake::Interrupt => return Ok(EXIT_SIGINT),
+            Wake::Ready | Wake::Timeout => {}
+        }
+        for i in 0..n {
+            while let Some((h, _)) = transport::receive_frame(&subs[i])? {
+                if h.kind == FrameKind::Hello {
+                    hello[i] = true;
+                }
+            }
+        }
+        if started.elapsed() > shell.startup_timeout {
+            let missing: Vec<&str> = (0..n)
+                .filter(|&i| !hello[i])
+                .map(|i| core.names[i].as_str())
+                .collect();
+            return Err(format!("nodes never came up: {missing:?}"));
+        }
+    }
+    for p in &pubs {
+        p.update_connections()
+            .map_err(|e| format!("update_connections: {e:?}"))?;
+    }
+    for (i, s) in rx_services.iter().enumerate() {
+        if s.dynamic_config().number_of_subscribers() < 1 {
+            return Err(format!(
+                "node {} has no rx subscriber after its hello",
+                core.names[i]
+            ));
+        }
+    }
+
+    let wall0 = Instant::now();
+    let mut uplinks: Vec<Option<Uplink>> = vec![None; n];
+    let mut exit = EXIT_OK;
+    'run: while let Some(grant) = core.next_grant() {
+        if let Some(f) = shell.realtime {
+            let due = Duration::from_secs_f64(grant.window_start as f64 * core.tick_s / f);
+            if let Some(wait) = due.checked_sub(wall0.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        let mut waiting = vec![false; n];
+        for i in 0..n {
+            uplinks[i] = None;
+            if !core.is_alive(i) {
+                continue;
+            }
+            let header = FrameHeader {
+                kind: FrameKind::Grant,
+                node: i as u32,
+                window_start: grant.window_start,
+                window_len: grant.window_len,
+            };
+            let body = wire::encode(&grant.downlinks[i]);
+            if transport::send_frame(&pubs[i], header, &body)? == 0 {
+                core.node_died(i);
+                continue;
+            }
+            wakers[i].notify().map_err(|e| format!("notify: {e:?}"))?;
+            waiting[i] = true;
+        }
+        while waiting.iter().any(|w| *w) {
+            for i in 0..n {
+                if !waiting[i] {
+                    continue;
+                }
+                while let Some((h, body)) = transport::receive_frame(&subs[i])? {
+                    if h.kind == FrameKind::Report && h.window_start == grant.window_start {
+                        // A report that does not decode is a broken node: treat it as dead.
+                        match wire::decode::<Uplink>(&body) {
+                            Ok(u) => uplinks[i] = Some(u),
+                            Err(e) => {
+                                eprintln!("shoal emulator: bad report from {}: {e}", core.names[i]);
+                                core.node_died(i);
+                            }
+                        }
+                        waiting[i] = false;
+                    }
+                }
+            }
+            if !waiting.iter().any(|w| *w) {
+                break;
+            }
+            let wake = transport::wait_on(&node, &listener, LIVENESS_CHECK)?;
+            match wake {
+                Wake::Terminate => {
+                    exit = EXIT_SIGTERM;
+                    break 'run;
+                }
+                Wake::Interrupt => {
+                    exit = EXIT_SIGINT;
+                    break 'run;
+                }
+                Wake::Ready | Wake::Timeout => {}
+            }
+            if wake == Wake::Timeout {
+                if std::env::var_os("SHOAL_DEBUG").is_some() {
+                    eprintln!("emulator timeout at window {}", grant.window_start);
+                }
+                // Nothing new for a while: is everyone we wait for still alive?
+                let alive = shell.ipc.alive_node_names();
+                for i in 0..n {
+                    if waiting[i] && !alive.contains(&transport::node_name(i)) {
+                        // Last look: it may have reported just before it died.
+                        if let Some((h, body)) = transport::receive_frame(&subs[i])? {
+                            if h.kind == FrameKind::Report && h.window_start == grant.window_start {
+                                if let Ok(u) = wire::decode::<Uplink>(&body) {
+                                    uplinks[i] = Some(u);
+                                    waiting[i] = false;
+                                    continue;
+                                }
+                            }
+                        }
+                        eprintln!(
+                            "shoal emulator: node {} died (window at t = {} s); the others go on",
+                            core.names[i],
+                            grant.window_start as f64 * core.tick_s
+                        );
+                        core.node_died(i);
+                        waiting[i] = false;
+                    }
+                }
+                node.try_cleanup_dead_nodes();
+            }
+        }
+        core.complete(&uplinks);
+        csv.write_all(core.take_csv().as_bytes())
+            .map_err(|e| format!("packets.csv: {e}"))?;
+    }
+    let completed = exit == EXIT_OK;
+    let part = core.finish(completed);
+    csv.write_all(core.take_csv().as_bytes())
+        .map_err(|e| format!("packets.csv: {e}"))?;
+    csv.flush().map_err(|e| format!("packets.csv: {e}"))?;
+    write_part(&part)?;
+    // Tell every live node the run is over.
+    for i in 0..n {
+        if core.is_alive(i) {
+            let header = FrameHeader {
+                kind: FrameKind::Stop,
+                node: i as u32,
+                window_start: core.next_tick,
+                window_len: 0,
+            };
+            let _ = transport::send_frame(&pubs[i], header, &[]);
+            let _ = wakers[i].notify();
+        }
+    }
+    Ok(exit)
+}

@@ -1,0 +1,116 @@
+//! Text forms of what the channel counted: `packets.csv` rows and the channel's part of
+//! `summary.json`. Pure formatting; the shells write the strings.
+
+use crate::model::{ChannelStats, Counters, PacketRecord};
+use serde_json::{json, Value};
+use std::fmt::Write;
+
+pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s,outcome,reason\n";
+
+/// Append `records` as CSV rows; `names` maps node indices to names.
+pub fn packet_rows(records: &[PacketRecord], names: &[String], out: &mut String) {
+    for r in records {
+        let opt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{},{},{}",
+            r.t_handed,
+            opt(r.t_tx),
+            names[r.src as usize],
+            r.dst.map(|d| names[d as usize].as_str()).unwrap_or("-"),
+            r.seq,
+            r.bytes,
+            opt(r.t_rx),
+            if r.reason.is_none() {
+                "delivered"
+            } else {
+                "dropped"
+            },
+            r.reason.map(|x| x.as_str()).unwrap_or("")
+        );
+    }
+}
+
+fn latency(c: &Counters) -> Value {
+    if c.delivered == 0 {
+        json!({ "mean": null, "min": null, "max": null })
+    } else {
+        json!({ "mean": c.latency_sum_s / c.delivered as f64, "min": c.latency_min_s, "max": c.latency_max_s })
+    }
+}
+
+fn ratio(a: u64, b: u64) -> Value {
+    if b == 0 {
+        Value::Null
+    } else {
+        json!(a as f64 / b as f64)
+    }
+}
+
+/// The channel's counters as JSON: per node (as sender and receiver) and per directed link.
+pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>]) -> Value {
+    let nodes: serde_json::Map<String, Value> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let s = &stats.as_sender[i];
+            let r = &stats.as_receiver[i];
+            (
+                n.clone(),
+                json!({
+                    "sent": s.handed,
+                    "transmitted": s.transmitted,
+                    "dropped_at_sender": s.sender_drops,
+                    "reception_attempts": r.attempts,
+                    "delivered": r.delivered,
+                    "dropped": r.drops,
+                    "delivered_ratio": ratio(r.delivered, r.attempts),
+                }),
+            )
+        })
+        .collect();
+    let mut links = Vec::new();
+    for (i, a) in names.iter().enumerate() {
+        for (j, b) in names.iter().enumerate() {
+            if !adjacency[i][j] {
+                continue;
+            }
+            let l = &stats.links[i][j];
+            links.push(json!({
+                "src": a, "dst": b,
+                "attempts": l.attempts,
+                "delivered": l.delivered,
+                "dropped": l.drops,
+                "delivered_ratio": ratio(l.delivered, l.attempts),
+                "latency_s": latency(l),
+            }));
+        }
+    }
+    let attempts: u64 = stats.as_receiver.iter().map(|c| c.attempts).sum();
+    let delivered: u64 = stats.as_receiver.iter().map(|c| c.delivered).sum();
+    let mut dropped = std::collections::BTreeMap::<&str, u64>::new();
+    for c in &stats.as_receiver {
+        for (k, v) in &c.drops {
+            *dropped.entry(k).or_default() += v;
+        }
+    }
+    let mut sender_drops = std::collections::BTreeMap::<&str, u64>::new();
+    for c in &stats.as_sender {
+        for (k, v) in &c.sender_drops {
+            *sender_drops.entry(k).or_default() += v;
+        }
+    }
+    json!({
+        "nodes": nodes,
+        "links": links,
+        "totals": {
+            "sent": stats.as_sender.iter().map(|c| c.handed).sum::<u64>(),
+            "transmitted": stats.as_sender.iter().map(|c| c.transmitted).sum::<u64>(),
+            "dropped_at_sender": sender_drops,
+            "reception_attempts": attempts,
+            "delivered": delivered,
+            "dropped": dropped,
+            "delivered_ratio": ratio(delivered, attempts),
+        }
+    })
+}

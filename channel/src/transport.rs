@@ -1,0 +1,225 @@
+//! The iceoryx2 plumbing every Shoal process shares: one place for service names and QoS, so
+//! that every process opens every service with the same settings.
+//!
+//! Services of a run with N nodes (all under the run's own prefix and root):
+//! * `shoal/node/<i>/tx`  pub/sub `[u8]` + [`FrameHeader`]: node i → emulator (hello, reports);
+//! * `shoal/node/<i>/rx`  pub/sub `[u8]` + [`FrameHeader`]: emulator → node i (grants, stop);
+//! * `shoal/node/<i>/rx_ev` event: emulator wakes node i;
+//! * `shoal/uplink_ev`    event: any node wakes the emulator.
+
+use crate::wire::FrameHeader;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+pub type FramePublisher = Publisher<ipc::Service, [u8], FrameHeader>;
+pub type FrameSubscriber = Subscriber<ipc::Service, [u8], FrameHeader>;
+pub type FrameService = PubSubFactory<ipc::Service, [u8], FrameHeader>;
+pub type WakeService = EventFactory<ipc::Service>;
+pub type WakeListener = Listener<ipc::Service>;
+pub type WakeNotifier = Notifier<ipc::Service>;
+
+/// Error of the transport layer, with what was being done.
+pub type TransportError = String;
+
+fn err<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> TransportError + '_ {
+    move |e| format!("{what}: {e:?}")
+}
+
+/// Where a run's iceoryx2 files live: a prefix for /dev/shm and a root directory.
+#[derive(Debug, Clone)]
+pub struct RunIpc {
+    pub prefix: String,
+    pub root: String,
+}
+
+/// Name of the emulator's iceoryx2 node (used to tell whether it is alive).
+pub const EMULATOR_NODE_NAME: &str = "shoal-emulator";
+
+/// Name of node i's iceoryx2 node.
+pub fn node_name(index: usize) -> String {
+    format!("shoal-node-{index}")
+}
+
+impl RunIpc {
+    /// The iceoryx2 configuration of the run: its own prefix and root path.
+    pub fn config(&self) -> Result<Config, TransportError> {
+        let mut config = Config::default();
+        config.global.prefix =
+            FileName::new(self.prefix.as_bytes()).map_err(err("iceoryx2 prefix"))?;
+        let root = format!("{}/", self.root.trim_end_matches('/'));
+        config
+            .global
+            .set_root_path(&Path::new(root.as_bytes()).map_err(err("iceoryx2 root path"))?);
+        Ok(config)
+    }
+
+    pub fn create_node(&self, name: &str) -> Result<Node<ipc::Service>, TransportError> {
+        let config = self.config()?;
+        NodeBuilder::new()
+            .name(&NodeName::new(name).map_err(err("node name"))?)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<ipc::Service>()
+            .map_err(err("create iceoryx2 node"))
+    }
+
+    /// Names of the live iceoryx2 nodes of this run (dead ones are left out).
+    pub fn alive_node_names(&self) -> Vec<String> {
+        let mut names = Vec::new();
+        if let Ok(config) = self.config() {
+            let _ = Node::<ipc::Service>::list(&config, |state| {
+                if let NodeState::Alive(view) = state {
+                    if let Some(d) = iceoryx2::node::NodeView::details(&view) {
+                        names.push(d.name().to_string());
+                    }
+                }
+                CallbackProgression::Continue
+            });
+        }
+        names
+    }
+}
+
+fn service_name(s: &str) -> Result<ServiceName, TransportError> {
+    ServiceName::new(s).map_err(err("service name"))
+}
+
+/// Subscriber buffer: lockstep keeps at most one frame in flight each way; 4 is headroom.
+const FRAME_BUFFER: usize = 4;
+
+/// Open (or create) a frame service with Shoal's one QoS: no safe overflow (a full buffer is
+/// never silently overwritten), no history, one publisher and one subscriber.
+pub fn frame_service(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<FrameService, TransportError> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<[u8]>()
+        .user_header::<FrameHeader>()
+        .enable_safe_overflow(false)
+        .history_size(0)
+        .subscriber_max_buffer_size(FRAME_BUFFER)
+        .subscriber_max_borrowed_samples(2)
+        .max_publishers(1)
+        .max_subscribers(1)
+        .max_nodes(2)
+        .open_or_create()
+        .map_err(err(name))
+}
+
+pub fn frame_publisher(service: &FrameService) -> Result<FramePublisher, TransportError> {
+    service
+        .publisher_builder()
+        .initial_max_slice_len(4096)
+        .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        // A dead peer must never block us: a frame it cannot take is discarded and reported.
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .create()
+        .map_err(err("create publisher"))
+}
+
+pub fn frame_subscriber(service: &FrameService) -> Result<FrameSubscriber, TransportError> {
+    service
+        .subscriber_builder()
+        .buffer_size(FRAME_BUFFER)
+        .create()
+        .map_err(err("create subscriber"))
+}
+
+/// Open (or create) a wake-up event service for up to `nodes` notifiers.
+pub fn wake_service(
+    node: &Node<ipc::Service>,
+    name: &str,
+    nodes: usize,
+) -> Result<WakeService, TransportError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_notifiers(nodes + 1)
+        .max_listeners(1)
+        .max_nodes(nodes + 2)
+        .open_or_create()
+        .map_err(err(name))
+}
+
+pub fn tx_name(i: usize) -> String {
+    format!("shoal/node/{i}/tx")
+}
+pub fn rx_name(i: usize) -> String {
+    format!("shoal/node/{i}/rx")
+}
+pub fn rx_event_name(i: usize) -> String {
+    format!("shoal/node/{i}/rx_ev")
+}
+pub const UPLINK_EVENT: &str = "shoal/uplink_ev";
+
+/// Send one frame; returns how many subscribers got it.
+pub fn send_frame(
+    p: &FramePublisher,
+    header: FrameHeader,
+    body: &[u8],
+) -> Result<usize, TransportError> {
+    let mut sample = p.loan_slice_uninit(body.len()).map_err(err("loan"))?;
+    *sample.user_header_mut() = header;
+    let sample = sample.write_from_slice(body);
+    sample.send().map_err(err("send"))
+}
+
+/// Receive one frame, if any: its header and a copy of its body.
+pub fn receive_frame(
+    s: &FrameSubscriber,
+) -> Result<Option<(FrameHeader, Vec<u8>)>, TransportError> {
+    match s.receive().map_err(err("receive"))? {
+        Some(sample) => Ok(Some((*sample.user_header(), sample.payload().to_vec()))),
+        None => Ok(None),
+    }
+}
+
+/// Why a wait ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// The listener fired: look for frames.
+    Ready,
+    /// Nothing happened for the whole timeout.
+    Timeout,
+    /// SIGTERM.
+    Terminate,
+    /// SIGINT.
+    Interrupt,
+}
+
+/// Has SIGINT or SIGTERM reached this process? (iceoryx2 installs the handlers.)
+pub fn signalled(node: &Node<ipc::Service>) -> Option<Wake> {
+    match node.wait(std::time::Duration::ZERO) {
+        Ok(()) => None,
+        Err(iceoryx2::node::NodeWaitFailure::TerminationRequest) => Some(Wake::Terminate),
+        Err(iceoryx2::node::NodeWaitFailure::Interrupt) => Some(Wake::Interrupt),
+    }
+}
+
+/// Block until `listener` fires or `timeout` passes, and drain it so the next wait blocks
+/// again. Event-driven, no polling.
+///
+/// Why not a WaitSet: with several notifiers on one event service, iceoryx2 0.10's listener can
+/// be left in its "notified" state with the wake-up datagram already consumed; an epoll-based
+/// WaitSet then never fires again for that listener (every later wait runs into its timeout),
+/// whereas the listener's own wait takes its fast path on that state and recovers.
+pub fn wait_on(
+    node: &Node<ipc::Service>,
+    listener: &WakeListener,
+    timeout: std::time::Duration,
+) -> Result<Wake, TransportError> {
+    let mut fired = false;
+    match listener.timed_wait(|_| fired = true, timeout) {
+        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
+        Err(e) => return Err(format!("wait: {e:?}")),
+    }
+    if let Some(w) = signalled(node) {
+        return Ok(w);
+    }
+    Ok(if fired { Wake::Ready } else { Wake::Timeout })
+}

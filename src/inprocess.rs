@@ -1,0 +1,100 @@
+//! `shoal run --in-process`: the same node logic and channel model stepped in one process,
+//! without iceoryx2. Frames still go through their byte encoding, so both modes take exactly
+//! the same code paths; its outputs are byte-identical to the multi-process run's.
+
+use crate::fleet;
+use crate::launcher::{node_paths, RunOptions, EXIT_OK};
+use crate::report;
+use crate::scenario::Loaded;
+use serde_json::json;
+use shoal_channel::wire::{self, Downlink, Uplink};
+use std::io::Write;
+use std::time::Instant;
+
+fn max_rss_kib() -> i64 {
+    // SAFETY: getrusage writes into the zeroed struct we pass.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    u.ru_maxrss
+}
+
+pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
+    let s = &loaded.scenario;
+    let out = &opts.out;
+    let wall0 = Instant::now();
+    let io = |what: &str| {
+        let what = what.to_string();
+        move |e: std::io::Error| format!("{what}: {e}")
+    };
+    let mut core = fleet::emulator_core(s);
+    let names = s.node_names();
+    let mut runners: Vec<_> = (0..names.len()).map(|i| fleet::node_runner(s, i)).collect();
+    let mut traces = names
+        .iter()
+        .map(|n| std::fs::File::create(node_paths(out, n).0).map(std::io::BufWriter::new))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(io("trace"))?;
+    let mut csv = std::io::BufWriter::new(
+        std::fs::File::create(out.join("packets.csv")).map_err(io("packets.csv"))?,
+    );
+    while let Some(grant) = core.next_grant() {
+        if let Some(f) = opts.realtime {
+            let due =
+                std::time::Duration::from_secs_f64(grant.window_start as f64 * s.sim.tick_s / f);
+            if let Some(w) = due.checked_sub(wall0.elapsed()) {
+                std::thread::sleep(w);
+            }
+        }
+        let mut uplinks = Vec::with_capacity(runners.len());
+        for (i, r) in runners.iter_mut().enumerate() {
+            let down: Downlink =
+                wire::decode(&wire::encode(&grant.downlinks[i])).map_err(|e| e.to_string())?;
+            let up = r.run_window(&down);
+            let up: Uplink = wire::decode(&wire::encode(&up)).map_err(|e| e.to_string())?;
+            uplinks.push(Some(up));
+            traces[i]
+                .write_all(r.take_trace().as_bytes())
+                .map_err(io("trace"))?;
+        }
+        core.complete(&uplinks);
+        csv.write_all(core.take_csv().as_bytes())
+            .map_err(io("packets.csv"))?;
+    }
+    let part = core.finish(true);
+    csv.write_all(core.take_csv().as_bytes())
+        .map_err(io("packets.csv"))?;
+    csv.flush().map_err(io("packets.csv"))?;
+    std::fs::write(
+        out.join("parts").join("channel.json"),
+        serde_json::to_string_pretty(&part).expect("json"),
+    )
+    .map_err(io("channel.json"))?;
+    for (i, r) in runners.iter_mut().enumerate() {
+        traces[i].flush().map_err(io("trace"))?;
+        let (_, part) = node_paths(out, &names[i]);
+        std::fs::write(
+            part,
+            serde_json::to_string_pretty(&r.summary()).expect("json"),
+        )
+        .map_err(io("node part"))?;
+    }
+    let summary = report::write_summary(out, s, &[]).map_err(io("summary.json"))?;
+    let processes = json!({
+        "mode": "in-process",
+        "launcher_pid": std::process::id(),
+        "realtime": opts.realtime,
+        "out": out.display().to_string(),
+        "wall_s": wall0.elapsed().as_secs_f64(),
+        "processes": [{ "name": "shoal", "role": "all", "pid": std::process::id(), "max_rss_kib": max_rss_kib() }],
+    });
+    std::fs::write(
+        out.join("processes.json"),
+        serde_json::to_string_pretty(&processes).expect("json") + "\n",
+    )
+    .map_err(io("processes.json"))?;
+    if !opts.quiet {
+        print!("{}", report::table(&summary));
+        println!("outputs in {}", out.display());
+    }
+    Ok(EXIT_OK)
+}

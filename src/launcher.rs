@@ -1,0 +1,377 @@
+//! `shoal run`: start one emulator process and one process per node, watch them, reap them,
+//! clean up after them, and write the run's outputs.
+
+use crate::fleet;
+use crate::report;
+use crate::scenario::Loaded;
+use serde_json::json;
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Exit codes of `shoal run`.
+pub const EXIT_OK: i32 = 0;
+pub const EXIT_FAILURE: i32 = 1;
+pub const EXIT_BAD_INPUT: i32 = 2;
+pub const EXIT_NODE_DIED: i32 = 3;
+pub const EXIT_EMULATOR_DIED: i32 = 4;
+pub const EXIT_SIGINT: i32 = 130;
+pub const EXIT_SIGTERM: i32 = 143;
+
+/// Execution options: they change how a run executes, never what it computes.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub realtime: Option<f64>,
+    pub in_process: bool,
+    pub quiet: bool,
+}
+
+const SHM_DIR: &str = "/dev/shm";
+const SHM_TAG: &str = "iox2_shoal_";
+
+fn ipc_root_base() -> PathBuf {
+    std::env::temp_dir().join("shoal-iox2")
+}
+
+/// This run's iceoryx2 prefix and root: unique per launcher process and run.
+fn run_ipc() -> shoal_channel::transport::RunIpc {
+    let pid = std::process::id();
+    let nonce = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    let id = format!("{pid}_{nonce:x}");
+    shoal_channel::transport::RunIpc {
+        prefix: format!("{SHM_TAG}{id}_"),
+        root: ipc_root_base().join(&id).display().to_string(),
+    }
+}
+
+fn pid_alive(pid: u32) -> bool {
+    Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// Remove what runs whose launcher is gone left in /dev/shm and under the root base.
+pub fn cleanup_stale() {
+    let owner = |id: &str| id.split('_').next().and_then(|p| p.parse::<u32>().ok());
+    if let Ok(dir) = std::fs::read_dir(SHM_DIR) {
+        for e in dir.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if let Some(rest) = name.strip_prefix(SHM_TAG) {
+                if owner(rest).is_some_and(|p| !pid_alive(p)) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+    }
+    if let Ok(dir) = std::fs::read_dir(ipc_root_base()) {
+        for e in dir.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if owner(&name).is_some_and(|p| !pid_alive(p)) {
+                let _ = std::fs::remove_dir_all(e.path());
+            }
+        }
+    }
+}
+
+fn cleanup_run(ipc: &shoal_channel::transport::RunIpc) {
+    if let Ok(dir) = std::fs::read_dir(SHM_DIR) {
+        for e in dir.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&ipc.prefix) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&ipc.root);
+}
+
+struct Proc {
+    name: String,
+    role: &'static str,
+    pid: i32,
+    started: Instant,
+    ended: Option<Instant>,
+    status: Option<i32>,
+    max_rss_kib: Option<i64>,
+}
+
+impl Proc {
+    fn exit_code(&self) -> Option<i32> {
+        self.status
+            .filter(|s| libc::WIFEXITED(*s))
+            .map(|s| libc::WEXITSTATUS(s))
+    }
+    fn signal(&self) -> Option<i32> {
+        self.status
+            .filter(|s| libc::WIFSIGNALED(*s))
+            .map(|s| libc::WTERMSIG(s))
+    }
+    fn running(&self) -> bool {
+        self.status.is_none()
+    }
+    /// Reap without blocking; true if it has ended.
+    fn poll(&mut self) -> bool {
+        if self.status.is_some() {
+            return true;
+        }
+        let mut status = 0;
+        // SAFETY: plain FFI calls on our own child's pid with valid out-pointers.
+        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+        let r = unsafe { libc::wait4(self.pid, &mut status, libc::WNOHANG, &mut usage) };
+        if r == self.pid {
+            self.status = Some(status);
+            self.ended = Some(Instant::now());
+            self.max_rss_kib = Some(usage.ru_maxrss);
+            true
+        } else {
+            r < 0
+        }
+    }
+    fn signal_it(&self, sig: i32) {
+        if self.running() {
+            // SAFETY: signalling our own child, which we have not reaped yet.
+            unsafe { libc::kill(self.pid, sig) };
+        }
+    }
+    fn how(&self) -> String {
+        match (self.exit_code(), self.signal()) {
+            (Some(c), _) => format!("exited with code {c}"),
+            (_, Some(s)) => format!("killed by signal {s}"),
+            _ => "still running".into(),
+        }
+    }
+}
+
+/// Run a validated scenario with `opts`. Returns the exit code.
+pub fn run(loaded: &Loaded, opts: &RunOptions) -> i32 {
+    match run_inner(loaded, opts) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("shoal: {e}");
+            EXIT_FAILURE
+        }
+    }
+}
+
+fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out.join("parts")).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::write(out.join("scenario.resolved.toml"), &loaded.resolved_toml)
+        .map_err(|e| format!("scenario.resolved.toml: {e}"))?;
+    if opts.in_process {
+        return crate::inprocess::run(loaded, opts);
+    }
+    cleanup_stale();
+    let s = &loaded.scenario;
+    let ipc = run_ipc();
+    let sigint = Arc::new(AtomicBool::new(false));
+    let sigterm = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGINT, sigint.clone())
+        .map_err(|e| e.to_string())?;
+    signal_hook::flag::register(signal_hook::consts::SIGTERM, sigterm.clone())
+        .map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find the shoal binary: {e}"))?;
+    let wall0 = Instant::now();
+    let common = |cmd: &mut Command| {
+        cmd.arg("--out")
+            .arg(out)
+            .arg("--prefix")
+            .arg(&ipc.prefix)
+            .arg("--root")
+            .arg(&ipc.root);
+    };
+
+    let mut procs: Vec<Proc> = Vec::new();
+    let mut emu = Command::new(&exe);
+    emu.arg("__emulator");
+    common(&mut emu);
+    if let Some(f) = opts.realtime {
+        emu.arg("--realtime").arg(f.to_string());
+    }
+    let mut child = emu
+        .stdout(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("cannot start the emulator: {e}"))?;
+    procs.push(Proc {
+        name: "emulator".into(),
+        role: "emulator",
+        pid: child.id() as i32,
+        started: Instant::now(),
+        ended: None,
+        status: None,
+        max_rss_kib: None,
+    });
+    let mut line = String::new();
+    let ready = child
+        .stdout
+        .take()
+        .map(|o| std::io::BufReader::new(o).read_line(&mut line).is_ok() && line.trim() == "READY")
+        .unwrap_or(false);
+    if !ready {
+        std::thread::sleep(Duration::from_millis(50));
+        procs[0].poll();
+        cleanup_run(&ipc);
+        return Err(format!(
+            "the channel emulator did not start ({})",
+            procs[0].how()
+        ));
+    }
+    for (i, name) in s.node_names().iter().enumerate() {
+        let mut cmd = Command::new(&exe);
+        cmd.arg("__node").arg("--index").arg(i.to_string());
+        common(&mut cmd);
+        match cmd.spawn() {
+            Ok(c) => procs.push(Proc {
+                name: name.clone(),
+                role: if i < s.vehicles.len() {
+                    "vehicle"
+                } else {
+                    "target"
+                },
+                pid: c.id() as i32,
+                started: Instant::now(),
+                ended: None,
+                status: None,
+                max_rss_kib: None,
+            }),
+            Err(e) => {
+                for p in &procs {
+                    p.signal_it(libc::SIGKILL);
+                }
+                wait_all(&mut procs, Duration::from_secs(2));
+                cleanup_run(&ipc);
+                return Err(format!("cannot start node {name}: {e}"));
+            }
+        }
+    }
+
+    // Watch the children until the emulator is done, a signal comes, or the emulator dies.
+    let mut signal_exit = None;
+    let mut announced = vec![false; procs.len()];
+    loop {
+        for (k, p) in procs.iter_mut().enumerate() {
+            let ended = p.poll();
+            if k > 0 && ended && !announced[k] && p.exit_code() != Some(0) {
+                announced[k] = true;
+                if !opts.quiet {
+                    eprintln!(
+                        "shoal: node {} {}; the fleet goes on without it",
+                        p.name,
+                        p.how()
+                    );
+                }
+            }
+        }
+        if sigint.load(Ordering::Relaxed) || sigterm.load(Ordering::Relaxed) {
+            signal_exit = Some(if sigterm.load(Ordering::Relaxed) {
+                EXIT_SIGTERM
+            } else {
+                EXIT_SIGINT
+            });
+            for p in &procs {
+                p.signal_it(libc::SIGTERM);
+            }
+            break;
+        }
+        if !procs[0].running() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // The emulator has ended (or we asked everyone to): nodes end on Stop, on SIGTERM, or on
+    // noticing the emulator is gone. Give them a moment, then make sure.
+    wait_all(
+        &mut procs,
+        Duration::from_secs(if signal_exit.is_some() { 2 } else { 5 }),
+    );
+    for p in &procs {
+        p.signal_it(libc::SIGKILL);
+    }
+    wait_all(&mut procs, Duration::from_secs(2));
+    cleanup_run(&ipc);
+
+    let emulator_ok = procs[0].exit_code() == Some(0);
+    let emulator_signalled = matches!(procs[0].exit_code(), Some(130) | Some(143));
+    let deaths: Vec<(String, String)> = procs[1..]
+        .iter()
+        .filter(|p| {
+            p.exit_code() != Some(0)
+                && !(signal_exit.is_some() && matches!(p.exit_code(), Some(130) | Some(143)))
+        })
+        .map(|p| (p.name.clone(), p.how()))
+        .collect();
+    let summary =
+        report::write_summary(out, s, &deaths).map_err(|e| format!("summary.json: {e}"))?;
+    let wall = wall0.elapsed().as_secs_f64();
+    let processes = json!({
+        "mode": "multi-process",
+        "launcher_pid": std::process::id(),
+        "iceoryx2_prefix": ipc.prefix,
+        "iceoryx2_root": ipc.root,
+        "realtime": opts.realtime,
+        "out": out.display().to_string(),
+        "wall_s": wall,
+        "processes": procs.iter().map(|p| json!({
+            "name": p.name, "role": p.role, "pid": p.pid,
+            "exit_code": p.exit_code(), "signal": p.signal(),
+            "max_rss_kib": p.max_rss_kib,
+            "wall_s": p.ended.map(|e| (e - p.started).as_secs_f64()),
+        })).collect::<Vec<_>>(),
+    });
+    std::fs::write(
+        out.join("processes.json"),
+        serde_json::to_string_pretty(&processes).expect("json") + "\n",
+    )
+    .map_err(|e| format!("processes.json: {e}"))?;
+    if !opts.quiet {
+        print!("{}", report::table(&summary));
+        println!("outputs in {}", out.display());
+    }
+    if let Some(code) = signal_exit {
+        eprintln!(
+            "shoal: interrupted; children stopped, partial outputs in {}",
+            out.display()
+        );
+        return Ok(code);
+    }
+    if !emulator_ok && !emulator_signalled {
+        eprintln!(
+            "shoal: the channel emulator {}; the fleet was stopped",
+            procs[0].how()
+        );
+        return Ok(EXIT_EMULATOR_DIED);
+    }
+    if !deaths.is_empty() {
+        for (n, how) in &deaths {
+            eprintln!("shoal: node {n} {how}");
+        }
+        return Ok(EXIT_NODE_DIED);
+    }
+    Ok(EXIT_OK)
+}
+
+fn wait_all(procs: &mut [Proc], limit: Duration) {
+    let t0 = Instant::now();
+    while procs
+        .iter_mut()
+        .map(|p| p.poll())
+        .filter(|done| !done)
+        .count()
+        > 0
+        && t0.elapsed() < limit
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Paths a node process writes.
+pub fn node_paths(out: &Path, name: &str) -> (PathBuf, PathBuf) {
+    (
+        out.join(fleet::trace_file(name)),
+        out.join("parts").join(fleet::node_part_file(name)),
+    )
+}

@@ -1,0 +1,159 @@
+//! `summary.json` (from the parts the emulator and nodes wrote) and the table on stdout.
+
+use crate::scenario::Scenario;
+use serde_json::{json, Map, Value};
+use std::path::Path;
+
+pub const SCHEMA_VERSION: u32 = 1;
+
+fn read_json(path: &Path) -> Option<Value> {
+    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}
+
+/// Merge `parts/` into `summary.json`, remove `parts/`, and return the summary.
+/// `process_deaths` are nodes the launcher saw die, with how (e.g. "killed by signal 9").
+pub fn write_summary(
+    out: &Path,
+    s: &Scenario,
+    process_deaths: &[(String, String)],
+) -> std::io::Result<Value> {
+    let parts = out.join("parts");
+    let channel = read_json(&parts.join("channel.json"));
+    let names = s.node_names();
+    let mut nodes = Map::new();
+    for (i, name) in names.iter().enumerate() {
+        let kind = if i < s.vehicles.len() {
+            "vehicle"
+        } else {
+            "target"
+        };
+        let mut n = Map::new();
+        n.insert("kind".into(), json!(kind));
+        if let Some(c) = channel
+            .as_ref()
+            .and_then(|c| c["channel"]["nodes"].get(name))
+        {
+            for (k, v) in c.as_object().into_iter().flatten() {
+                n.insert(k.clone(), v.clone());
+            }
+        }
+        match read_json(&parts.join(crate::fleet::node_part_file(name))) {
+            Some(p) => {
+                for k in [
+                    "broadcasts",
+                    "broadcast_times_s",
+                    "received",
+                    "decode_errors",
+                    "news",
+                    "mission",
+                    "ticks",
+                ] {
+                    n.insert(k.into(), p[k].clone());
+                }
+                n.insert("process".into(), json!("finished"));
+            }
+            None => {
+                n.insert("process".into(), json!("died"));
+            }
+        }
+        nodes.insert(name.clone(), Value::Object(n));
+    }
+    let dead: Vec<Value> = channel
+        .as_ref()
+        .and_then(|c| c["dead_nodes"].as_array().cloned())
+        .unwrap_or_default()
+        .into_iter()
+        .map(|mut d| {
+            let name = d["name"].as_str().unwrap_or("").to_string();
+            if let Some((_, how)) = process_deaths.iter().find(|(n, _)| *n == name) {
+                d["how"] = json!(how);
+            }
+            d
+        })
+        .collect();
+    let summary = json!({
+        "schema_version": SCHEMA_VERSION,
+        "scenario": s.name,
+        "seed": s.seed,
+        "duration_s": s.sim.duration_s,
+        "tick_s": s.sim.tick_s,
+        "completed": channel.as_ref().map(|c| c["completed"].clone()).unwrap_or(json!(false)),
+        "ticks_run": channel.as_ref().map(|c| c["ticks_run"].clone()).unwrap_or(Value::Null),
+        "sync_window_ticks": channel.as_ref().map(|c| c["sync_window_ticks"].clone()).unwrap_or(Value::Null),
+        "dead_nodes": dead,
+        "nodes": nodes,
+        "links": channel.as_ref().map(|c| c["channel"]["links"].clone()).unwrap_or(json!([])),
+        "totals": channel.as_ref().map(|c| c["channel"]["totals"].clone()).unwrap_or(Value::Null),
+    });
+    std::fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&summary).expect("json") + "\n",
+    )?;
+    let _ = std::fs::remove_dir_all(&parts);
+    Ok(summary)
+}
+
+fn num(v: &Value) -> String {
+    match v {
+        Value::Number(n) => {
+            if let Some(f) = n.as_f64().filter(|_| !n.is_u64()) {
+                format!("{f:.3}")
+            } else {
+                n.to_string()
+            }
+        }
+        Value::Null => "-".into(),
+        v => v.to_string(),
+    }
+}
+
+/// The short table printed at the end of a run.
+pub fn table(summary: &Value) -> String {
+    let mut out = format!(
+        "{:<12} {:<8} {:>6} {:>6} {:>8} {:>8} {:>9}  {}\n",
+        "node", "kind", "sent", "bcasts", "rx_ok", "rx_drop", "xtrack_rms", "drops by reason"
+    );
+    if let Some(nodes) = summary["nodes"].as_object() {
+        for (name, n) in nodes {
+            let drops = n["dropped"]
+                .as_object()
+                .map(|m| {
+                    m.iter()
+                        .map(|(k, v)| format!("{k}={v}"))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                })
+                .unwrap_or_default();
+            let rx_drop: u64 = n["dropped"]
+                .as_object()
+                .map(|m| m.values().filter_map(|v| v.as_u64()).sum())
+                .unwrap_or(0);
+            out.push_str(&format!(
+                "{:<12} {:<8} {:>6} {:>6} {:>8} {:>8} {:>9}  {}{}\n",
+                name,
+                n["kind"].as_str().unwrap_or(""),
+                num(&n["sent"]),
+                num(&n["broadcasts"]),
+                num(&n["delivered"]),
+                rx_drop,
+                num(&n["mission"]["cross_track_error_m"]["rms"]),
+                drops,
+                if n["process"] == "died" {
+                    "  [process died]"
+                } else {
+                    ""
+                }
+            ));
+        }
+    }
+    let t = &summary["totals"];
+    out.push_str(&format!(
+        "delivered {} of {} reception attempts (ratio {}); sync window {} ticks; completed: {}\n",
+        num(&t["delivered"]),
+        num(&t["reception_attempts"]),
+        num(&t["delivered_ratio"]),
+        num(&summary["sync_window_ticks"]),
+        summary["completed"]
+    ));
+    out
+}
