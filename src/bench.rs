@@ -1,6 +1,180 @@
-//! `shoal bench`: placeholder replaced below.
+//! `shoal bench`: ticks per second, real-time factor and memory per node process, for fleets of
+//! several sizes, multi-process against in-process, measured in one run on this machine.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
 #[derive(clap::Args)]
-pub struct BenchArgs {}
-pub fn run(_a: &BenchArgs) -> i32 {
-    1
+pub struct BenchArgs {
+    /// Fleet sizes (vehicles plus one target), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,4,16,32")]
+    nodes: Vec<usize>,
+    /// Mission length of each benchmark run, s of simulated time.
+    #[arg(long, default_value_t = 600.0)]
+    duration: f64,
+    /// Control period, s.
+    #[arg(long, default_value_t = 0.1)]
+    tick: f64,
+    /// Runs per configuration; the fastest is reported.
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    /// A short smoke run (60 s missions, one repetition).
+    #[arg(long)]
+    quick: bool,
+    /// Print the table as JSON instead.
+    #[arg(long)]
+    json: bool,
+}
+
+/// A synthetic fleet: N−1 vehicles on parallel lines 10 m apart and one target (N = 1: one
+/// vehicle), each broadcasting every 4 s, phases spread by the launcher.
+fn scenario(n: usize, duration: f64, tick: f64) -> String {
+    let mut s = format!(
+        "name = \"bench-{n}\"\nseed = 1\n[sim]\nduration_s = {duration:?}\ntick_s = {tick:?}\n[channel]\nmax_range_m = 5000.0\n"
+    );
+    let vehicles = if n == 1 { 1 } else { n - 1 };
+    for i in 0..vehicles {
+        let y = 10.0 * i as f64;
+        s += &format!(
+            "[[vehicle]]\nname = \"v{i}\"\nposition_m = [0.0, {:?}]\npath = {{ start_m = [0.0, {y:?}], end_m = [100.0, {y:?}] }}\nbroadcast_period_s = 4.0\n",
+            y + 3.0
+        );
+    }
+    if n > 1 {
+        s += "[[target]]\nname = \"target\"\nposition_m = [20.0, 5.0]\nbroadcast_period_s = 4.0\n";
+    }
+    s
+}
+
+struct Measured {
+    wall_s: f64,
+    max_node_rss_kib: Option<i64>,
+    emulator_rss_kib: Option<i64>,
+}
+
+fn run_once(exe: &Path, file: &Path, out: &Path, in_process: bool) -> Result<Measured, String> {
+    let _ = std::fs::remove_dir_all(out);
+    let mut cmd = Command::new(exe);
+    cmd.arg("run").arg(file).arg("--out").arg(out).arg("-q");
+    if in_process {
+        cmd.arg("--in-process");
+    }
+    let t0 = Instant::now();
+    let status = cmd.status().map_err(|e| e.to_string())?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    if !status.success() {
+        return Err(format!("benchmark run failed: {status}"));
+    }
+    let p: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("processes.json")).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| e.to_string())?;
+    let procs = p["processes"].as_array().cloned().unwrap_or_default();
+    let rss = |role_is_node: bool| {
+        procs
+            .iter()
+            .filter(|x| (x["role"] != "emulator") == role_is_node)
+            .filter_map(|x| x["max_rss_kib"].as_i64())
+            .max()
+    };
+    Ok(Measured {
+        wall_s,
+        max_node_rss_kib: rss(true),
+        emulator_rss_kib: rss(false),
+    })
+}
+
+pub fn run(a: &BenchArgs) -> i32 {
+    let (duration, repeat) = if a.quick {
+        (60.0, 1)
+    } else {
+        (a.duration, a.repeat.max(1))
+    };
+    let exe = match std::env::current_exe() {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("shoal bench: {e}");
+            return 1;
+        }
+    };
+    let dir = std::env::temp_dir().join(format!("shoal-bench-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(&dir);
+    let ticks = (duration / a.tick).round();
+    let mut rows = Vec::new();
+    if !a.json {
+        println!("shoal bench: {duration} s missions at a {} s tick ({ticks} ticks), best of {repeat}; {} cores", a.tick, std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+        println!(
+            "{:>5} {:>12} {:>10} {:>12} {:>10} {:>9} {:>14} {:>13}",
+            "nodes",
+            "mp ticks/s",
+            "mp RTF",
+            "ip ticks/s",
+            "ip RTF",
+            "mp/ip",
+            "node RSS MiB",
+            "emu RSS MiB"
+        );
+    }
+    for &n in &a.nodes {
+        let file = dir.join(format!("bench-{n}.toml"));
+        if let Err(e) = std::fs::write(&file, scenario(n, duration, a.tick)) {
+            eprintln!("shoal bench: {e}");
+            return 1;
+        }
+        let best = |in_process: bool| -> Result<Measured, String> {
+            let mut best: Option<Measured> = None;
+            for r in 0..repeat {
+                let m = run_once(
+                    &exe,
+                    &file,
+                    &dir.join(format!("out-{n}-{in_process}-{r}")),
+                    in_process,
+                )?;
+                if best.as_ref().is_none_or(|b| m.wall_s < b.wall_s) {
+                    best = Some(m);
+                }
+            }
+            Ok(best.expect("at least one repetition"))
+        };
+        let (mp, ip) = match (best(false), best(true)) {
+            (Ok(m), Ok(i)) => (m, i),
+            (Err(e), _) | (_, Err(e)) => {
+                eprintln!("shoal bench: {n} nodes: {e}");
+                return 1;
+            }
+        };
+        let mib = |k: Option<i64>| {
+            k.map(|k| format!("{:.1}", k as f64 / 1024.0))
+                .unwrap_or("-".into())
+        };
+        let row = serde_json::json!({
+            "nodes": n,
+            "multi_process": { "wall_s": mp.wall_s, "ticks_per_s": ticks / mp.wall_s, "real_time_factor": duration / mp.wall_s,
+                               "max_node_rss_kib": mp.max_node_rss_kib, "emulator_rss_kib": mp.emulator_rss_kib },
+            "in_process": { "wall_s": ip.wall_s, "ticks_per_s": ticks / ip.wall_s, "real_time_factor": duration / ip.wall_s, "rss_kib": ip.max_node_rss_kib },
+            "multi_over_in_process_time": mp.wall_s / ip.wall_s,
+        });
+        if !a.json {
+            println!(
+                "{:>5} {:>12.0} {:>9.0}x {:>12.0} {:>9.0}x {:>8.2}x {:>14} {:>13}",
+                n,
+                ticks / mp.wall_s,
+                duration / mp.wall_s,
+                ticks / ip.wall_s,
+                duration / ip.wall_s,
+                mp.wall_s / ip.wall_s,
+                mib(mp.max_node_rss_kib),
+                mib(mp.emulator_rss_kib)
+            );
+        }
+        rows.push(row);
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows).expect("json"));
+    } else {
+        println!("mp = multi-process (wall time of `shoal run`, process start-up included); ip = --in-process; RTF = simulated / wall time; RSS = peak resident memory (max over node processes)");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    0
 }

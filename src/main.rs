@@ -181,6 +181,8 @@ fn child_scenario(out: &std::path::Path) -> scenario::Scenario {
 }
 
 fn main() {
+    // iceoryx2 warns on stderr that it uses its default configuration: that is intended.
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     let cli = Cli::parse();
     let code = match cli.command {
         Cmd::Run {

@@ -110,7 +110,7 @@ fn default_target_period() -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FaultKind {
-    /// The node hands its modem random bytes once per `period_s` (a corrupted software stack):
+    /// The node hands its modem 1 to 40 random bytes once per `period_s` (a corrupted stack):
     /// the channel counts every reception of them as `decode_error`.
     GarbagePackets,
 }

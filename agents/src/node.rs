@@ -220,7 +220,7 @@ impl NodeRunner {
                     && t < f.to_s
                     && p.fires(tick)
                 {
-                    let len = self.rng.random_range(1..48);
+                    let len = self.rng.random_range(1..=40);
                     packets.push((0..len).map(|_| self.rng.random::<u8>()).collect());
                 }
             }

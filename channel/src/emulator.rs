@@ -261,7 +261,23 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
     let wall0 = Instant::now();
     let mut uplinks: Vec<Option<Uplink>> = vec![None; n];
     let mut exit = EXIT_OK;
-    'run: while let Some(grant) = core.next_grant() {
+    'run: loop {
+        // Signals are also seen in every wait; check here too, for windows without one.
+        if let Some(w) = transport::signalled(&node) {
+            exit = if w == Wake::Terminate {
+                EXIT_SIGTERM
+            } else {
+                EXIT_SIGINT
+            };
+            break;
+        }
+        if (0..n).all(|i| !core.is_alive(i)) {
+            eprintln!("shoal emulator: every node has died; ending the run");
+            break;
+        }
+        let Some(grant) = core.next_grant() else {
+            break;
+        };
         if let Some(f) = shell.realtime {
             let due = Duration::from_secs_f64(grant.window_start as f64 * core.tick_s / f);
             if let Some(wait) = due.checked_sub(wall0.elapsed()) {
@@ -356,7 +372,7 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
         csv.write_all(core.take_csv().as_bytes())
             .map_err(|e| format!("packets.csv: {e}"))?;
     }
-    let completed = exit == EXIT_OK;
+    let completed = exit == EXIT_OK && core.next_tick == core.total_ticks;
     let part = core.finish(completed);
     csv.write_all(core.take_csv().as_bytes())
         .map_err(|e| format!("packets.csv: {e}"))?;
