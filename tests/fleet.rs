@@ -100,8 +100,10 @@ fn assert_same_outputs(a: &Path, b: &Path) {
     }
 }
 
-/// (src, dst, seq) → (outcome, latency) from packets.csv.
-fn receptions(out: &Path) -> Vec<(String, String, u32, String, String, Option<f64>)> {
+/// One row of packets.csv: (src, dst, seq, outcome, reason, latency).
+type Row = (String, String, u32, String, String, Option<f64>);
+
+fn receptions(out: &Path) -> Vec<Row> {
     std::fs::read_to_string(out.join("packets.csv"))
         .unwrap()
         .lines()
@@ -190,7 +192,7 @@ fn loss_gives_a_delivered_ratio_within_binomial_bounds_and_seed_changes_the_patt
         "delivered {delivered} of {n}"
     );
     let lost =
-        |r: &[(String, String, u32, String, String, Option<f64>)]| -> Vec<(String, String, u32)> {
+        |r: &[Row]| -> Vec<(String, String, u32)> {
             r.iter()
                 .filter(|x| x.4 == "loss")
                 .map(|x| (x.0.clone(), x.1.clone(), x.2))

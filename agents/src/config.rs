@@ -297,7 +297,7 @@ impl FaultConfig {
             f64::MAX,
             false,
         );
-        if !(self.to_s > self.from_s) {
+        if self.to_s.partial_cmp(&self.from_s) != Some(std::cmp::Ordering::Greater) {
             e.push(FieldError::new(
                 format!("{p}.to_s"),
                 format!("must be greater than from_s = {}", self.from_s),

@@ -69,7 +69,7 @@ impl Periodic {
     pub fn fires(&self, tick: u64) -> bool {
         self.period_ticks > 0
             && tick >= self.phase_ticks
-            && (tick - self.phase_ticks) % self.period_ticks == 0
+            && (tick - self.phase_ticks).is_multiple_of(self.period_ticks)
     }
 }
 

@@ -301,7 +301,7 @@ impl ChannelConfig {
                 f64::INFINITY,
                 false,
             );
-            if !(o.to_s > o.from_s) {
+            if o.to_s.partial_cmp(&o.from_s) != Some(std::cmp::Ordering::Greater) {
                 e.push(FieldError::new(
                     format!("{p}.to_s"),
                     format!("must be greater than from_s = {}", o.from_s),

@@ -618,7 +618,7 @@ impl LinkModel {
         // Windows never outrun the latency bound, so nothing pending is due before the end.
         debug_assert!(self.pending.iter().all(|a| a.delivery_tick >= end_tick));
         let mut left: Vec<Attempt> = std::mem::take(&mut self.pending);
-        left.sort_by(|x, y| (x.src, x.seq, x.dst).cmp(&(y.src, y.seq, y.dst)));
+        left.sort_by_key(|x| (x.src, x.seq, x.dst));
         for a in left {
             self.account(&a, Some(DropReason::InFlight));
         }
