@@ -191,13 +191,12 @@ fn loss_gives_a_delivered_ratio_within_binomial_bounds_and_seed_changes_the_patt
         (delivered - 0.7 * n).abs() < 4.0 * sigma,
         "delivered {delivered} of {n}"
     );
-    let lost =
-        |r: &[Row]| -> Vec<(String, String, u32)> {
-            r.iter()
-                .filter(|x| x.4 == "loss")
-                .map(|x| (x.0.clone(), x.1.clone(), x.2))
-                .collect()
-        };
+    let lost = |r: &[Row]| -> Vec<(String, String, u32)> {
+        r.iter()
+            .filter(|x| x.4 == "loss")
+            .map(|x| (x.0.clone(), x.1.clone(), x.2))
+            .collect()
+    };
     assert_ne!(
         lost(&r),
         lost(&receptions(&b)),
