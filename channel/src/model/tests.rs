@@ -110,7 +110,7 @@ fn extra_delay_shifts_latency_by_exactly_that() {
         ..ChannelConfig::default()
     };
     let sends = |k: u64| {
-        if k % 10 == 0 {
+        if k.is_multiple_of(10) {
             vec![(0, state_packet(k as f64))]
         } else {
             vec![]
@@ -156,7 +156,7 @@ fn loss_rate_is_within_binomial_bounds() {
     // One packet every 1 s for 10,000 s: airtime 0.784 s, so the modem never queues.
     let n = 10_000u64;
     let (_, recs) = run_static(&cfg, &[[0.0, 0.0], [100.0, 0.0]], n * 10, &|k| {
-        if k % 10 == 0 {
+        if k.is_multiple_of(10) {
             vec![(0, state_packet(0.0))]
         } else {
             vec![]
@@ -187,7 +187,7 @@ fn gilbert_elliott_mean_burst_length_is_one_over_p_bad_to_good() {
         ..ChannelConfig::default()
     };
     let (_, recs) = run_static(&cfg, &[[0.0, 0.0], [100.0, 0.0]], 200_000, &|k| {
-        if k % 10 == 0 {
+        if k.is_multiple_of(10) {
             vec![(0, state_packet(0.0))]
         } else {
             vec![]
@@ -345,7 +345,7 @@ fn every_packet_is_accounted_for() {
     let pos = [[0.0, 0.0], [300.0, 0.0], [0.0, 900.0], [1100.0, 400.0]];
     let (m, recs) = run_static(&cfg, &pos, 3000, &|k| {
         (0..4)
-            .filter(|i| (k + 3 * *i as u64) % 7 == 0)
+            .filter(|i| (k + 3 * *i as u64).is_multiple_of(7))
             .map(|i| (i, state_packet(k as f64)))
             .collect()
     });
