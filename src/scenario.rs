@@ -463,7 +463,7 @@ path = { start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
         let bad = GOOD.replace("speed_mps = 0.5", "speed_mps = 7.0");
         let e = load_str("x.toml", &bad, &[]).unwrap_err().0;
         assert!(
-            e.starts_with("x.toml:11:1: vehicle[0].speed_mps: 7 is out of range: allowed [0, 1.5]"),
+            e.starts_with("x.toml:10:1: vehicle[0].speed_mps: 7 is out of range: allowed [0, 1.5]"),
             "{e}"
         );
         let e = load_str("x.toml", &GOOD.replace("[sim]", "[sim]\nspeed = 1"), &[])
