@@ -219,13 +219,9 @@ fn main() {
         } => {
             let l = load_or_exit(&scenario, &overrides);
             let s = &l.scenario;
-            let w = shoal_channel::model::safe_window_ticks(
-                &s.channel,
-                s.sim.tick_s,
-                s.sim.max_sync_window_ticks,
-            );
+            let w = shoal_channel::model::safe_window_ticks(&s.channel, s.sim.tick_s, u32::MAX);
             println!(
-                "{}: ok: {} vehicles, {} targets, {} ticks of {} s, synchronisation window {} ticks",
+                "{}: ok: {} vehicles, {} targets, {} ticks of {} s, channel latency bound {} ticks",
                 scenario.display(),
                 s.vehicles.len(),
                 s.targets.len(),

@@ -79,7 +79,8 @@ pub fn write_summary(
         "tick_s": s.sim.tick_s,
         "completed": channel.as_ref().map(|c| c["completed"].clone()).unwrap_or(json!(false)),
         "ticks_run": channel.as_ref().map(|c| c["ticks_run"].clone()).unwrap_or(Value::Null),
-        "sync_window_ticks": channel.as_ref().map(|c| c["sync_window_ticks"].clone()).unwrap_or(Value::Null),
+        "latency_bound_ticks": channel.as_ref().map(|c| c["latency_bound_ticks"].clone()).unwrap_or(Value::Null),
+        "sync_windows": channel.as_ref().map(|c| c["sync_windows"].clone()).unwrap_or(Value::Null),
         "dead_nodes": dead,
         "nodes": nodes,
         "links": channel.as_ref().map(|c| c["channel"]["links"].clone()).unwrap_or(json!([])),
@@ -148,11 +149,11 @@ pub fn table(summary: &Value) -> String {
     }
     let t = &summary["totals"];
     out.push_str(&format!(
-        "delivered {} of {} reception attempts (ratio {}); sync window {} ticks; completed: {}\n",
+        "delivered {} of {} reception attempts (ratio {}); {} synchronisations; completed: {}\n",
         num(&t["delivered"]),
         num(&t["reception_attempts"]),
         num(&t["delivered_ratio"]),
-        num(&summary["sync_window_ticks"]),
+        num(&summary["sync_windows"]),
         summary["completed"]
     ));
     out

@@ -239,7 +239,7 @@ fn extra_delay_shifts_every_latency_by_exactly_that() {
     }
     assert!(compared > 100, "compared {compared}");
     assert_eq!(
-        summary(&b)["sync_window_ticks"],
+        summary(&b)["latency_bound_ticks"],
         12,
         "a longer minimum latency lets the emulator grant longer windows"
     );
@@ -519,4 +519,45 @@ fn garbage_packets_are_counted_as_decode_errors() {
         s["nodes"]["v1"]["decode_errors"], 0,
         "the channel drops them before the node"
     );
+}
+
+#[test]
+fn longer_windows_do_not_change_what_is_delivered_when() {
+    // Without interference, the synchronisation window must not change any outcome or time:
+    // compare the default lookahead with synchronising every tick.
+    let d = tmp("windows");
+    let f = write(&d, "s.toml", &scenario(0.5, 300.0));
+    let (a, b) = (d.join("a"), d.join("b"));
+    assert!(
+        run(&f, &a, &["--in-process", "--loss", "0.2", "--delay", "0.5"])
+            .status
+            .success()
+    );
+    assert!(run(
+        &f,
+        &b,
+        &[
+            "--in-process",
+            "--loss",
+            "0.2",
+            "--delay",
+            "0.5",
+            "--set",
+            "sim.max_sync_window_ticks=1"
+        ]
+    )
+    .status
+    .success());
+    let (sa, sb) = (summary(&a), summary(&b));
+    assert!(
+        sa["sync_windows"].as_u64().unwrap() * 4 < sb["sync_windows"].as_u64().unwrap(),
+        "lookahead saves synchronisations"
+    );
+    assert_eq!(sb["sync_windows"], 3000);
+    for f in ["packets.csv", "trace-v0.csv", "trace-target.csv"] {
+        assert!(
+            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
 }

@@ -44,6 +44,16 @@ pub trait NodeLogic {
     fn trace_row(&self, t_s: f64, out: &mut String);
     /// Mission figures for `summary.json`.
     fn mission_summary(&self) -> serde_json::Value;
+    /// The earliest tick at or after `next_tick` at which the node may hand a packet to its
+    /// modem, provided it receives nothing before then (`u64::MAX`: never). The default makes
+    /// no promise. A promise must hold: the emulator relies on it to grant longer windows.
+    fn quiet_until(&self, next_tick: u64) -> u64 {
+        next_tick
+    }
+    /// The shortest packet the node may ever hand its modem, bytes (default 1: no promise).
+    fn min_packet_bytes(&self) -> usize {
+        1
+    }
 }
 
 /// Fires at ticks `phase, phase + period, ...` (both in ticks); period 0 never fires.
@@ -65,6 +75,17 @@ impl Periodic {
             period_ticks,
             phase_ticks,
         }
+    }
+    /// The first tick at or after `tick` at which it fires (`u64::MAX`: never).
+    pub fn next_fire(&self, tick: u64) -> u64 {
+        if self.period_ticks == 0 {
+            return u64::MAX;
+        }
+        if tick <= self.phase_ticks {
+            return self.phase_ticks;
+        }
+        let k = (tick - self.phase_ticks).div_ceil(self.period_ticks);
+        self.phase_ticks + k * self.period_ticks
     }
     pub fn fires(&self, tick: u64) -> bool {
         self.period_ticks > 0
@@ -234,9 +255,21 @@ impl NodeRunner {
             });
             self.ticks_run += 1;
         }
+        let next = down.window_start + down.window_len as u64;
+        let mut quiet_until = self.logic.quiet_until(next);
+        let mut min_packet_bytes = self.logic.min_packet_bytes();
+        for (f, p) in &self.faults {
+            let fire = p.next_fire(next);
+            if fire != u64::MAX && (fire as f64 * self.tick_s) < f.to_s {
+                quiet_until = quiet_until.min(fire);
+                min_packet_bytes = 1;
+            }
+        }
         Uplink {
             window_start: down.window_start,
             ticks,
+            quiet_until,
+            min_packet_bytes: min_packet_bytes as u32,
         }
     }
 
@@ -291,5 +324,13 @@ mod tests {
         let fired: Vec<u64> = (0..25).filter(|k| p.fires(*k)).collect();
         assert_eq!(fired, vec![3, 13, 23]);
         assert!(!(0..100).any(|k| Periodic::from_seconds(0.0, 0.0, 0.1).fires(k)));
+        for from in 0..40 {
+            let next = p.next_fire(from);
+            assert!(
+                p.fires(next) && (from..next).all(|k| !p.fires(k)),
+                "from {from}: {next}"
+            );
+        }
+        assert_eq!(Periodic::from_seconds(0.0, 0.0, 0.1).next_fire(5), u64::MAX);
     }
 }

@@ -3,7 +3,7 @@
 
 use crate::config::TargetConfig;
 use crate::node::{NodeLogic, Periodic, Received, Truth};
-use shoal_channel::wire::{self, Message};
+use shoal_channel::wire::{self, Message, STATE_MESSAGE_BYTES};
 use std::fmt::Write;
 
 pub struct Target {
@@ -68,6 +68,13 @@ impl NodeLogic for Target {
             self.heading(),
             self.speed()
         );
+    }
+    fn min_packet_bytes(&self) -> usize {
+        // Its only message has a fixed size (fixed-width floats).
+        STATE_MESSAGE_BYTES
+    }
+    fn quiet_until(&self, next_tick: u64) -> u64 {
+        self.broadcast.next_fire(next_tick)
     }
     fn mission_summary(&self) -> serde_json::Value {
         serde_json::json!({ "final_position_m": self.position_m })

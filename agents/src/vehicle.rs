@@ -6,7 +6,7 @@ use crate::config::VehicleConfig;
 use crate::guidance::{los_heading, wrap_angle, Line};
 use crate::node::{NodeLogic, Periodic, Received, Truth};
 use crate::unicycle::{ground_velocity, step_rk4, UnicycleInput, UnicycleLimits, UnicycleState};
-use shoal_channel::wire::{self, Message};
+use shoal_channel::wire::{self, Message, STATE_MESSAGE_BYTES};
 use std::fmt::Write;
 
 /// Running statistics of the cross-track error over the final window of the mission.
@@ -152,6 +152,15 @@ impl NodeLogic for Vehicle {
             self.line.cross_track_error(p),
             self.line.along_track(p)
         );
+    }
+
+    fn min_packet_bytes(&self) -> usize {
+        // Its only message has a fixed size (fixed-width floats).
+        STATE_MESSAGE_BYTES
+    }
+    fn quiet_until(&self, next_tick: u64) -> u64 {
+        // Periodic broadcasts only: nothing received changes when the next one goes out.
+        self.broadcast.next_fire(next_tick)
     }
 
     fn mission_summary(&self) -> serde_json::Value {

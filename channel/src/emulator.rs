@@ -8,7 +8,7 @@
 //! node order.
 
 use crate::config::ChannelConfig;
-use crate::model::{safe_window_ticks, LinkModel, NodeSpec};
+use crate::model::{latency_ticks, safe_window_ticks, LinkModel, NodeSpec};
 use crate::records::{packet_rows, stats_json, PACKETS_CSV_HEADER};
 use crate::transport::{self, RunIpc, Wake};
 use crate::wire::{self, Downlink, FrameHeader, FrameKind, Uplink};
@@ -31,7 +31,15 @@ pub struct EmulatorCore {
     names: Vec<String>,
     tick_s: f64,
     total_ticks: u64,
-    window: u32,
+    /// A packet handed at tick j is never due before j + latency_ticks.
+    latency_ticks: u64,
+    max_window: u64,
+    /// Per node: the tick before which it promised not to send (0 = no promise yet).
+    quiet_until: Vec<u64>,
+    /// Per node: latency bound of its shortest possible packet, ticks.
+    node_latency_ticks: Vec<u64>,
+    cfg: ChannelConfig,
+    windows: u64,
     next_tick: u64,
     current: Option<(u64, u32)>,
     alive: Vec<bool>,
@@ -41,6 +49,11 @@ pub struct EmulatorCore {
 
 impl EmulatorCore {
     /// `window_cap` bounds the synchronisation window, ticks (1 = synchronise every tick).
+    ///
+    /// Window rule (conservative lookahead): node i cannot hand a packet before
+    /// s_i = min(its promise, its first pending delivery), and a packet it hands at j is not due
+    /// before j + L_i (the latency of its shortest possible packet); so the window may run to
+    /// min_i(s_i + L_i).
     pub fn new(
         cfg: &ChannelConfig,
         nodes: &[NodeSpec],
@@ -54,7 +67,12 @@ impl EmulatorCore {
             names: nodes.iter().map(|n| n.name.clone()).collect(),
             tick_s,
             total_ticks,
-            window: safe_window_ticks(cfg, tick_s, window_cap),
+            latency_ticks: safe_window_ticks(cfg, tick_s, u32::MAX) as u64,
+            max_window: window_cap.max(1) as u64,
+            quiet_until: vec![0; nodes.len()],
+            node_latency_ticks: vec![safe_window_ticks(cfg, tick_s, u32::MAX) as u64; nodes.len()],
+            cfg: cfg.clone(),
+            windows: 0,
             next_tick: 0,
             current: None,
             alive: vec![true; nodes.len()],
@@ -63,8 +81,9 @@ impl EmulatorCore {
         }
     }
 
-    pub fn window_ticks(&self) -> u32 {
-        self.window
+    /// The channel's latency bound in ticks (the window when nobody promises anything).
+    pub fn latency_ticks(&self) -> u64 {
+        self.latency_ticks
     }
     pub fn names(&self) -> &[String] {
         &self.names
@@ -85,9 +104,28 @@ impl EmulatorCore {
         if self.next_tick >= self.total_ticks {
             return None;
         }
-        let len = (self.window as u64).min(self.total_ticks - self.next_tick) as u32;
         let start = self.next_tick;
+        let first_rx = self.model.earliest_pending_delivery();
+        let earliest_due = (0..self.names.len())
+            .filter(|&i| self.alive[i])
+            .map(|i| {
+                let send = self.quiet_until[i]
+                    .max(start)
+                    .min(first_rx[i].unwrap_or(u64::MAX));
+                send.saturating_add(self.node_latency_ticks[i])
+            })
+            .min()
+            .unwrap_or(u64::MAX);
+        let end = earliest_due
+            .min(start + self.max_window)
+            .min(self.total_ticks);
+        let len = (end - start) as u32;
+        self.windows += 1;
         let due = self.model.finalise_until(start + len as u64);
+        debug_assert!(
+            due.iter().flatten().all(|d| d.tick >= start),
+            "a delivery fell before its window: the lookahead promise was broken"
+        );
         let downlinks = due
             .into_iter()
             .map(|deliveries| Downlink {
@@ -118,6 +156,14 @@ impl EmulatorCore {
     pub fn complete(&mut self, uplinks: &[Option<Uplink>]) {
         let (start, len) = self.current.take().expect("a window was granted");
         self.model.ingest_window(start, len, uplinks);
+        for (i, u) in uplinks.iter().enumerate() {
+            // A node that did not report (dead) sends nothing more.
+            self.quiet_until[i] = u.as_ref().map_or(u64::MAX, |u| u.quiet_until);
+            if let Some(u) = u {
+                self.node_latency_ticks[i] =
+                    latency_ticks(&self.cfg, self.tick_s, u.min_packet_bytes as usize);
+            }
+        }
         self.next_tick = start + len as u64;
         let recs = self.model.drain_records();
         packet_rows(&recs, &self.names, &mut self.csv);
@@ -137,7 +183,8 @@ impl EmulatorCore {
         json!({
             "completed": completed,
             "ticks_run": self.next_tick,
-            "sync_window_ticks": self.window,
+            "latency_bound_ticks": self.latency_ticks,
+            "sync_windows": self.windows,
             "dead_nodes": self.deaths.iter().map(|(n, t)| json!({"name": n, "detected_at_s": t})).collect::<Vec<_>>(),
             "malformed_transmissions": self.model.stats().malformed_transmissions,
             "channel": stats_json(self.model.stats(), &self.names, self.model.adjacency()),

@@ -112,6 +112,13 @@ pub fn tick_at_or_after(t: f64, tick_s: f64) -> u64 {
     }
 }
 
+/// Ticks from handing a packet of at least `min_bytes` to its earliest possible delivery:
+/// ceil((airtime + extra delay) / tick), at least 1 (distance and jitter only add).
+pub fn latency_ticks(cfg: &ChannelConfig, tick_s: f64, min_bytes: usize) -> u64 {
+    let ratio = (cfg.airtime_s(min_bytes.max(1)) + cfg.extra_delay_s) / tick_s;
+    ((ratio - 1e-9).ceil().max(1.0)) as u64
+}
+
 /// The longest window (in ticks) the nodes may run between synchronisations without a packet
 /// sent in it becoming due in it: ceil(min_latency / tick), at least 1, at most `cap`.
 pub fn safe_window_ticks(cfg: &ChannelConfig, tick_s: f64, cap: u32) -> u32 {
@@ -592,6 +599,16 @@ impl LinkModel {
             t_rx: Some(a.t_rx),
             reason,
         });
+    }
+
+    /// Per node, the earliest delivery tick among the attempts not yet finalised.
+    pub fn earliest_pending_delivery(&self) -> Vec<Option<u64>> {
+        let mut first = vec![None; self.n];
+        for a in &self.pending {
+            let f: &mut Option<u64> = &mut first[a.dst as usize];
+            *f = Some(f.map_or(a.delivery_tick, |x| x.min(a.delivery_tick)));
+        }
+        first
     }
 
     /// Forget intervals that no unfinished attempt can overlap.

@@ -192,12 +192,14 @@ pub enum Wake {
     Interrupt,
 }
 
-/// Has SIGINT or SIGTERM reached this process? (iceoryx2 installs the handlers.)
-pub fn signalled(node: &Node<ipc::Service>) -> Option<Wake> {
-    match node.wait(std::time::Duration::ZERO) {
-        Ok(()) => None,
-        Err(iceoryx2::node::NodeWaitFailure::TerminationRequest) => Some(Wake::Terminate),
-        Err(iceoryx2::node::NodeWaitFailure::Interrupt) => Some(Wake::Interrupt),
+/// Has SIGINT or SIGTERM reached this process? (iceoryx2 installs the handlers.) A plain
+/// atomic read: `Node::wait(0)` would cost a nanosleep, up to the 50 µs timer slack.
+pub fn signalled(_node: &Node<ipc::Service>) -> Option<Wake> {
+    use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
+    match SignalHandler::last_signal() {
+        Some(NonFatalFetchableSignal::Terminate) => Some(Wake::Terminate),
+        Some(NonFatalFetchableSignal::Interrupt) => Some(Wake::Interrupt),
+        _ => None,
     }
 }
 

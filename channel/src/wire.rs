@@ -65,6 +65,9 @@ pub enum Message {
     },
 }
 
+/// Encoded size of [`Message::State`] (fixed: a tag byte and five f64), bytes.
+pub const STATE_MESSAGE_BYTES: usize = 41;
+
 /// Which frame an iceoryx2 sample carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 #[repr(C)]
@@ -136,6 +139,12 @@ pub struct TickReport {
 pub struct Uplink {
     pub window_start: u64,
     pub ticks: Vec<TickReport>,
+    /// The node's promise: it will hand no packet to its modem before this tick unless it
+    /// receives one first (`u64::MAX`: never). Lets the emulator grant longer windows.
+    pub quiet_until: u64,
+    /// The node's promise: no packet it hands its modem is shorter than this, bytes. A longer
+    /// packet takes longer on the air, so it is due later: longer windows again.
+    pub min_packet_bytes: u32,
 }
 
 #[cfg(test)]
@@ -153,7 +162,7 @@ mod tests {
         };
         let bytes = encode(&m);
         // 1-byte variant tag + 5 fixed 8-byte floats: the size the channel charges airtime for.
-        assert_eq!(bytes.len(), 41);
+        assert_eq!(bytes.len(), STATE_MESSAGE_BYTES);
         assert_eq!(decode::<Message>(&bytes).unwrap(), m);
     }
 

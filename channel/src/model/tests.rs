@@ -55,6 +55,8 @@ fn run_static(
                 Some(Uplink {
                     window_start: k0,
                     ticks: vec![TickReport::default(); len as usize],
+                    quiet_until: 0,
+                    min_packet_bytes: 1,
                 })
             })
             .collect();
