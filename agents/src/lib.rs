@@ -7,6 +7,8 @@
 
 pub mod config;
 pub mod guidance;
+pub mod lqr;
+pub mod medusa;
 pub mod node;
 pub mod process;
 pub mod target;
