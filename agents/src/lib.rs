@@ -10,6 +10,7 @@ pub mod guidance;
 pub mod lqr;
 pub mod medusa;
 pub mod node;
+pub mod path;
 pub mod process;
 pub mod target;
 pub mod unicycle;
