@@ -36,7 +36,7 @@ pub fn emulator_core(s: &Scenario) -> EmulatorCore {
 /// Node `index`'s runner.
 pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
     let names = s.node_names();
-    let faults = s
+    let faults: Vec<shoal_agents::FaultConfig> = s
         .faults
         .iter()
         .filter(|f| f.node == names[index])
@@ -49,9 +49,15 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
                 "vehicle",
                 Box::new(Vehicle::new(
                     &s.vehicles[index],
-                    s.sim.tick_s,
-                    s.sim.physics_substeps,
-                    final_from,
+                    &s.world,
+                    faults.clone(),
+                    shoal_agents::vehicle::RunSetup {
+                        index,
+                        seed: s.seed,
+                        tick_s: s.sim.tick_s,
+                        substeps: s.sim.physics_substeps,
+                        final_window_from_s: final_from,
+                    },
                 )),
             )
         } else {

@@ -2,7 +2,7 @@
 //! resolved form every process of a run reads.
 
 use serde::{Deserialize, Serialize};
-use shoal_agents::{FaultConfig, TargetConfig, VehicleConfig};
+use shoal_agents::{FaultConfig, TargetConfig, VehicleConfig, WorldConfig};
 use shoal_channel::{ChannelConfig, FieldError};
 use std::ops::Range;
 use std::path::Path;
@@ -50,6 +50,8 @@ pub struct Scenario {
     pub seed: u64,
     #[serde(default)]
     pub sim: SimConfig,
+    #[serde(default)]
+    pub world: WorldConfig,
     #[serde(default)]
     pub channel: ChannelConfig,
     #[serde(default, rename = "vehicle")]
@@ -171,6 +173,7 @@ impl Scenario {
         for (i, f) in self.faults.iter().enumerate() {
             e.extend(f.validate(&format!("fault.{i}"), &names, tick));
         }
+        e.extend(self.world.validate());
         e.extend(self.channel.validate(&names));
         e
     }
@@ -463,7 +466,7 @@ path = { start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
         let bad = GOOD.replace("speed_mps = 0.5", "speed_mps = 7.0");
         let e = load_str("x.toml", &bad, &[]).unwrap_err().0;
         assert!(
-            e.starts_with("x.toml:10:1: vehicle[0].speed_mps: 7 is out of range: allowed [0, 1.5]"),
+            e.starts_with("x.toml:10:1: vehicle[0].speed_mps: 7 is out of range: allowed [0, 3]"),
             "{e}"
         );
         let e = load_str("x.toml", &GOOD.replace("[sim]", "[sim]\nspeed = 1"), &[])

@@ -6,6 +6,7 @@
 //! [`guidance`] (LOS, (3.15)).
 
 pub mod config;
+pub mod estimator;
 pub mod guidance;
 pub mod lqr;
 pub mod medusa;
@@ -16,5 +17,5 @@ pub mod target;
 pub mod unicycle;
 pub mod vehicle;
 
-pub use config::{FaultConfig, TargetConfig, VehicleConfig};
+pub use config::{FaultConfig, TargetConfig, VehicleConfig, WorldConfig};
 pub use node::{NodeLogic, NodeRunner, NodeSummary, Received};

@@ -33,15 +33,21 @@ pub struct Truth {
 
 /// A vehicle or a target: pure, deterministic, driven one tick at a time.
 pub trait NodeLogic {
-    /// One tick starting at `t_s`: read `inbox`, push encoded packets for the modem onto
-    /// `outbox`, then integrate the physics to `t_s + tick_s`.
-    fn step(&mut self, tick: u64, t_s: f64, inbox: &[Received], outbox: &mut Vec<Vec<u8>>);
+    /// One tick starting at `t_s`: read `inbox`, decide (guidance, control), push encoded
+    /// packets for the modem onto `outbox`, append one trace row for the state and commands
+    /// at `t_s` to `trace`, then integrate the physics to `t_s + tick_s`.
+    fn step(
+        &mut self,
+        tick: u64,
+        t_s: f64,
+        inbox: &[Received],
+        outbox: &mut Vec<Vec<u8>>,
+        trace: &mut String,
+    );
     /// True position and velocity now.
     fn truth(&self) -> Truth;
     /// Column names of this node's trace CSV.
     fn trace_header(&self) -> &'static str;
-    /// One trace row for the state at the start of the tick at `t_s` (called before `step`).
-    fn trace_row(&self, t_s: f64, out: &mut String);
     /// Mission figures for `summary.json`.
     fn mission_summary(&self) -> serde_json::Value;
     /// The earliest tick at or after `next_tick` at which the node may hand a packet to its
@@ -232,9 +238,9 @@ impl NodeRunner {
                     n.samples += 1;
                 }
             }
-            self.logic.trace_row(t, &mut self.trace);
             let mut packets = Vec::new();
-            self.logic.step(tick, t, &self.inbox, &mut packets);
+            self.logic
+                .step(tick, t, &self.inbox, &mut packets, &mut self.trace);
             for (f, p) in &self.faults {
                 if f.kind == FaultKind::GarbagePackets
                     && t >= f.from_s

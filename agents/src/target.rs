@@ -35,7 +35,23 @@ impl Target {
 }
 
 impl NodeLogic for Target {
-    fn step(&mut self, tick: u64, t_s: f64, _inbox: &[Received], outbox: &mut Vec<Vec<u8>>) {
+    fn step(
+        &mut self,
+        tick: u64,
+        t_s: f64,
+        _inbox: &[Received],
+        outbox: &mut Vec<Vec<u8>>,
+        trace: &mut String,
+    ) {
+        let _ = writeln!(
+            trace,
+            "{},{},{},{},{}",
+            t_s,
+            self.position_m[0],
+            self.position_m[1],
+            self.heading(),
+            self.speed()
+        );
         if self.broadcast.fires(tick) {
             outbox.push(wire::encode(&Message::State {
                 stamp_s: t_s,
@@ -57,17 +73,6 @@ impl NodeLogic for Target {
     }
     fn trace_header(&self) -> &'static str {
         "t_s,x_m,y_m,heading_rad,speed_mps"
-    }
-    fn trace_row(&self, t_s: f64, out: &mut String) {
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{}",
-            t_s,
-            self.position_m[0],
-            self.position_m[1],
-            self.heading(),
-            self.speed()
-        );
     }
     fn min_packet_bytes(&self) -> usize {
         // Its only message has a fixed size (fixed-width floats).

@@ -1,11 +1,22 @@
-//! A vehicle node. Until the controllers of chapters 3–4 land: a unicycle (5.1) following a
-//! straight line with LOS (3.15) and a proportional yaw-rate command, broadcasting its state
-//! periodically.
+//! A vehicle node: navigation measurements, the complementary filter (3.25), guidance (LOS
+//! (3.15) or P. Maurya (3.22), on the tangent line for curved paths), current compensation,
+//! the inner loops (LQR heading servo (3.13) and speed law (3.14)) and the vehicle model
+//! (MEDUSA (2.13)–(2.15) or unicycle (5.1)), with the scenario's malfunctions. It broadcasts
+//! its state periodically (the cooperation issue replaces this with coordination messages).
 
-use crate::config::VehicleConfig;
-use crate::guidance::{los_heading, wrap_angle, Line};
+use crate::config::{
+    FaultConfig, FaultKind, GuidanceKind, VehicleConfig, VehicleModel, WorldConfig,
+};
+use crate::estimator::CurrentFilter;
+use crate::guidance::{compensate_current, wrap_angle, Maurya};
+use crate::lqr::{BrysonLimits, HeadingServo};
+use crate::medusa::{self, MedusaParams, MedusaState, Thrust};
 use crate::node::{NodeLogic, Periodic, Received, Truth};
-use crate::unicycle::{ground_velocity, step_rk4, UnicycleInput, UnicycleLimits, UnicycleState};
+use crate::path::{Path, Projection};
+use crate::unicycle::{self, UnicycleInput, UnicycleLimits, UnicycleState};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
 use shoal_channel::wire::{self, Message, STATE_MESSAGE_BYTES};
 use std::fmt::Write;
 
@@ -34,43 +45,125 @@ impl BandStats {
     }
 }
 
+enum Body {
+    Medusa {
+        params: MedusaParams,
+        state: MedusaState,
+        servo: HeadingServo,
+        thrust: Thrust,
+    },
+    Unicycle {
+        state: UnicycleState,
+        limits: UnicycleLimits,
+        input: UnicycleInput,
+    },
+}
+
+/// Seed stream for a vehicle's navigation noise (node i uses 1000 + i; the runner's own
+/// generator is 100 + i).
+pub fn noise_rng_stream(index: usize) -> u64 {
+    1000 + index as u64
+}
+
 pub struct Vehicle {
     cfg: VehicleConfig,
-    line: Line,
-    limits: UnicycleLimits,
-    state: UnicycleState,
-    input: UnicycleInput,
+    world: WorldConfig,
+    faults: Vec<FaultConfig>,
+    path: Option<Path>,
+    body: Body,
+    filter: CurrentFilter,
+    maurya: Maurya,
     substeps: u32,
     tick_s: f64,
     broadcast: Periodic,
     final_window_from_s: f64,
     band: BandStats,
-    /// Newest state heard from each neighbour: (src, stamp).
-    heard: Vec<(u32, f64)>,
+    hint_nav: usize,
+    hint_true: usize,
+    rng: ChaCha8Rng,
+    effort_surge_n_s: f64,
+    effort_yaw_nm_s: f64,
+    max_abs_cross_track_m: f64,
+    current_now_mps: [f64; 2],
+}
+
+/// Where a vehicle sits in its run.
+#[derive(Debug, Clone, Copy)]
+pub struct RunSetup {
+    /// Node index (seeds its noise stream).
+    pub index: usize,
+    pub seed: u64,
+    pub tick_s: f64,
+    /// RK4 steps per tick.
+    pub substeps: u32,
+    /// Start of the window over which the steady-state band is taken, s.
+    pub final_window_from_s: f64,
 }
 
 impl Vehicle {
-    /// `final_window_from_s`: start of the window over which the steady-state band is taken.
-    pub fn new(cfg: &VehicleConfig, tick_s: f64, substeps: u32, final_window_from_s: f64) -> Self {
-        let line = Line {
-            start_m: cfg.path.start_m,
-            end_m: cfg.path.end_m,
+    pub fn new(
+        cfg: &VehicleConfig,
+        world: &WorldConfig,
+        faults: Vec<FaultConfig>,
+        run: RunSetup,
+    ) -> Self {
+        let RunSetup {
+            index,
+            seed,
+            tick_s,
+            substeps,
+            final_window_from_s,
+        } = run;
+        let psi0 = cfg.heading_deg.to_radians();
+        let body = match cfg.model {
+            VehicleModel::Medusa => {
+                let params = MedusaParams::default();
+                let (psi_max, r_max, v_max, tau_max) = cfg.heading_loop.limits();
+                let limits = BrysonLimits {
+                    psi_max_rad: cfg.psi_max_deg.unwrap_or(psi_max).to_radians(),
+                    r_max_rad_s: cfg.r_max_rad_s.unwrap_or(r_max),
+                    v_max_mps: cfg.v_max_mps.unwrap_or(v_max),
+                    tau_max_nm: cfg.tau_max_nm.unwrap_or(tau_max),
+                };
+                // Validation keeps the limits positive, so (A, B) stabilisable and Q > 0.
+                let servo = HeadingServo::design(&params, &limits, cfg.linearization_surge_mps)
+                    .expect("the heading LQR has a stabilising solution for positive limits");
+                Body::Medusa {
+                    params,
+                    state: MedusaState {
+                        x_m: cfg.position_m[0],
+                        y_m: cfg.position_m[1],
+                        heading_rad: psi0,
+                        surge_mps: cfg.initial_speed_mps,
+                        ..Default::default()
+                    },
+                    servo,
+                    thrust: Thrust::default(),
+                }
+            }
+            VehicleModel::Unicycle => Body::Unicycle {
+                state: UnicycleState {
+                    x_m: cfg.position_m[0],
+                    y_m: cfg.position_m[1],
+                    heading_rad: psi0,
+                },
+                limits: UnicycleLimits {
+                    max_speed_mps: cfg.max_speed_mps,
+                    max_yaw_rate_rad_s: cfg.max_yaw_rate_rad_s,
+                },
+                input: UnicycleInput {
+                    speed_mps: cfg.initial_speed_mps,
+                    yaw_rate_rad_s: 0.0,
+                },
+            },
         };
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(noise_rng_stream(index));
         Self {
-            line,
-            limits: UnicycleLimits {
-                max_speed_mps: cfg.max_speed_mps,
-                max_yaw_rate_rad_s: cfg.max_yaw_rate_rad_s,
-            },
-            state: UnicycleState {
-                x_m: cfg.position_m[0],
-                y_m: cfg.position_m[1],
-                heading_rad: cfg.heading_deg.to_radians(),
-            },
-            input: UnicycleInput {
-                speed_mps: 0.0,
-                yaw_rate_rad_s: 0.0,
-            },
+            path: (cfg.guidance != GuidanceKind::Reference).then(|| cfg.path.build(cfg.speed_mps)),
+            filter: CurrentFilter::new(cfg.filter_k3, cfg.filter_k4, cfg.position_m),
+            maurya: Maurya::new(cfg.maurya_omega_n_rad_s, cfg.maurya_zeta),
+            body,
             substeps: substeps.max(1),
             tick_s,
             broadcast: Periodic::from_seconds(
@@ -80,98 +173,257 @@ impl Vehicle {
             ),
             final_window_from_s,
             band: BandStats::default(),
-            heard: Vec::new(),
+            hint_nav: 0,
+            hint_true: 0,
+            rng,
+            effort_surge_n_s: 0.0,
+            effort_yaw_nm_s: 0.0,
+            max_abs_cross_track_m: 0.0,
+            current_now_mps: world.current_at(0.0),
             cfg: cfg.clone(),
+            world: world.clone(),
+            faults,
         }
     }
 
     fn position(&self) -> [f64; 2] {
-        [self.state.x_m, self.state.y_m]
+        match &self.body {
+            Body::Medusa { state, .. } => [state.x_m, state.y_m],
+            Body::Unicycle { state, .. } => [state.x_m, state.y_m],
+        }
+    }
+    fn heading(&self) -> f64 {
+        match &self.body {
+            Body::Medusa { state, .. } => state.heading_rad,
+            Body::Unicycle { state, .. } => state.heading_rad,
+        }
+    }
+    /// Water-relative velocity in the inertial frame (what a DVL with a compass gives), m/s.
+    fn water_velocity(&self) -> [f64; 2] {
+        match &self.body {
+            Body::Medusa { state, .. } => medusa::ground_velocity(state, [0.0; 2]),
+            Body::Unicycle { state, input, .. } => {
+                unicycle::ground_velocity(state, input, [0.0; 2])
+            }
+        }
+    }
+    fn surge(&self) -> f64 {
+        match &self.body {
+            Body::Medusa { state, .. } => state.surge_mps,
+            Body::Unicycle { input, .. } => input.speed_mps,
+        }
+    }
+
+    fn noisy(&mut self, x: [f64; 2], sigma: f64) -> [f64; 2] {
+        if sigma <= 0.0 {
+            return x;
+        }
+        let n = Normal::new(0.0, sigma).expect("sigma is positive");
+        [
+            x[0] + n.sample(&mut self.rng),
+            x[1] + n.sample(&mut self.rng),
+        ]
+    }
+
+    fn schedule(s: &[[f64; 2]], t: f64) -> Option<f64> {
+        s.iter().take_while(|e| e[0] <= t).last().map(|e| e[1])
+    }
+
+    fn fault(&self, kind: FaultKind, t: f64) -> Option<&FaultConfig> {
+        self.faults.iter().find(|f| f.kind == kind && f.active(t))
+    }
+
+    /// The cross-track error of the true position, m (for the figures, not for control).
+    pub fn true_projection(&mut self) -> Option<Projection> {
+        let p = self.position();
+        let pr = self.path.as_ref()?.project(p, self.hint_true);
+        self.hint_true = pr.segment;
+        Some(pr)
     }
 }
 
 impl NodeLogic for Vehicle {
-    fn step(&mut self, tick: u64, t_s: f64, inbox: &[Received], outbox: &mut Vec<Vec<u8>>) {
-        for r in inbox {
-            match r.message {
-                Message::State { stamp_s, .. } => {
-                    match self.heard.iter_mut().find(|(s, _)| *s == r.src) {
-                        Some(h) => h.1 = h.1.max(stamp_s),
-                        None => self.heard.push((r.src, stamp_s)),
-                    }
-                }
+    fn step(
+        &mut self,
+        tick: u64,
+        t_s: f64,
+        inbox: &[Received],
+        outbox: &mut Vec<Vec<u8>>,
+        trace: &mut String,
+    ) {
+        let _ = inbox; // Neighbours' states are not used by single-vehicle path following.
+        let dt = self.tick_s;
+        let current = self.world.current_at(t_s);
+        self.current_now_mps = current;
+        // Navigation: measured position and water-relative velocity, then the filter (3.25).
+        let p_m = self.noisy(self.position(), self.cfg.position_noise_m);
+        let v_m = self.noisy(self.water_velocity(), self.cfg.velocity_noise_mps);
+        self.filter.update(p_m, v_m, dt);
+
+        // Guidance: course reference and speed reference.
+        let (mut course_ref, mut speed_ref) = match (&self.path, self.cfg.guidance) {
+            (Some(path), g) => {
+                let pr = path.project(p_m, self.hint_nav);
+                self.hint_nav = pr.segment;
+                let e = pr.cross_track_error_m;
+                let course = match g {
+                    GuidanceKind::Maurya => self.maurya.heading(
+                        pr.course_rad,
+                        e,
+                        self.surge().max(pr.speed_mps * 0.5),
+                        dt,
+                    ),
+                    _ => (-e / self.cfg.lookahead_m).atan() + pr.course_rad,
+                };
+                (course, pr.speed_mps)
             }
+            (None, _) => (
+                Self::schedule(&self.cfg.heading_schedule_deg, t_s)
+                    .map_or(self.cfg.heading_deg.to_radians(), f64::to_radians),
+                Self::schedule(&self.cfg.speed_schedule_mps, t_s).unwrap_or(self.cfg.speed_mps),
+            ),
+        };
+        if let Some(f) = self.fault(FaultKind::ForcedSpeed, t_s) {
+            speed_ref = f.speed_mps.unwrap_or(speed_ref);
         }
-        let e = self.line.cross_track_error(self.position());
-        if t_s >= self.final_window_from_s {
-            self.band.add(e);
+        if self.cfg.current_compensation {
+            course_ref = compensate_current(
+                course_ref,
+                self.filter.current_mps,
+                speed_ref.max(self.surge()),
+            );
         }
-        let psi_d = los_heading(&self.line, self.position(), self.cfg.lookahead_m);
-        let r_cmd = self.cfg.heading_gain_per_s * wrap_angle(psi_d - self.state.heading_rad);
-        self.input = self.limits.saturate(UnicycleInput {
-            speed_mps: self.cfg.speed_mps,
-            yaw_rate_rad_s: r_cmd,
-        });
+        if let Some(f) = self.fault(FaultKind::HeadingOffset, t_s) {
+            course_ref += f.offset_deg.unwrap_or(0.0).to_radians();
+        }
+        let heading_ref = course_ref;
+
+        // Inner loops.
+        let psi = self.heading();
+        let (tau_u, tau_r) = match &mut self.body {
+            Body::Medusa {
+                params,
+                state,
+                servo,
+                thrust,
+            } => {
+                let max_u = self.cfg.max_surge_force_n;
+                let max_r = self.cfg.max_yaw_moment_nm;
+                thrust.surge_n = medusa::speed_law(params, speed_ref).clamp(-max_u, max_u);
+                thrust.yaw_nm = servo
+                    .torque(wrap_angle(psi - heading_ref), state.yaw_rate_rad_s)
+                    .clamp(-max_r, max_r);
+                (thrust.surge_n, thrust.yaw_nm)
+            }
+            Body::Unicycle { limits, input, .. } => {
+                *input = limits.saturate(UnicycleInput {
+                    speed_mps: speed_ref,
+                    yaw_rate_rad_s: self.cfg.heading_gain_per_s * wrap_angle(heading_ref - psi),
+                });
+                (0.0, 0.0)
+            }
+        };
+        self.effort_surge_n_s += tau_u.abs() * dt;
+        self.effort_yaw_nm_s += tau_r.abs() * dt;
+
+        let truth = self.true_projection();
+        let e_true = truth.map(|p| p.cross_track_error_m);
+        if let Some(e) = e_true {
+            if t_s >= self.final_window_from_s {
+                self.band.add(e);
+            }
+            self.max_abs_cross_track_m = self.max_abs_cross_track_m.max(e.abs());
+        }
+        let p = self.position();
+        let (u, v, r) = match &self.body {
+            Body::Medusa { state, .. } => (state.surge_mps, state.sway_mps, state.yaw_rate_rad_s),
+            Body::Unicycle { input, .. } => (input.speed_mps, 0.0, input.yaw_rate_rad_s),
+        };
+        let opt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
+        let _ = writeln!(
+            trace,
+            "{t_s},{},{},{psi},{u},{v},{r},{heading_ref},{speed_ref},{},{},{tau_u},{tau_r},{},{},{},{}",
+            p[0],
+            p[1],
+            opt(e_true),
+            opt(truth.map(|p| p.along_m)),
+            self.filter.current_mps[0],
+            self.filter.current_mps[1],
+            current[0],
+            current[1],
+        );
+
         if self.broadcast.fires(tick) {
             outbox.push(wire::encode(&Message::State {
                 stamp_s: t_s,
-                x_m: self.state.x_m,
-                y_m: self.state.y_m,
-                heading_rad: self.state.heading_rad,
-                speed_mps: self.input.speed_mps,
+                x_m: p_m[0],
+                y_m: p_m[1],
+                heading_rad: psi,
+                speed_mps: u,
             }));
         }
-        let h = self.tick_s / self.substeps as f64;
+
+        // Physics to the next tick, the current held over the tick.
+        let h = dt / self.substeps as f64;
         for _ in 0..self.substeps {
-            self.state = step_rk4(&self.state, &self.input, [0.0, 0.0], h);
+            match &mut self.body {
+                Body::Medusa {
+                    params,
+                    state,
+                    thrust,
+                    ..
+                } => *state = medusa::step_rk4(params, state, thrust, current, h),
+                Body::Unicycle { state, input, .. } => {
+                    *state = unicycle::step_rk4(state, input, current, h)
+                }
+            }
         }
     }
 
     fn truth(&self) -> Truth {
+        let current = self.current_now_mps;
+        let v = self.water_velocity();
         Truth {
             position_m: self.position(),
-            velocity_mps: ground_velocity(&self.state, &self.input, [0.0, 0.0]),
+            velocity_mps: [v[0] + current[0], v[1] + current[1]],
         }
     }
 
     fn trace_header(&self) -> &'static str {
-        "t_s,x_m,y_m,heading_rad,speed_mps,yaw_rate_rad_s,cross_track_error_m,along_track_m"
-    }
-
-    fn trace_row(&self, t_s: f64, out: &mut String) {
-        let p = self.position();
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},{}",
-            t_s,
-            p[0],
-            p[1],
-            self.state.heading_rad,
-            self.input.speed_mps,
-            self.input.yaw_rate_rad_s,
-            self.line.cross_track_error(p),
-            self.line.along_track(p)
-        );
+        "t_s,x_m,y_m,heading_rad,surge_mps,sway_mps,yaw_rate_rad_s,heading_ref_rad,speed_ref_mps,cross_track_error_m,along_track_m,tau_u_n,tau_r_nm,current_est_x_mps,current_est_y_mps,current_x_mps,current_y_mps"
     }
 
     fn min_packet_bytes(&self) -> usize {
         // Its only message has a fixed size (fixed-width floats).
         STATE_MESSAGE_BYTES
     }
+
     fn quiet_until(&self, next_tick: u64) -> u64 {
         // Periodic broadcasts only: nothing received changes when the next one goes out.
         self.broadcast.next_fire(next_tick)
     }
 
     fn mission_summary(&self) -> serde_json::Value {
+        let servo = match &self.body {
+            Body::Medusa { servo, .. } => {
+                serde_json::json!({ "kp": servo.kp, "kd": servo.kd, "k_sway": servo.k_sway })
+            }
+            Body::Unicycle { .. } => serde_json::Value::Null,
+        };
         serde_json::json!({
             "cross_track_error_m": {
                 "final_window_from_s": self.final_window_from_s,
                 "min": (self.band.n > 0).then_some(self.band.min),
                 "max": (self.band.n > 0).then_some(self.band.max),
                 "rms": self.band.rms(),
+                "max_abs_whole_run": self.max_abs_cross_track_m,
             },
+            "current_estimate_mps": self.filter.current_mps,
+            "control_effort": { "tau_u_abs_integral_n_s": self.effort_surge_n_s, "tau_r_abs_integral_nm_s": self.effort_yaw_nm_s },
+            "heading_servo": servo,
             "final_position_m": self.position(),
+            "final_heading_rad": self.heading(),
+            "final_surge_mps": self.surge(),
         })
     }
 }
@@ -179,37 +431,54 @@ impl NodeLogic for Vehicle {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::PathConfig;
+    use crate::config::{PathConfig, PathKind};
+
+    fn unicycle_on_circle(compensate: bool, current: [f64; 2]) -> (f64, f64) {
+        let text = r#"
+            name = "u"
+            model = "unicycle"
+            guidance = "maurya"
+            position_m = [12.0, 0.0]
+            heading_deg = 90.0
+            speed_mps = 0.5
+            broadcast_period_s = 0.0
+        "#;
+        let mut cfg: VehicleConfig = toml::from_str(text).unwrap();
+        cfg.current_compensation = compensate;
+        cfg.path = PathConfig {
+            kind: PathKind::Circle,
+            center_m: Some([0.0, 0.0]),
+            radius_m: Some(10.0),
+            ..Default::default()
+        };
+        let world = WorldConfig {
+            current_mps: current,
+            ..Default::default()
+        };
+        let run = RunSetup {
+            index: 0,
+            seed: 1,
+            tick_s: 0.1,
+            substeps: 10,
+            final_window_from_s: 400.0,
+        };
+        let mut v = Vehicle::new(&cfg, &world, vec![], run);
+        let (mut out, mut trace) = (Vec::new(), String::new());
+        for k in 0..6000 {
+            v.step(k, k as f64 * 0.1, &[], &mut out, &mut trace);
+        }
+        (v.band.min, v.band.max)
+    }
 
     #[test]
-    fn los_unicycle_converges_to_the_line() {
-        let cfg: VehicleConfig = VehicleConfig {
-            name: "v".into(),
-            model: Default::default(),
-            position_m: [0.0, 10.0],
-            heading_deg: 0.0,
-            speed_mps: 0.5,
-            max_speed_mps: 1.5,
-            max_yaw_rate_rad_s: 0.5,
-            heading_gain_per_s: 1.0,
-            lookahead_m: 8.0,
-            path: PathConfig {
-                start_m: [0.0, 0.0],
-                end_m: [100.0, 0.0],
-            },
-            broadcast_period_s: 0.0,
-            broadcast_phase_s: None,
-        };
-        let mut v = Vehicle::new(&cfg, 0.1, 10, 200.0);
-        let mut out = Vec::new();
-        for k in 0..3000 {
-            v.step(k, k as f64 * 0.1, &[], &mut out);
-        }
-        assert!(out.is_empty());
+    fn unicycle_follows_a_circle_and_compensation_helps_in_a_current() {
+        let (lo, hi) = unicycle_on_circle(false, [0.0; 2]);
+        assert!(lo.abs() < 0.05 && hi.abs() < 0.05, "[{lo}, {hi}]");
+        let (lo, hi) = unicycle_on_circle(false, [0.1, 0.0]);
+        let (clo, chi) = unicycle_on_circle(true, [0.1, 0.0]);
         assert!(
-            v.band.n > 0 && v.band.max.abs() < 0.01 && v.band.min.abs() < 0.01,
-            "{:?}",
-            v.band
+            chi - clo < 0.5 * (hi - lo),
+            "compensated band [{clo}, {chi}] vs [{lo}, {hi}]"
         );
     }
 }
