@@ -30,7 +30,7 @@ impl Default for SimConfig {
         Self {
             duration_s: 600.0,
             tick_s: 0.1,
-            physics_substeps: 10,
+            physics_substeps: 5,
             max_sync_window_ticks: 64,
             final_window_s: 100.0,
         }

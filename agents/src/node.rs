@@ -62,6 +62,25 @@ pub trait NodeLogic {
     }
 }
 
+/// Append one CSV row of numbers (shortest round-trip form, `NaN` for a missing value).
+/// Formatting is most of the cost of a tick, so this avoids `write!`'s machinery.
+pub fn push_csv_row(out: &mut String, values: &[f64]) {
+    let mut buf = ryu::Buffer::new();
+    for (i, v) in values.iter().enumerate() {
+        if i > 0 {
+            out.push(',');
+        }
+        if v.is_finite() {
+            let s = buf.format_finite(*v);
+            // "3.0" → "3": integers print without a fraction, as in `Display`.
+            out.push_str(s.strip_suffix(".0").unwrap_or(s));
+        } else if !v.is_nan() {
+            out.push_str(if *v > 0.0 { "inf" } else { "-inf" });
+        }
+    }
+    out.push('\n');
+}
+
 /// Fires at ticks `phase, phase + period, ...` (both in ticks); period 0 never fires.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Periodic {
@@ -323,6 +342,13 @@ impl NodeRunner {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn csv_rows_are_short_and_round_trip() {
+        let mut s = String::new();
+        push_csv_row(&mut s, &[0.0, 3.0, -0.25, 0.1 + 0.2, 1e-7, f64::NAN]);
+        assert_eq!(s, "0,3,-0.25,0.30000000000000004,1e-7,\n");
+    }
 
     #[test]
     fn periodic_fires_on_its_phase() {

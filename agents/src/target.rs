@@ -2,9 +2,8 @@
 //! (The target issue adds paths, a rotating path frame and Algorithm 1.)
 
 use crate::config::TargetConfig;
-use crate::node::{NodeLogic, Periodic, Received, Truth};
+use crate::node::{push_csv_row, NodeLogic, Periodic, Received, Truth};
 use shoal_channel::wire::{self, Message, STATE_MESSAGE_BYTES};
-use std::fmt::Write;
 
 pub struct Target {
     position_m: [f64; 2],
@@ -43,14 +42,15 @@ impl NodeLogic for Target {
         outbox: &mut Vec<Vec<u8>>,
         trace: &mut String,
     ) {
-        let _ = writeln!(
+        push_csv_row(
             trace,
-            "{},{},{},{},{}",
-            t_s,
-            self.position_m[0],
-            self.position_m[1],
-            self.heading(),
-            self.speed()
+            &[
+                t_s,
+                self.position_m[0],
+                self.position_m[1],
+                self.heading(),
+                self.speed(),
+            ],
         );
         if self.broadcast.fires(tick) {
             outbox.push(wire::encode(&Message::State {

@@ -11,14 +11,13 @@ use crate::estimator::CurrentFilter;
 use crate::guidance::{compensate_current, wrap_angle, Maurya};
 use crate::lqr::{BrysonLimits, HeadingServo};
 use crate::medusa::{self, MedusaParams, MedusaState, Thrust};
-use crate::node::{NodeLogic, Periodic, Received, Truth};
+use crate::node::{push_csv_row, NodeLogic, Periodic, Received, Truth};
 use crate::path::{Path, Projection};
 use crate::unicycle::{self, UnicycleInput, UnicycleLimits, UnicycleState};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use shoal_channel::wire::{self, Message, STATE_MESSAGE_BYTES};
-use std::fmt::Write;
 
 /// Running statistics of the cross-track error over the final window of the mission.
 #[derive(Debug, Clone, Default)]
@@ -339,18 +338,27 @@ impl NodeLogic for Vehicle {
             Body::Medusa { state, .. } => (state.surge_mps, state.sway_mps, state.yaw_rate_rad_s),
             Body::Unicycle { input, .. } => (input.speed_mps, 0.0, input.yaw_rate_rad_s),
         };
-        let opt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
-        let _ = writeln!(
+        push_csv_row(
             trace,
-            "{t_s},{},{},{psi},{u},{v},{r},{heading_ref},{speed_ref},{},{},{tau_u},{tau_r},{},{},{},{}",
-            p[0],
-            p[1],
-            opt(e_true),
-            opt(truth.map(|p| p.along_m)),
-            self.filter.current_mps[0],
-            self.filter.current_mps[1],
-            current[0],
-            current[1],
+            &[
+                t_s,
+                p[0],
+                p[1],
+                psi,
+                u,
+                v,
+                r,
+                heading_ref,
+                speed_ref,
+                e_true.unwrap_or(f64::NAN),
+                truth.map_or(f64::NAN, |p| p.along_m),
+                tau_u,
+                tau_r,
+                self.filter.current_mps[0],
+                self.filter.current_mps[1],
+                current[0],
+                current[1],
+            ],
         );
 
         if self.broadcast.fires(tick) {
