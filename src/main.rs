@@ -169,8 +169,21 @@ fn load_or_exit(path: &std::path::Path, o: &Overrides) -> scenario::Loaded {
     })
 }
 
+/// A child dies with its launcher: SIGTERM when the parent goes (no orphans), and nothing at
+/// all if the launcher is already gone.
+fn die_with_parent() {
+    // SAFETY: prctl and getppid have no memory-safety preconditions.
+    unsafe {
+        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+        if libc::getppid() == 1 {
+            std::process::exit(launcher::EXIT_FAILURE);
+        }
+    }
+}
+
 /// Children read the resolved scenario the launcher wrote, so every process sees the same one.
 fn child_scenario(out: &std::path::Path) -> scenario::Scenario {
+    die_with_parent();
     match scenario::load(&out.join("scenario.resolved.toml"), &[]) {
         Ok(l) => l.scenario,
         Err(e) => {

@@ -561,3 +561,43 @@ fn longer_windows_do_not_change_what_is_delivered_when() {
         );
     }
 }
+
+#[test]
+fn a_killed_launcher_leaves_no_orphans_and_the_next_run_cleans_up() {
+    let d = tmp("launcher");
+    let f = write(&d, "s.toml", &scenario(0.5, 600.0));
+    let mut child = spawn_paced(&f, &d.join("a"));
+    let kids = wait_for_children(child.id(), 5);
+    assert_eq!(kids.len(), 5);
+    std::thread::sleep(Duration::from_millis(800));
+    let prefix = format!("iox2_shoal_{}_", child.id());
+    let left = || -> usize {
+        std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+            .count()
+    };
+    assert!(left() > 0, "the run has shared memory");
+    unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
+    child.wait().unwrap();
+    let t0 = Instant::now();
+    while kids
+        .iter()
+        .any(|k| Path::new(&format!("/proc/{k}")).exists())
+        && t0.elapsed() < Duration::from_secs(5)
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for k in &kids {
+        let stat = std::fs::read_to_string(format!("/proc/{k}/stat")).unwrap_or_default();
+        assert!(
+            stat.is_empty() || stat.contains(") Z"),
+            "child {k} outlived its launcher"
+        );
+    }
+    assert!(left() > 0, "a SIGKILLed launcher cannot clean up itself");
+    let o = run(&f, &d.join("b"), &["--duration", "10"]);
+    assert!(o.status.success());
+    assert_eq!(left(), 0, "the next run removed what the killed one left");
+}
