@@ -43,6 +43,23 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
         .cloned()
         .collect();
     let final_from = (s.sim.duration_s - s.sim.final_window_s).max(0.0);
+    let coordination = s
+        .coordination
+        .as_ref()
+        .filter(|_| index < s.vehicles.len())
+        .map(|c| {
+            let adj = vehicle_graph(s);
+            let n = s.vehicles.len();
+            shoal_agents::vehicle::CoordinationSetup {
+                config: c.clone(),
+                neighbours: (0..n)
+                    .filter(|&j| adj[index][j])
+                    .map(|j| j as u32)
+                    .collect(),
+                phase_s: ((index as f64 * c.period_s / n as f64) / s.sim.tick_s).round()
+                    * s.sim.tick_s,
+            }
+        });
     let (kind, logic): (&'static str, Box<dyn shoal_agents::NodeLogic>) =
         if index < s.vehicles.len() {
             (
@@ -57,6 +74,7 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
                         tick_s: s.sim.tick_s,
                         substeps: s.sim.physics_substeps,
                         final_window_from_s: final_from,
+                        coordination,
                     },
                 )),
             )
@@ -70,6 +88,16 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
             )
         };
     NodeRunner::new(index, names, kind, logic, s.sim.tick_s, s.seed, faults)
+}
+
+/// The communication graph among the vehicles (who may decode whom), `adj[i][j]`.
+pub fn vehicle_graph(s: &Scenario) -> Vec<Vec<bool>> {
+    let adj = s.channel.adjacency(&s.node_names());
+    let n = s.vehicles.len();
+    adj.into_iter()
+        .take(n)
+        .map(|row| row.into_iter().take(n).collect())
+        .collect()
 }
 
 /// File names inside a run's output folder.

@@ -71,6 +71,22 @@ pub fn write_summary(
             d
         })
         .collect();
+    let coordination = s
+        .coordination
+        .as_ref()
+        .map(|c| coordination_summary(out, s, c.formation_threshold));
+    if let Some(Value::Object(c)) = &coordination {
+        for (name, v) in c
+            .get("vehicles")
+            .and_then(|v| v.as_object())
+            .into_iter()
+            .flatten()
+        {
+            if let Some(Value::Object(n)) = nodes.get_mut(name) {
+                n.insert("coordination".into(), v.clone());
+            }
+        }
+    }
     let summary = json!({
         "schema_version": SCHEMA_VERSION,
         "scenario": s.name,
@@ -85,6 +101,7 @@ pub fn write_summary(
         "nodes": nodes,
         "links": channel.as_ref().map(|c| c["channel"]["links"].clone()).unwrap_or(json!([])),
         "totals": channel.as_ref().map(|c| c["channel"]["totals"].clone()).unwrap_or(Value::Null),
+        "coordination": coordination.map(|mut c| { if let Some(o) = c.as_object_mut() { o.remove("vehicles"); } c }).unwrap_or(Value::Null),
     });
     std::fs::write(
         out.join("summary.json"),
@@ -157,4 +174,84 @@ pub fn table(summary: &Value) -> String {
         summary["completed"]
     ));
     out
+}
+
+/// The true coordination error zeta_i(t) = gamma_i − mean of the neighbours' gamma_j (4.20),
+/// computed after the run from every vehicle's trace (ground truth, which no vehicle has).
+fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
+    let adj = crate::fleet::vehicle_graph(s);
+    let gammas: Vec<Vec<(f64, f64)>> = s
+        .vehicles
+        .iter()
+        .map(|v| {
+            let text = std::fs::read_to_string(out.join(crate::fleet::trace_file(&v.name)))
+                .unwrap_or_default();
+            let mut lines = text.lines();
+            let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+            let ig = header.iter().position(|h| *h == "gamma");
+            lines
+                .filter_map(|l| {
+                    let c: Vec<&str> = l.split(',').collect();
+                    Some((c.first()?.parse().ok()?, c.get(ig?)?.parse().ok()?))
+                })
+                .collect()
+        })
+        .collect();
+    let n = gammas.len();
+    let ticks = gammas.iter().map(|g| g.len()).min().unwrap_or(0);
+    let final_from = s.sim.duration_s - s.sim.final_window_s;
+    let mut bound = vec![0.0f64; n];
+    let mut sum_sq = vec![0.0f64; n];
+    let mut count = 0u64;
+    let mut last_bad: Option<f64> = None;
+    for k in 0..ticks {
+        let t = gammas[0][k].0;
+        let mut worst = 0.0f64;
+        for i in 0..n {
+            let nb: Vec<f64> = (0..n)
+                .filter(|&j| adj[i][j])
+                .map(|j| gammas[j][k].1)
+                .collect();
+            let z = shoal_agents::coordination::coordination_error(gammas[i][k].1, &nb);
+            worst = worst.max(z.abs());
+            if t >= final_from {
+                bound[i] = bound[i].max(z.abs());
+                sum_sq[i] += z * z;
+            }
+        }
+        if t >= final_from {
+            count += 1;
+        }
+        if worst >= threshold {
+            last_bad = Some(t);
+        }
+    }
+    let formation = match last_bad {
+        None if ticks > 0 => Some(0.0),
+        Some(t) if ticks > 0 && t < gammas[0][ticks - 1].0 => Some(t + s.sim.tick_s),
+        _ => None,
+    };
+    let vehicles: Map<String, Value> = s
+        .vehicles
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            (
+                v.name.clone(),
+                json!({
+                    "zeta_bound_final_window": (count > 0).then_some(bound[i]),
+                    "zeta_rms_final_window": (count > 0).then(|| (sum_sq[i] / count as f64).sqrt()),
+                }),
+            )
+        })
+        .collect();
+    json!({
+        "graph_connected": shoal_agents::coordination::connected(&adj),
+        "formation_threshold": threshold,
+        "time_to_formation_s": formation,
+        "zeta_bound_final_window": (count > 0).then(|| bound.iter().cloned().fold(0.0, f64::max)),
+        "zeta_rms_final_window": (count > 0).then(|| (sum_sq.iter().sum::<f64>() / (count as f64 * n as f64)).sqrt()),
+        "final_window_from_s": final_from,
+        "vehicles": vehicles,
+    })
 }

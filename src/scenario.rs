@@ -52,6 +52,9 @@ pub struct Scenario {
     pub sim: SimConfig,
     #[serde(default)]
     pub world: WorldConfig,
+    /// Present: the vehicles coordinate their path parameters (thesis ch. 4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coordination: Option<shoal_agents::coordination::CoordinationConfig>,
     #[serde(default)]
     pub channel: ChannelConfig,
     #[serde(default, rename = "vehicle")]
@@ -174,6 +177,9 @@ impl Scenario {
             e.extend(f.validate(&format!("fault.{i}"), &names, tick));
         }
         e.extend(self.world.validate());
+        if let Some(c) = &self.coordination {
+            e.extend(validate_coordination(c));
+        }
         e.extend(self.channel.validate(&names));
         e
     }
@@ -194,6 +200,36 @@ impl Scenario {
                 .get_or_insert(phase(nv + i, t.broadcast_period_s));
         }
     }
+}
+
+fn validate_coordination(c: &shoal_agents::coordination::CoordinationConfig) -> Vec<FieldError> {
+    let mut e = Vec::new();
+    let mut range = |k: &str, v: f64, lo: f64, hi: f64| {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            e.push(FieldError::new(
+                format!("coordination.{k}"),
+                format!("{v} is out of range: allowed [{lo}, {hi}]"),
+            ));
+        }
+    };
+    range("v_r", c.v_r, 0.0, 100.0);
+    range("k_e", c.k_e, 0.0, 100.0);
+    range("k_c_gain", c.k_c_gain, 0.0, 100.0);
+    range("saturation", c.saturation, 0.0, 100.0);
+    range("k_c", c.k_c, 0.0, 1e6);
+    range("period_s", c.period_s, 0.0, 86_400.0);
+    range("c0", c.c0, 0.0, 1e6);
+    range("c1", c.c1, 0.0, 1e6);
+    range("alpha", c.alpha, 0.0, 100.0);
+    range("max_silence_s", c.max_silence_s, 0.0, 86_400.0);
+    range("formation_threshold", c.formation_threshold, 0.0, 1e6);
+    if c.policy == shoal_agents::coordination::PolicyKind::Periodic && c.period_s <= 0.0 {
+        e.push(FieldError::new(
+            "coordination.period_s",
+            "the periodic policy needs period_s > 0",
+        ));
+    }
+    e
 }
 
 /// A scenario that does not load, with where and what. Exit code 2.

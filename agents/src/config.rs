@@ -200,6 +200,25 @@ pub struct VehicleConfig {
     /// nodes evenly over the period (node i of N at i·period/N) and records the value.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub broadcast_phase_s: Option<f64>,
+    /// Coordination: metres of path per unit of gamma (4.5)–(4.6). Absent: the radius for
+    /// circles (gamma = S/R, rad), the mean semi-axis for ellipses, 1 for lines (gamma = S, m).
+    /// For non-aligned lines (4.3) use 2·cos(alpha) on the second vehicle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma_scale: Option<f64>,
+    /// Formation offset added to gamma (end of section 4.2), gamma units.
+    #[serde(default)]
+    pub gamma_offset: f64,
+}
+
+impl VehicleConfig {
+    /// Metres of path per unit of gamma.
+    pub fn gamma_scale_m(&self) -> f64 {
+        self.gamma_scale.unwrap_or(match self.path.kind {
+            PathKind::Circle => self.path.radius_m.unwrap_or(1.0),
+            PathKind::Ellipse => self.path.semi_axes_m.map_or(1.0, |[a, b]| (a + b) / 2.0),
+            _ => 1.0,
+        })
+    }
 }
 
 fn default_speed() -> f64 {
@@ -600,6 +619,17 @@ impl VehicleConfig {
             self.broadcast_period_s,
             self.broadcast_phase_s,
             tick_s,
+        );
+        if let Some(g) = self.gamma_scale {
+            range(&mut e, format!("{p}.gamma_scale"), g, 0.0, 1e9, true);
+        }
+        range(
+            &mut e,
+            format!("{p}.gamma_offset"),
+            self.gamma_offset,
+            -1e9,
+            1e9,
+            false,
         );
         e
     }

@@ -6,6 +6,7 @@
 //! [`guidance`] (LOS, (3.15)).
 
 pub mod config;
+pub mod coordination;
 pub mod estimator;
 pub mod guidance;
 pub mod lqr;

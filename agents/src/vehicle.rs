@@ -7,6 +7,9 @@
 use crate::config::{
     FaultConfig, FaultKind, GuidanceKind, VehicleConfig, VehicleModel, WorldConfig,
 };
+use crate::coordination::{
+    make_policy, CoordinationConfig, CoordinationLaw, Estimate, EstimatorRate, TriggerPolicy,
+};
 use crate::estimator::CurrentFilter;
 use crate::guidance::{compensate_current, wrap_angle, Maurya};
 use crate::lqr::{BrysonLimits, HeadingServo};
@@ -17,7 +20,7 @@ use crate::unicycle::{self, UnicycleInput, UnicycleLimits, UnicycleState};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use shoal_channel::wire::{self, Message, STATE_MESSAGE_BYTES};
+use shoal_channel::wire::{self, Message, COORDINATION_MESSAGE_BYTES, STATE_MESSAGE_BYTES};
 
 /// Running statistics of the cross-track error over the final window of the mission.
 #[derive(Debug, Clone, Default)]
@@ -84,10 +87,41 @@ pub struct Vehicle {
     effort_yaw_nm_s: f64,
     max_abs_cross_track_m: f64,
     current_now_mps: [f64; 2],
+    coop: Option<Coop>,
+}
+
+/// The vehicle's part in a coordinated mission.
+#[derive(Debug, Clone)]
+pub struct CoordinationSetup {
+    pub config: CoordinationConfig,
+    /// Node indices of its neighbours in the communication graph (vehicles only).
+    pub neighbours: Vec<u32>,
+    /// Phase of a periodic policy and time of the first broadcast, s.
+    pub phase_s: f64,
+}
+
+struct Coop {
+    cfg: CoordinationConfig,
+    law: Box<dyn CoordinationLaw>,
+    policy: Box<dyn TriggerPolicy>,
+    own: Estimate,
+    others: Vec<(u32, Estimate)>,
+    scale_m: f64,
+    offset: f64,
+    last_along_m: Option<f64>,
+    laps: f64,
+    lap_m: f64,
+    last_broadcast_s: f64,
+    /// No broadcast before this: vehicle i of N starts at i·period_s/N, so that a fleet that
+    /// starts together does not talk at once (and collide) forever.
+    first_broadcast_s: f64,
+    gamma: f64,
+    zeta_hat: f64,
+    v_c: f64,
 }
 
 /// Where a vehicle sits in its run.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct RunSetup {
     /// Node index (seeds its noise stream).
     pub index: usize,
@@ -97,6 +131,7 @@ pub struct RunSetup {
     pub substeps: u32,
     /// Start of the window over which the steady-state band is taken, s.
     pub final_window_from_s: f64,
+    pub coordination: Option<CoordinationSetup>,
 }
 
 impl Vehicle {
@@ -112,7 +147,36 @@ impl Vehicle {
             tick_s,
             substeps,
             final_window_from_s,
+            coordination,
         } = run;
+        let path = (cfg.guidance != GuidanceKind::Reference).then(|| cfg.path.build(cfg.speed_mps));
+        let closed = matches!(path, Some(Path::Circle { .. }) | Some(Path::Ellipse { .. }));
+        let lap_m = if closed {
+            path.as_ref().map_or(0.0, |p| p.length_m())
+        } else {
+            0.0
+        };
+        let coop = coordination.map(|c| Coop {
+            law: c.config.law(),
+            policy: make_policy(&c.config, c.phase_s, tick_s),
+            own: Estimate::default(),
+            others: c
+                .neighbours
+                .iter()
+                .map(|j| (*j, Estimate::default()))
+                .collect(),
+            scale_m: cfg.gamma_scale_m(),
+            offset: cfg.gamma_offset,
+            last_along_m: None,
+            laps: 0.0,
+            lap_m,
+            last_broadcast_s: f64::NEG_INFINITY,
+            first_broadcast_s: c.phase_s,
+            gamma: 0.0,
+            zeta_hat: 0.0,
+            v_c: 0.0,
+            cfg: c.config,
+        });
         let psi0 = cfg.heading_deg.to_radians();
         let body = match cfg.model {
             VehicleModel::Medusa => {
@@ -159,7 +223,8 @@ impl Vehicle {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(noise_rng_stream(index));
         Self {
-            path: (cfg.guidance != GuidanceKind::Reference).then(|| cfg.path.build(cfg.speed_mps)),
+            path,
+            coop,
             filter: CurrentFilter::new(cfg.filter_k3, cfg.filter_k4, cfg.position_m),
             maurya: Maurya::new(cfg.maurya_omega_n_rad_s, cfg.maurya_zeta),
             body,
@@ -250,7 +315,25 @@ impl NodeLogic for Vehicle {
         outbox: &mut Vec<Vec<u8>>,
         trace: &mut String,
     ) {
-        let _ = inbox; // Neighbours' states are not used by single-vehicle path following.
+        // News of the neighbours resets our estimates of them (4.26), (6.6.6).
+        if let Some(c) = &mut self.coop {
+            for r in inbox {
+                if let Message::Coordination {
+                    stamp_s,
+                    gamma,
+                    gamma_rate,
+                } = r.message
+                {
+                    let rate = match c.cfg.estimator_rate {
+                        EstimatorRate::Nominal => c.cfg.v_r,
+                        EstimatorRate::Reported => gamma_rate,
+                    };
+                    if let Some((_, e)) = c.others.iter_mut().find(|(j, _)| *j == r.src) {
+                        e.reset(gamma, rate, stamp_s, t_s, c.cfg.timestamps);
+                    }
+                }
+            }
+        }
         let dt = self.tick_s;
         let current = self.world.current_at(t_s);
         self.current_now_mps = current;
@@ -282,6 +365,52 @@ impl NodeLogic for Vehicle {
                 Self::schedule(&self.cfg.speed_schedule_mps, t_s).unwrap_or(self.cfg.speed_mps),
             ),
         };
+        let mut coordination_packet = None;
+        if let (Some(c), Some(path)) = (&mut self.coop, &self.path) {
+            // gamma from the navigation projection, unwrapped over laps of closed paths.
+            let along = path.project(p_m, self.hint_nav).along_m;
+            if let Some(last) = c.last_along_m {
+                if c.lap_m > 0.0 && along - last < -c.lap_m / 2.0 {
+                    c.laps += 1.0;
+                } else if c.lap_m > 0.0 && along - last > c.lap_m / 2.0 {
+                    c.laps -= 1.0;
+                }
+            }
+            c.last_along_m = Some(along);
+            c.gamma = (along + c.laps * c.lap_m) / c.scale_m + c.offset;
+            // (4.27)–(4.28) on the estimates of the neighbours heard so far.
+            let heard: Vec<f64> = c
+                .others
+                .iter()
+                .filter(|(_, e)| e.heard)
+                .map(|(_, e)| e.gamma)
+                .collect();
+            c.zeta_hat = crate::coordination::coordination_error(c.gamma, &heard);
+            c.v_c = c.law.correction(c.zeta_hat);
+            let rate = c.cfg.v_r + c.v_c;
+            speed_ref = (c.scale_m * rate).max(0.0);
+            // (6.14) and friends: broadcast, and reset our own estimate as the neighbours will.
+            let err = if c.own.heard {
+                (c.gamma - c.own.gamma).abs()
+            } else {
+                f64::INFINITY
+            };
+            if t_s >= c.first_broadcast_s - 1e-9
+                && c.policy.fire(tick, t_s, err, t_s - c.last_broadcast_s)
+            {
+                let own_rate = match c.cfg.estimator_rate {
+                    EstimatorRate::Nominal => c.cfg.v_r,
+                    EstimatorRate::Reported => rate,
+                };
+                c.own.reset(c.gamma, own_rate, t_s, t_s, false);
+                c.last_broadcast_s = t_s;
+                coordination_packet = Some(Message::Coordination {
+                    stamp_s: t_s,
+                    gamma: c.gamma,
+                    gamma_rate: rate,
+                });
+            }
+        }
         if let Some(f) = self.fault(FaultKind::ForcedSpeed, t_s) {
             speed_ref = f.speed_mps.unwrap_or(speed_ref);
         }
@@ -358,6 +487,10 @@ impl NodeLogic for Vehicle {
                 self.filter.current_mps[1],
                 current[0],
                 current[1],
+                self.coop.as_ref().map_or(f64::NAN, |c| c.gamma),
+                self.coop.as_ref().map_or(f64::NAN, |c| c.own.gamma),
+                self.coop.as_ref().map_or(f64::NAN, |c| c.zeta_hat),
+                self.coop.as_ref().map_or(f64::NAN, |c| c.v_c),
             ],
         );
 
@@ -369,6 +502,17 @@ impl NodeLogic for Vehicle {
                 heading_rad: psi,
                 speed_mps: u,
             }));
+        }
+
+        if let Some(m) = coordination_packet {
+            outbox.push(wire::encode(&m));
+        }
+        // (4.26): every estimate moves on at its agreed rate until the next news.
+        if let Some(c) = &mut self.coop {
+            c.own.predict(dt);
+            for (_, e) in &mut c.others {
+                e.predict(dt);
+            }
         }
 
         // Physics to the next tick, the current held over the tick.
@@ -398,17 +542,25 @@ impl NodeLogic for Vehicle {
     }
 
     fn trace_header(&self) -> &'static str {
-        "t_s,x_m,y_m,heading_rad,surge_mps,sway_mps,yaw_rate_rad_s,heading_ref_rad,speed_ref_mps,cross_track_error_m,along_track_m,tau_u_n,tau_r_nm,current_est_x_mps,current_est_y_mps,current_x_mps,current_y_mps"
+        "t_s,x_m,y_m,heading_rad,surge_mps,sway_mps,yaw_rate_rad_s,heading_ref_rad,speed_ref_mps,cross_track_error_m,along_track_m,tau_u_n,tau_r_nm,current_est_x_mps,current_est_y_mps,current_x_mps,current_y_mps,gamma,gamma_hat_self,zeta_hat,v_c"
     }
 
     fn min_packet_bytes(&self) -> usize {
-        // Its only message has a fixed size (fixed-width floats).
-        STATE_MESSAGE_BYTES
+        // Its messages have fixed sizes (fixed-width floats).
+        if self.coop.is_some() {
+            COORDINATION_MESSAGE_BYTES.min(STATE_MESSAGE_BYTES)
+        } else {
+            STATE_MESSAGE_BYTES
+        }
     }
 
     fn quiet_until(&self, next_tick: u64) -> u64 {
-        // Periodic broadcasts only: nothing received changes when the next one goes out.
-        self.broadcast.next_fire(next_tick)
+        // State broadcasts are periodic; coordination broadcasts as its policy says.
+        let state = self.broadcast.next_fire(next_tick);
+        match &self.coop {
+            Some(c) => state.min(c.policy.quiet_until(next_tick)),
+            None => state,
+        }
     }
 
     fn mission_summary(&self) -> serde_json::Value {
@@ -469,6 +621,7 @@ mod tests {
             tick_s: 0.1,
             substeps: 10,
             final_window_from_s: 400.0,
+            coordination: None,
         };
         let mut v = Vehicle::new(&cfg, &world, vec![], run);
         let (mut out, mut trace) = (Vec::new(), String::new());

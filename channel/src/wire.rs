@@ -63,10 +63,19 @@ pub enum Message {
         heading_rad: f64,
         speed_mps: f64,
     },
+    /// A vehicle's coordination state (thesis ch. 4): its path parameter gamma and the rate
+    /// gamma' = v_r + v_c it is applying, stamped with the sender's time, s.
+    Coordination {
+        stamp_s: f64,
+        gamma: f64,
+        gamma_rate: f64,
+    },
 }
 
 /// Encoded size of [`Message::State`] (fixed: a tag byte and five f64), bytes.
 pub const STATE_MESSAGE_BYTES: usize = 41;
+/// Encoded size of [`Message::Coordination`] (a tag byte and three f64), bytes.
+pub const COORDINATION_MESSAGE_BYTES: usize = 25;
 
 /// Which frame an iceoryx2 sample carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
@@ -164,6 +173,12 @@ mod tests {
         // 1-byte variant tag + 5 fixed 8-byte floats: the size the channel charges airtime for.
         assert_eq!(bytes.len(), STATE_MESSAGE_BYTES);
         assert_eq!(decode::<Message>(&bytes).unwrap(), m);
+        let c = Message::Coordination {
+            stamp_s: 1.0,
+            gamma: 2.0,
+            gamma_rate: 0.5,
+        };
+        assert_eq!(encode(&c).len(), COORDINATION_MESSAGE_BYTES);
     }
 
     #[test]

@@ -1,0 +1,431 @@
+//! Cooperative path following, thesis chapter 4 and section 6.6.6: the communication graph's
+//! normalised Laplacian (4.14)–(4.18), coordination laws ((4.10) saturated, (4.22) tanh), the
+//! discrete-time estimators of the neighbours' path parameters (4.26)–(4.28), and the
+//! communication (trigger) policies. All pure.
+//!
+//! To add a policy: implement [`TriggerPolicy`] in one file, add a variant to
+//! [`PolicyKind`] and one arm to [`make_policy`]; select it with `policy = "name"`.
+
+use serde::{Deserialize, Serialize};
+
+/// Is the undirected graph `adj` connected? (Consensus needs it.)
+pub fn connected(adj: &[Vec<bool>]) -> bool {
+    let n = adj.len();
+    if n == 0 {
+        return true;
+    }
+    let mut seen = vec![false; n];
+    let mut stack = vec![0];
+    seen[0] = true;
+    while let Some(i) = stack.pop() {
+        for j in 0..n {
+            if adj[i][j] && !seen[j] {
+                seen[j] = true;
+                stack.push(j);
+            }
+        }
+    }
+    seen.into_iter().all(|s| s)
+}
+
+/// Normalised Laplacian L_D = D^-1 (D − A), (4.18); rows of isolated nodes are zero.
+pub fn normalized_laplacian(adj: &[Vec<bool>]) -> Vec<Vec<f64>> {
+    let n = adj.len();
+    (0..n)
+        .map(|i| {
+            let deg = adj[i].iter().filter(|x| **x).count() as f64;
+            (0..n)
+                .map(|j| {
+                    if deg == 0.0 {
+                        0.0
+                    } else if i == j {
+                        1.0
+                    } else if adj[i][j] {
+                        -1.0 / deg
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Coordination error of vehicle i, (4.20)/(4.27): gamma_i minus the mean of its neighbours'.
+pub fn coordination_error(own_gamma: f64, neighbour_gammas: &[f64]) -> f64 {
+    if neighbour_gammas.is_empty() {
+        0.0
+    } else {
+        own_gamma - neighbour_gammas.iter().sum::<f64>() / neighbour_gammas.len() as f64
+    }
+}
+
+/// A coordination law: the speed correction v_c (gamma units/s) for a coordination error.
+pub trait CoordinationLaw {
+    fn correction(&self, coordination_error: f64) -> f64;
+}
+
+/// (4.22)–(4.23): v_c = −k_e·tanh(zeta).
+pub struct TanhLaw {
+    pub k_e: f64,
+}
+impl CoordinationLaw for TanhLaw {
+    fn correction(&self, zeta: f64) -> f64 {
+        -self.k_e * zeta.tanh()
+    }
+}
+
+/// (4.10) with saturation: v_c = −sat(K_c·zeta, ±limit). For two vehicles zeta = gamma_1 − gamma_2
+/// and the error decays as e^(−2·K_c·t) while unsaturated, (4.13).
+pub struct SaturatedLaw {
+    pub k_c: f64,
+    pub limit: f64,
+}
+impl CoordinationLaw for SaturatedLaw {
+    fn correction(&self, zeta: f64) -> f64 {
+        (-self.k_c * zeta).clamp(-self.limit, self.limit)
+    }
+}
+
+/// When a vehicle broadcasts its coordination state.
+pub trait TriggerPolicy {
+    /// At time `t_s`, with own estimation error |gamma − gamma_hat| and `silence_s` since the
+    /// last broadcast: broadcast now?
+    fn fire(&mut self, tick: u64, t_s: f64, estimation_error: f64, silence_s: f64) -> bool;
+    /// The earliest tick at or after `next_tick` at which `fire` could say yes, if the policy
+    /// knows it without the vehicle's state (periodic); otherwise `next_tick`.
+    fn quiet_until(&self, next_tick: u64) -> u64 {
+        next_tick
+    }
+}
+
+/// Broadcast at every tick ("continuous" communications, section 4.4).
+pub struct Continuous;
+impl TriggerPolicy for Continuous {
+    fn fire(&mut self, _: u64, _: f64, _: f64, _: f64) -> bool {
+        true
+    }
+}
+
+/// Broadcast every `period_ticks`, from `phase_ticks`.
+pub struct PeriodicPolicy(pub crate::node::Periodic);
+impl TriggerPolicy for PeriodicPolicy {
+    fn fire(&mut self, tick: u64, _: f64, _: f64, _: f64) -> bool {
+        self.0.fires(tick)
+    }
+    fn quiet_until(&self, next_tick: u64) -> u64 {
+        self.0.next_fire(next_tick)
+    }
+}
+
+/// (6.14): broadcast when |gamma − gamma_hat| >= k_c.
+pub struct EventTriggered {
+    pub k_c: f64,
+}
+impl TriggerPolicy for EventTriggered {
+    fn fire(&mut self, _: u64, _: f64, err: f64, _: f64) -> bool {
+        err >= self.k_c
+    }
+}
+
+/// The decaying threshold of DSOR's MEDUSA software: |gamma − gamma_hat| > c0 + c1·e^(−alpha·t).
+pub struct DecayingThreshold {
+    pub c0: f64,
+    pub c1: f64,
+    pub alpha: f64,
+}
+impl TriggerPolicy for DecayingThreshold {
+    fn fire(&mut self, _: u64, t_s: f64, err: f64, _: f64) -> bool {
+        err > self.c0 + self.c1 * (-self.alpha * t_s).exp()
+    }
+}
+
+/// Any policy, plus a heartbeat: broadcast anyway after `max_silence_s` without one.
+pub struct WithHeartbeat {
+    pub inner: Box<dyn TriggerPolicy>,
+    pub max_silence_s: f64,
+}
+impl TriggerPolicy for WithHeartbeat {
+    fn fire(&mut self, tick: u64, t_s: f64, err: f64, silence_s: f64) -> bool {
+        self.inner.fire(tick, t_s, err, silence_s) || silence_s >= self.max_silence_s - 1e-9
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LawKind {
+    /// (4.22): v_c = −k_e·tanh(zeta).
+    #[default]
+    Tanh,
+    /// (4.10) with saturation: v_c = −sat(k_c_gain·zeta, ±saturation).
+    Saturated,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyKind {
+    /// Every tick.
+    Continuous,
+    /// Every `period_s`.
+    Periodic,
+    /// (6.14) with threshold `k_c`.
+    #[default]
+    Event,
+    /// c0 + c1·e^(−alpha·t).
+    Decaying,
+}
+
+/// What the estimator (4.26) assumes of a vehicle's rate between messages. (4.26) uses the
+/// Laplacian term, which needs neighbours of neighbours; these are what every party can compute,
+/// so that the sender's estimate of itself evolves exactly as its neighbours' estimate of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorRate {
+    /// gamma_hat' = v_r.
+    #[default]
+    Nominal,
+    /// gamma_hat' = the rate the vehicle reported in its last message.
+    Reported,
+}
+
+/// The `[coordination]` table: present means the vehicles coordinate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CoordinationConfig {
+    /// Common rate of the path parameters v_r, gamma units/s (m/s on lines with
+    /// gamma_scale_m = 1; rad/s on circles, where gamma = S/R).
+    pub v_r: f64,
+    pub law: LawKind,
+    /// Bound of the tanh law, gamma units/s.
+    pub k_e: f64,
+    /// Gain of the saturated law, 1/s.
+    pub k_c_gain: f64,
+    /// Saturation of the saturated law, gamma units/s.
+    pub saturation: f64,
+    pub policy: PolicyKind,
+    /// Event threshold k_c of (6.14), gamma units.
+    pub k_c: f64,
+    /// Period of the periodic policy, s; also spreads the first broadcasts of every policy
+    /// (vehicle i of N starts at i·period_s/N).
+    pub period_s: f64,
+    /// Decaying threshold c0 + c1·e^(−alpha·t): gamma units, gamma units, 1/s.
+    pub c0: f64,
+    pub c1: f64,
+    pub alpha: f64,
+    /// Heartbeat: broadcast anyway after this long without a broadcast, s (0 = none).
+    pub max_silence_s: f64,
+    pub estimator_rate: EstimatorRate,
+    /// Propagate a received gamma over its measured age (t_now − stamp) instead of taking it
+    /// as current (the thesis assumes negligible delay).
+    pub timestamps: bool,
+    /// Formation is reached once every |zeta_i| stays below this, gamma units.
+    pub formation_threshold: f64,
+}
+
+impl Default for CoordinationConfig {
+    fn default() -> Self {
+        Self {
+            v_r: 0.5,
+            law: LawKind::Tanh,
+            k_e: 0.2,
+            k_c_gain: 0.1,
+            saturation: 0.3,
+            policy: PolicyKind::Event,
+            k_c: 0.15,
+            period_s: 1.0,
+            c0: 0.001,
+            c1: 5.0,
+            alpha: 1.0,
+            max_silence_s: 0.0,
+            estimator_rate: EstimatorRate::Nominal,
+            timestamps: false,
+            formation_threshold: 0.1,
+        }
+    }
+}
+
+impl CoordinationConfig {
+    pub fn law(&self) -> Box<dyn CoordinationLaw> {
+        match self.law {
+            LawKind::Tanh => Box::new(TanhLaw { k_e: self.k_e }),
+            LawKind::Saturated => Box::new(SaturatedLaw {
+                k_c: self.k_c_gain,
+                limit: self.saturation,
+            }),
+        }
+    }
+}
+
+/// The policy a vehicle runs; `phase_s` spreads periodic broadcasts.
+pub fn make_policy(c: &CoordinationConfig, phase_s: f64, tick_s: f64) -> Box<dyn TriggerPolicy> {
+    let inner: Box<dyn TriggerPolicy> = match c.policy {
+        PolicyKind::Continuous => Box::new(Continuous),
+        PolicyKind::Periodic => Box::new(PeriodicPolicy(crate::node::Periodic::from_seconds(
+            c.period_s, phase_s, tick_s,
+        ))),
+        PolicyKind::Event => Box::new(EventTriggered { k_c: c.k_c }),
+        PolicyKind::Decaying => Box::new(DecayingThreshold {
+            c0: c.c0,
+            c1: c.c1,
+            alpha: c.alpha,
+        }),
+    };
+    if c.max_silence_s > 0.0 {
+        Box::new(WithHeartbeat {
+            inner,
+            max_silence_s: c.max_silence_s,
+        })
+    } else {
+        inner
+    }
+}
+
+/// One vehicle's estimate of one vehicle's path parameter (4.26), reset on news.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Estimate {
+    pub gamma: f64,
+    pub rate: f64,
+    pub heard: bool,
+}
+
+impl Estimate {
+    /// Reset from news: gamma at `stamp_s` with `rate`; propagated to `now_s` if `timestamps`.
+    pub fn reset(&mut self, gamma: f64, rate: f64, stamp_s: f64, now_s: f64, timestamps: bool) {
+        self.gamma = if timestamps {
+            gamma + rate * (now_s - stamp_s)
+        } else {
+            gamma
+        };
+        self.rate = rate;
+        self.heard = true;
+    }
+    /// One step of (4.26) with the agreed rate.
+    pub fn predict(&mut self, dt: f64) {
+        if self.heard {
+            self.gamma += self.rate * dt;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ring(n: usize) -> Vec<Vec<bool>> {
+        (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| j != i && ((i + 1) % n == j || (j + 1) % n == i))
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn laplacian_rows_sum_to_zero_and_connectivity_is_detected() {
+        let l = normalized_laplacian(&ring(5));
+        for row in &l {
+            assert!(row.iter().sum::<f64>().abs() < 1e-12);
+        }
+        assert!(connected(&ring(5)));
+        let mut cut = ring(4);
+        for (a, b) in [(0, 1), (2, 3)] {
+            cut[a][b] = false;
+            cut[b][a] = false;
+        }
+        assert!(!connected(&cut));
+    }
+
+    #[test]
+    fn two_vehicles_converge_at_rate_two_k_c_while_unsaturated() {
+        // (4.10)–(4.13) with continuous communication: e' = −2 K_c e.
+        let law = SaturatedLaw {
+            k_c: 0.1,
+            limit: 10.0,
+        };
+        let (mut g1, mut g2, dt, v_r) = (5.0, 0.0, 0.001, 0.5);
+        let e0: f64 = g1 - g2;
+        for _ in 0..10_000 {
+            let (v1, v2) = (v_r + law.correction(g1 - g2), v_r + law.correction(g2 - g1));
+            g1 += v1 * dt;
+            g2 += v2 * dt;
+        }
+        let expected = e0 * (-2.0 * 0.1 * 10.0f64).exp();
+        assert!(
+            ((g1 - g2) - expected).abs() < 1e-3 * e0,
+            "{} vs {expected}",
+            g1 - g2
+        );
+        // Saturated, the error falls linearly at 2·limit.
+        let law = SaturatedLaw {
+            k_c: 0.1,
+            limit: 0.05,
+        };
+        let (mut g1, mut g2) = (5.0, 0.0);
+        for _ in 0..1000 {
+            let (v1, v2) = (v_r + law.correction(g1 - g2), v_r + law.correction(g2 - g1));
+            g1 += v1 * 0.01;
+            g2 += v2 * 0.01;
+        }
+        assert!(((g1 - g2) - (5.0 - 2.0 * 0.05 * 10.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn n_vehicles_reach_consensus_on_connected_graphs() {
+        let complete = |n: usize| -> Vec<Vec<bool>> {
+            (0..n).map(|i| (0..n).map(|j| i != j).collect()).collect()
+        };
+        let line = |n: usize| -> Vec<Vec<bool>> {
+            (0..n)
+                .map(|i| (0..n).map(|j| i.abs_diff(j) == 1).collect())
+                .collect()
+        };
+        for adj in [ring(6), complete(5), line(5)] {
+            let n = adj.len();
+            let law = TanhLaw { k_e: 0.2 };
+            let mut g: Vec<f64> = (0..n).map(|i| (i as f64 * 1.7) % 3.0).collect();
+            for _ in 0..20_000 {
+                let z: Vec<f64> = (0..n)
+                    .map(|i| {
+                        coordination_error(
+                            g[i],
+                            &(0..n)
+                                .filter(|&j| adj[i][j])
+                                .map(|j| g[j])
+                                .collect::<Vec<_>>(),
+                        )
+                    })
+                    .collect();
+                for i in 0..n {
+                    g[i] += (0.1 + law.correction(z[i])) * 0.01;
+                }
+            }
+            let spread = g.iter().cloned().fold(f64::MIN, f64::max)
+                - g.iter().cloned().fold(f64::MAX, f64::min);
+            assert!(spread < 1e-3, "spread {spread} on {adj:?}");
+        }
+    }
+
+    #[test]
+    fn policies_fire_as_specified() {
+        let c = CoordinationConfig {
+            k_c: 0.2,
+            max_silence_s: 5.0,
+            ..Default::default()
+        };
+        let mut p = make_policy(&c, 0.0, 0.1);
+        assert!(!p.fire(0, 0.0, 0.1, 1.0) && p.fire(0, 0.0, 0.25, 1.0));
+        assert!(p.fire(0, 0.0, 0.0, 5.0), "heartbeat");
+        let mut d = DecayingThreshold {
+            c0: 0.001,
+            c1: 5.0,
+            alpha: 1.0,
+        };
+        assert!(!d.fire(0, 0.0, 1.0, 0.0) && d.fire(0, 10.0, 0.01, 0.0));
+        let mut e = Estimate::default();
+        e.reset(1.0, 0.5, 2.0, 3.0, true);
+        assert!((e.gamma - 1.5).abs() < 1e-12);
+        e.predict(0.1);
+        assert!((e.gamma - 1.55).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,141 @@
+//! Cooperative path following (thesis chapter 4) over the emulated channel, on the shipped
+//! scenarios. Fleets run as real processes unless a test says otherwise.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const SHOAL: &str = env!("CARGO_BIN_EXE_shoal");
+
+fn run(scenario: &str, extra: &[&str]) -> Value {
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let out: PathBuf =
+        std::env::temp_dir().join(format!("shoal-coop-{}-{scenario}-{n}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/thesis")
+        .join(format!("{scenario}.toml"));
+    let o = Command::new(SHOAL)
+        .arg("run")
+        .arg(&file)
+        .arg("-q")
+        .arg("--out")
+        .arg(&out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{scenario}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    s
+}
+
+fn total_broadcasts(s: &Value) -> u64 {
+    s["nodes"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|n| n["broadcasts"].as_u64().unwrap())
+        .sum()
+}
+
+#[test]
+fn two_vehicles_on_parallel_lines_reach_formation() {
+    let s = run("fig4-05-parallel-lines", &[]);
+    let c = &s["coordination"];
+    assert_eq!(c["graph_connected"], true);
+    assert!(c["time_to_formation_s"].as_f64().unwrap() < 60.0, "{c}");
+    assert!(c["zeta_bound_final_window"].as_f64().unwrap() < 0.01, "{c}");
+    // Side by side, both at v_r.
+    for n in ["v1", "v2"] {
+        assert!(
+            (s["nodes"][n]["mission"]["final_surge_mps"]
+                .as_f64()
+                .unwrap()
+                - 0.5)
+                .abs()
+                < 0.02
+        );
+    }
+}
+
+#[test]
+fn concentric_circles_align_radially_with_speeds_in_the_ratio_of_the_radii() {
+    let s = run("fig4-06-concentric-circles", &[]);
+    let c = &s["coordination"];
+    assert!(
+        c["time_to_formation_s"].as_f64().is_some()
+            && c["zeta_bound_final_window"].as_f64().unwrap() < 0.05,
+        "{c}"
+    );
+    let u1 = s["nodes"]["v1"]["mission"]["final_surge_mps"]
+        .as_f64()
+        .unwrap();
+    let u2 = s["nodes"]["v2"]["mission"]["final_surge_mps"]
+        .as_f64()
+        .unwrap();
+    assert!((u2 / u1 - 1.5).abs() < 0.05, "(4.9): speeds {u1}, {u2}");
+}
+
+#[test]
+fn the_malfunction_of_fig_4_7_is_absorbed() {
+    let s = run("fig4-07-circles-malfunction", &[]);
+    let c = &s["coordination"];
+    let t = c["time_to_formation_s"]
+        .as_f64()
+        .expect("formation is regained");
+    assert!(
+        t > 70.0,
+        "the malfunction broke formation until after it ended: {t}"
+    );
+    assert!(c["zeta_bound_final_window"].as_f64().unwrap() < 0.05, "{c}");
+}
+
+#[test]
+fn ring_mission_reaches_consensus_over_the_acoustic_channel_and_broadcasts_fall_as_k_c_rises() {
+    let runs: Vec<Value> = ["0.05", "0.3", "1.0"]
+        .iter()
+        .map(|k| {
+            run(
+                "fig4-ring-5-lines",
+                &["--set", &format!("coordination.k_c={k}"), "--in-process"],
+            )
+        })
+        .collect();
+    let b: Vec<u64> = runs.iter().map(total_broadcasts).collect();
+    assert!(b[0] > b[1] && b[1] > b[2], "broadcasts {b:?}");
+    for s in &runs {
+        assert!(
+            s["coordination"]["time_to_formation_s"].as_f64().is_some(),
+            "{}",
+            s["coordination"]
+        );
+    }
+    // The multi-process fleet gives the same as in-process.
+    let mp = run("fig4-ring-5-lines", &["--set", "coordination.k_c=0.3"]);
+    assert_eq!(total_broadcasts(&mp), b[1]);
+    assert_eq!(mp["coordination"], runs[1]["coordination"]);
+}
+
+#[test]
+fn with_every_packet_lost_nothing_is_delivered_and_the_vehicles_still_follow_their_paths() {
+    let s = run("fig4-ring-5-lines", &["--loss", "1", "--in-process"]);
+    assert_eq!(s["totals"]["delivered"], 0);
+    assert!(s["totals"]["reception_attempts"].as_u64().unwrap() > 0);
+    for n in s["nodes"].as_object().unwrap().values() {
+        let band = &n["mission"]["cross_track_error_m"];
+        assert!(
+            band["max"].as_f64().unwrap().abs() < 0.05
+                && band["min"].as_f64().unwrap().abs() < 0.05
+        );
+        assert_eq!(n["received"], 0);
+    }
+    // Without news the vehicles never coordinate.
+    assert!(s["coordination"]["time_to_formation_s"].is_null());
+}
