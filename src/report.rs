@@ -178,6 +178,8 @@ pub fn table(summary: &Value) -> String {
 
 /// The true coordination error zeta_i(t) = gamma_i − mean of the neighbours' gamma_j (4.20),
 /// computed after the run from every vehicle's trace (ground truth, which no vehicle has).
+// Indexing by tick across every vehicle's series reads better than zipped iterators here.
+#[allow(clippy::needless_range_loop)]
 fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
     let adj = crate::fleet::vehicle_graph(s);
     let gammas: Vec<Vec<(f64, f64)>> = s
