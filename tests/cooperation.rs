@@ -139,3 +139,82 @@ fn with_every_packet_lost_nothing_is_delivered_and_the_vehicles_still_follow_the
     // Without news the vehicles never coordinate.
     assert!(s["coordination"]["time_to_formation_s"].is_null());
 }
+
+#[test]
+fn a_sweep_tabulates_the_grid_names_a_threshold_and_repeats_exactly() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/thesis/fig4-06-concentric-circles.toml");
+    let sweep = |tag: &str| -> (String, String) {
+        let out = std::env::temp_dir().join(format!("shoal-sweep-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let o = Command::new(SHOAL)
+            .arg("sweep")
+            .arg(&file)
+            .args([
+                "--kc",
+                "0.05:0.2:0.05",
+                "--loss",
+                "0,0.3",
+                "--vary",
+                "channel.bitrate_bps=500",
+                "--vary",
+                "coordination.policy=event",
+            ])
+            .args([
+                "--seeds",
+                "2",
+                "--jobs",
+                "2",
+                "--max-coord-error",
+                "0.12",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(out.join("broadcasts-vs-error.svg").exists());
+        let r = (
+            std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
+            std::fs::read_to_string(out.join("sweep.md")).unwrap(),
+        );
+        let _ = std::fs::remove_dir_all(&out);
+        r
+    };
+    let (csv, md) = sweep("a");
+    assert_eq!(
+        csv.lines().count(),
+        1 + 4 * 2,
+        "header and one row per grid point"
+    );
+    assert!(
+        md.contains("channel.loss=0,") && md.contains("k_c = "),
+        "{md}"
+    );
+    // Broadcasts fall as k_c rises at every loss level.
+    for loss in ["0", "0.3"] {
+        let b: Vec<f64> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .filter(|c| c[1] == loss)
+            .map(|c| c[6].parse().unwrap())
+            .collect();
+        assert!(b.windows(2).all(|w| w[0] > w[1]), "loss {loss}: {b:?}");
+    }
+    assert_eq!(sweep("b"), (csv, md), "the same sweep gives the same table");
+}
+
+#[test]
+fn sweep_rejects_bad_values_before_running_anything() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/thesis/fig4-06-concentric-circles.toml");
+    let o = Command::new(SHOAL)
+        .arg("sweep")
+        .arg(&file)
+        .args(["--loss", "0,1.5"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("channel.loss: 1.5 is out of range"));
+}
