@@ -54,7 +54,7 @@ pub fn parse_values(spec: &str) -> Result<Vec<String>, String> {
             return Err(format!("{spec:?}: a range is start:stop:step"));
         }
         let (a, b, st) = (num(p[0])?, num(p[1])?, num(p[2])?);
-        if !(st > 0.0) || b < a {
+        if st.is_nan() || st <= 0.0 || b < a {
             return Err(format!("{spec:?}: need step > 0 and stop >= start"));
         }
         let n = ((b - a) / st + 1e-9).floor() as usize;
