@@ -166,10 +166,19 @@ fn load_or_exit(path: &std::path::Path, o: &Overrides) -> scenario::Loaded {
         eprintln!("error: {e}");
         std::process::exit(launcher::EXIT_BAD_INPUT)
     });
-    scenario::load(path, &list).unwrap_or_else(|e| {
+    let l = scenario::load(path, &list).unwrap_or_else(|e| {
         eprintln!("error: {e}");
         std::process::exit(launcher::EXIT_BAD_INPUT)
-    })
+    });
+    if l.scenario.coordination.is_some()
+        && !shoal_agents::coordination::connected(&fleet::vehicle_graph(&l.scenario))
+    {
+        eprintln!(
+            "warning: {}: the communication graph among the vehicles is disconnected: they cannot reach consensus (summary: coordination.graph_connected = false)",
+            path.display()
+        );
+    }
+    l
 }
 
 /// A child dies with its launcher: SIGTERM when the parent goes (no orphans), and nothing at
