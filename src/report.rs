@@ -206,6 +206,7 @@ fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
     let mut sum_sq = vec![0.0f64; n];
     let mut count = 0u64;
     let mut last_bad: Option<f64> = None;
+    let mut last_bad_i: Vec<Option<f64>> = vec![None; n];
     for k in 0..ticks {
         let t = gammas[0][k].0;
         let mut worst = 0.0f64;
@@ -216,6 +217,9 @@ fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
                 .collect();
             let z = shoal_agents::coordination::coordination_error(gammas[i][k].1, &nb);
             worst = worst.max(z.abs());
+            if z.abs() >= threshold {
+                last_bad_i[i] = Some(t);
+            }
             if t >= final_from {
                 bound[i] = bound[i].max(z.abs());
                 sum_sq[i] += z * z;
@@ -228,11 +232,17 @@ fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
             last_bad = Some(t);
         }
     }
-    let formation = match last_bad {
+    let end = if ticks > 0 {
+        gammas[0][ticks - 1].0
+    } else {
+        0.0
+    };
+    let formation_time = |last: Option<f64>| match last {
         None if ticks > 0 => Some(0.0),
-        Some(t) if ticks > 0 && t < gammas[0][ticks - 1].0 => Some(t + s.sim.tick_s),
+        Some(t) if t < end => Some(t + s.sim.tick_s),
         _ => None,
     };
+    let formation = formation_time(last_bad);
     let vehicles: Map<String, Value> = s
         .vehicles
         .iter()
@@ -243,6 +253,7 @@ fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
                 json!({
                     "zeta_bound_final_window": (count > 0).then_some(bound[i]),
                     "zeta_rms_final_window": (count > 0).then(|| (sum_sq[i] / count as f64).sqrt()),
+                    "time_to_formation_s": formation_time(last_bad_i[i]),
                 }),
             )
         })

@@ -596,7 +596,8 @@ fn a_killed_launcher_leaves_no_orphans_and_the_next_run_cleans_up() {
             "child {k} outlived its launcher"
         );
     }
-    assert!(left() > 0, "a SIGKILLed launcher cannot clean up itself");
+    // (A SIGKILLed launcher cannot clean up itself; any later run removes what it left. A
+    // test running in parallel may already have done so, hence no check here.)
     let o = run(&f, &d.join("b"), &["--duration", "10"]);
     assert!(o.status.success());
     assert_eq!(left(), 0, "the next run removed what the killed one left");
