@@ -447,30 +447,31 @@ fn plot(rows: &[(&Point, f64, f64, f64)]) -> String {
             yv
         );
     }
-    s += &format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">broadcasts (all vehicles, mean over seeds)</text>\n", (l + w - r) / 2.0, h - 15.0);
+    s += &format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">broadcasts (all vehicles, mean over seeds); points labelled with k_c</text>\n", (l + w - r) / 2.0, h - 15.0);
     s += &format!("<text transform=\"translate(20,{}) rotate(-90)\" text-anchor=\"middle\">coordination-error bound |zeta| (gamma units)</text>\n", (t + h - b) / 2.0);
     for (i, lv) in levels.iter().enumerate() {
         let c = colors[i % colors.len()];
-        let mut pts: Vec<(f64, f64)> = rows
+        let mut pts: Vec<(f64, f64, String)> = rows
             .iter()
             .filter(|r| loss_of(r.0) == *lv)
-            .map(|r| (r.1, r.2))
-            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .map(|r| (r.1, r.2, r.0.settings[0].1.clone()))
+            .filter(|(x, y, _)| x.is_finite() && y.is_finite())
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         let path: Vec<String> = pts
             .iter()
-            .map(|(x, y)| format!("{:.1},{:.1}", sx(*x), sy(*y)))
+            .map(|(x, y, _)| format!("{:.1},{:.1}", sx(*x), sy(*y)))
             .collect();
         s += &format!(
             "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"2\" points=\"{}\"/>\n",
             path.join(" ")
         );
-        for (x, y) in &pts {
+        for (x, y, kc) in &pts {
+            s += &format!("<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"3\" fill=\"{c}\"><title>k_c {kc}</title></circle>\n", sx(*x), sy(*y));
             s += &format!(
-                "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"3\" fill=\"{c}\"/>\n",
-                sx(*x),
-                sy(*y)
+                "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"{c}\">{kc}</text>\n",
+                sx(*x) + 4.0,
+                sy(*y) - 4.0
             );
         }
         s += &format!("<rect x=\"{}\" y=\"{}\" width=\"14\" height=\"3\" fill=\"{c}\"/><text x=\"{}\" y=\"{}\">loss {lv}</text>\n", w - r + 15.0, t + 10.0 + 18.0 * i as f64, w - r + 34.0, t + 14.0 + 18.0 * i as f64);
