@@ -2,6 +2,7 @@
 //! the wire types every process shares ([`wire`]), and the iceoryx2 shell of the emulator
 //! process ([`transport`], [`emulator`]).
 
+pub mod acoustics;
 pub mod config;
 pub mod emulator;
 pub mod model;
