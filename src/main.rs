@@ -4,6 +4,7 @@ mod bench;
 mod fleet;
 mod inprocess;
 mod launcher;
+mod link;
 mod report;
 mod scenario;
 mod sweep;
@@ -17,7 +18,7 @@ use std::path::PathBuf;
     name = "shoal",
     version,
     about = "Run fleets of marine vehicles, each its own process, over an emulated acoustic channel",
-    after_help = "Examples:\n  shoal run scenarios/two-lines.toml\n  shoal run scenarios/two-lines.toml --loss 0.3 --delay 1.0 --seed 7\n  shoal run scenarios/two-lines.toml --set channel.bitrate_bps=80 --set vehicle.0.speed_mps=0.7\n  shoal run scenarios/two-lines.toml --realtime=10\n  shoal check scenarios/two-lines.toml\n  shoal sweep scenarios/thesis/fig4-ring-5-lines.toml --kc 0.1:0.5:0.1 --loss 0,0.1,0.3 --seeds 3 --max-coord-error 0.5\n  shoal bench --quick\n\nExit codes: 0 ok, 1 failure, 2 bad input, 3 a node died, 4 the emulator died, 130/143 interrupted."
+    after_help = "Examples:\n  shoal run scenarios/two-lines.toml\n  shoal run scenarios/two-lines.toml --loss 0.3 --delay 1.0 --seed 7\n  shoal run scenarios/two-lines.toml --set channel.bitrate_bps=80 --set vehicle.0.speed_mps=0.7\n  shoal run scenarios/two-lines.toml --realtime=10\n  shoal check scenarios/two-lines.toml\n  shoal sweep scenarios/thesis/fig4-ring-5-lines.toml --kc 0.1:0.5:0.1 --loss 0,0.1,0.3 --seeds 3 --max-coord-error 0.5\n  shoal link --range 100:3000:500 --preset whoi_fsk\n  shoal bench --quick\n\nExit codes: 0 ok, 1 failure, 2 bad input, 3 a node died, 4 the emulator died, 130/143 interrupted."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -112,6 +113,8 @@ enum Cmd {
     },
     /// Run a grid of fleets over k_c, loss, delay (and any key) to choose the event threshold.
     Sweep(sweep::SweepArgs),
+    /// Link budget of one acoustic link: transmission loss, noise, SNR, BER, PER, airtime, delay.
+    Link(link::LinkArgs),
     /// Measure ticks per second and memory for fleets of 1, 4, 16 and 32 nodes.
     Bench(bench::BenchArgs),
     #[command(name = "__emulator", hide = true)]
@@ -258,6 +261,7 @@ fn main() {
         }
         Cmd::Bench(args) => bench::run(&args),
         Cmd::Sweep(args) => sweep::run(&args),
+        Cmd::Link(args) => link::run(&args),
         Cmd::Emulator(c) => {
             let s = child_scenario(&c.out);
             let core = fleet::emulator_core(&s);

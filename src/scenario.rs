@@ -376,6 +376,34 @@ fn apply_override(doc: &mut toml_edit::DocumentMut, o: &Override) -> Result<(), 
     Ok(())
 }
 
+/// A modem preset fills every `[channel]` field that neither the file nor the command line set.
+fn apply_modem_preset(doc: &mut toml_edit::DocumentMut) -> Result<(), String> {
+    let Some(name) = doc
+        .get("channel")
+        .and_then(|c| c.get("modem"))
+        .and_then(|m| m.as_str())
+        .map(String::from)
+    else {
+        return Ok(());
+    };
+    // An unknown name is reported by validation, with its location.
+    let Some((_, _, fields)) = shoal_channel::modems::preset(&name) else {
+        return Ok(());
+    };
+    let Some(table) = doc.get_mut("channel").and_then(|c| c.as_table_like_mut()) else {
+        return Ok(());
+    };
+    for (key, value) in fields.iter() {
+        if table.get(key).is_none() {
+            let v: toml_edit::Value = value
+                .parse()
+                .map_err(|e| format!("preset {name}.{key}: {e}"))?;
+            table.insert(key, toml_edit::Item::Value(v));
+        }
+    }
+    Ok(())
+}
+
 /// Load `path`, apply `overrides` in order, validate, resolve.
 pub fn load(path: &Path, overrides: &[Override]) -> Result<Loaded, ScenarioError> {
     let file = path.display().to_string();
@@ -397,6 +425,7 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
     for o in overrides {
         apply_override(&mut doc, o).map_err(|m| ScenarioError(format!("{}: {m}", o.origin)))?;
     }
+    apply_modem_preset(&mut doc).map_err(|m| ScenarioError(format!("{file}: {m}")))?;
     let merged = doc.to_string();
     let where_ = |span: Option<Range<usize>>, path: Option<&str>| -> String {
         if let Some(p) = path {
@@ -495,6 +524,28 @@ path = { start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
         let again = load_str("r.toml", &l.resolved_toml, &[]).unwrap();
         assert_eq!(again.scenario, l.scenario);
         assert_eq!(again.resolved_toml, l.resolved_toml);
+    }
+
+    #[test]
+    fn modem_preset_fills_gaps_the_file_and_command_line_override() {
+        let text = GOOD.replace(
+            "[sim]",
+            "[channel]\nmodem = \"whoi_fsk\"\nsource_level_db = 170.0\n[sim]",
+        );
+        let l = load_str("x.toml", &text, &[o("channel.max_payload_bytes", "20")]).unwrap();
+        let c = &l.scenario.channel;
+        assert_eq!(c.bitrate_bps, 80.0, "from the preset");
+        assert_eq!(c.source_level_db, 170.0, "the file wins over the preset");
+        assert_eq!(c.max_payload_bytes, 20, "the command line wins over both");
+        assert!(l.resolved_toml.contains("bitrate_bps = 80.0"));
+        let e = load_str(
+            "x.toml",
+            &GOOD.replace("[sim]", "[channel]\nmodem = \"acme\"\n[sim]"),
+            &[],
+        )
+        .unwrap_err()
+        .0;
+        assert!(e.contains("channel.modem: unknown modem \"acme\""), "{e}");
     }
 
     #[test]

@@ -5,7 +5,11 @@
 
 /// Mackenzie (1981): c(T °C, S ppt, D m) in m/s.
 pub fn mackenzie_sound_speed(t: f64, s: f64, d: f64) -> f64 {
-    1448.96 + 4.591 * t - 5.304e-2 * t * t + 2.374e-4 * t.powi(3) + 1.340 * (s - 35.0) + 1.630e-2 * d + 1.675e-7 * d * d
+    1448.96 + 4.591 * t - 5.304e-2 * t * t
+        + 2.374e-4 * t.powi(3)
+        + 1.340 * (s - 35.0)
+        + 1.630e-2 * d
+        + 1.675e-7 * d * d
         - 1.025e-2 * t * (s - 35.0)
         - 7.139e-13 * t * d.powi(3)
 }
@@ -64,7 +68,11 @@ pub fn noise_terms_db(f: f64, shipping: f64, wind_mps: f64) -> [f64; 4] {
 
 /// The four terms summed as powers, dB re µPa²/Hz.
 pub fn noise_psd_db(f: f64, shipping: f64, wind_mps: f64) -> f64 {
-    10.0 * noise_terms_db(f, shipping, wind_mps).iter().map(|n| 10f64.powf(n / 10.0)).sum::<f64>().log10()
+    10.0 * noise_terms_db(f, shipping, wind_mps)
+        .iter()
+        .map(|n| 10f64.powf(n / 10.0))
+        .sum::<f64>()
+        .log10()
 }
 
 /// Noise power over the band [fc − B/2, fc + B/2] kHz, dB re µPa² (Simpson over 64 panels).
@@ -133,12 +141,20 @@ mod tests {
     #[test]
     fn thorp_matches_hand_computed_values() {
         // 0.11 f²/(1+f²) + 44 f²/(4100+f²) + 2.75e-4 f² + 0.003, by hand:
-        assert!(close(thorp_db_per_km(1.0), 0.055 + 44.0 / 4101.0 + 2.75e-4 + 0.003, 1e-12));
+        assert!(close(
+            thorp_db_per_km(1.0),
+            0.055 + 44.0 / 4101.0 + 2.75e-4 + 0.003,
+            1e-12
+        ));
         assert!(close(thorp_db_per_km(1.0), 0.069004, 1e-6));
         assert!(close(thorp_db_per_km(10.0), 1.187030, 1e-6));
         assert!(close(thorp_db_per_km(25.0), 6.104805, 1e-6));
         // The constant is 0.003 (not 0.0003): it dominates at 0.4 kHz's neighbourhood from below.
-        assert!(close(thorp_db_per_km(0.1), 0.002 + 0.11 * 0.01 / 1.01 + 0.011 * 0.01, 1e-12));
+        assert!(close(
+            thorp_db_per_km(0.1),
+            0.002 + 0.11 * 0.01 / 1.01 + 0.011 * 0.01,
+            1e-12
+        ));
     }
 
     #[test]
@@ -150,14 +166,21 @@ mod tests {
             assert!((fg / th - 1.0).abs() < 0.3, "f {f}: FG {fg} vs Thorp {th}");
         }
         // Warmer water absorbs less at these frequencies (MgSO4 relaxation moves up).
-        assert!(francois_garrison_db_per_km(25.0, 20.0, 35.0, 10.0, 8.0) < francois_garrison_db_per_km(25.0, 4.0, 35.0, 10.0, 8.0));
+        assert!(
+            francois_garrison_db_per_km(25.0, 20.0, 35.0, 10.0, 8.0)
+                < francois_garrison_db_per_km(25.0, 4.0, 35.0, 10.0, 8.0)
+        );
     }
 
     #[test]
     fn transmission_loss_at_100_m_and_1_km() {
         let a = thorp_db_per_km(10.0);
         for (k, at100, at1k) in [(1.0, 20.0, 30.0), (1.5, 30.0, 45.0), (2.0, 40.0, 60.0)] {
-            assert!(close(transmission_loss_db(100.0, k, a), at100 + 0.1 * a, 1e-9));
+            assert!(close(
+                transmission_loss_db(100.0, k, a),
+                at100 + 0.1 * a,
+                1e-9
+            ));
             assert!(close(transmission_loss_db(1000.0, k, a), at1k + a, 1e-9));
         }
     }
@@ -183,9 +206,17 @@ mod tests {
     #[test]
     fn mackenzie_at_a_few_points() {
         // Hand-evaluated from the formula; nominal 1500 m/s, never 343 (air).
-        assert!(close(mackenzie_sound_speed(10.0, 35.0, 100.0), 1448.96 + 45.91 - 5.304 + 0.2374 + 1.63 + 0.001675 - 7.139e-6, 1e-9));
+        assert!(close(
+            mackenzie_sound_speed(10.0, 35.0, 100.0),
+            1448.96 + 45.91 - 5.304 + 0.2374 + 1.63 + 0.001675 - 7.139e-6,
+            1e-9
+        ));
         assert!(close(mackenzie_sound_speed(0.0, 35.0, 0.0), 1448.96, 1e-12));
-        assert!(close(mackenzie_sound_speed(25.0, 35.0, 0.0), 1534.294375, 1e-9));
+        assert!(close(
+            mackenzie_sound_speed(25.0, 35.0, 0.0),
+            1534.294375,
+            1e-9
+        ));
         let c = mackenzie_sound_speed(4.0, 34.0, 1000.0);
         assert!(c > 1450.0 && c < 1550.0);
     }
@@ -196,8 +227,15 @@ mod tests {
         // BPSK at Eb/N0 = 9.6 dB is the textbook 1e-5.
         assert!((ber_bpsk(10f64.powf(0.96)) / 1e-5 - 1.0).abs() < 0.1);
         assert!(ber_fsk(10.0) > ber_bpsk(10.0));
-        assert!(close(per_from_ber(0.5, 1.0), 0.5, 1e-12) && close(per_from_ber(0.0, 1000.0), 0.0, 1e-12));
+        assert!(
+            close(per_from_ber(0.5, 1.0), 0.5, 1e-12)
+                && close(per_from_ber(0.0, 1000.0), 0.0, 1e-12)
+        );
         let t = [[0.0, 1.0], [10.0, 0.1], [20.0, 0.0]];
-        assert!(close(per_from_table(&t, 5.0), 0.55, 1e-12) && close(per_from_table(&t, -3.0), 1.0, 1e-12) && close(per_from_table(&t, 30.0), 0.0, 1e-12));
+        assert!(
+            close(per_from_table(&t, 5.0), 0.55, 1e-12)
+                && close(per_from_table(&t, -3.0), 1.0, 1e-12)
+                && close(per_from_table(&t, 30.0), 0.0, 1e-12)
+        );
     }
 }

@@ -81,12 +81,101 @@ pub struct ChannelConfig {
     /// Undirected node-name pairs, used when `graph = "edges"`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub edges: Vec<[String; 2]>,
+    /// Modem preset that filled in the fields the scenario does not write (see
+    /// `shoal_channel::modems`): "custom" (none), "whoi_fsk", "whoi_psk", "evologics_s2c",
+    /// "nanomodem".
+    pub modem: String,
+    /// Airtime overhead on the air before the payload (preamble, synchronisation), s.
+    pub preamble_s: f64,
+    /// Receiver processing time added to every delivery, s.
+    pub processing_s: f64,
+    /// Longest payload the modem accepts, bytes; longer packets are dropped as `too_long`.
+    pub max_payload_bytes: u32,
+    /// Measured airtime per payload size, [[bytes, seconds], ...] (interpolated, extrapolated
+    /// from the last two points); replaces (8·bytes + header_bits)/bitrate when not empty.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub airtime_table: Vec<[f64; 2]>,
+    /// Bit errors from SNR: "none" (off: only the loss knobs), "bpsk", "fsk" (non-coherent),
+    /// or "table" (`per_table`). Counted as `bit_error`; interference counts as `collision`.
+    pub modulation: Modulation,
+    /// How far a real receiver falls short of the AWGN bound (multipath, Doppler), dB: the
+    /// BER formulas see SINR minus this. Not applied to `per_table` (already measured).
+    pub implementation_loss_db: f64,
+    /// Measured [[SNR dB, PER], ...] for `modulation = "table"`, by increasing SNR.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub per_table: Vec<[f64; 2]>,
+    /// Source level, dB re 1 µPa at 1 m.
+    pub source_level_db: f64,
+    /// Carrier frequency and bandwidth of the modem, kHz.
+    pub carrier_khz: f64,
+    pub bandwidth_khz: f64,
+    /// Spreading factor k of the transmission loss: 1 cylindrical, 1.5 practical, 2 spherical.
+    pub spreading_factor: f64,
+    /// Absorption model: "thorp" or "francois_garrison".
+    pub absorption: Absorption,
+    /// Sound speed: "constant" (`sound_speed_mps`) or "mackenzie" (from T, S, D).
+    pub sound_speed_model: SoundSpeedModel,
+    /// Water temperature (°C), salinity (ppt), depth (m), pH: for Mackenzie and Francois–Garrison.
+    pub temperature_c: f64,
+    pub salinity_ppt: f64,
+    pub depth_m: f64,
+    pub ph: f64,
+    /// Ambient noise: wind speed (m/s) and shipping activity (0 to 1).
+    pub wind_mps: f64,
+    pub shipping: f64,
+    /// Medium access: "aloha" (transmit when the modem is free), "tdma" (own slots), "csma"
+    /// (sense, back off).
+    pub mac: Mac,
+    /// TDMA: slot length (s), guard at the end of each slot (s), slot order (node names;
+    /// empty: scenario order).
+    pub tdma_slot_s: f64,
+    pub tdma_guard_s: f64,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub tdma_order: Vec<String>,
+    /// CSMA: back-offs before giving up (`backoff_exhausted`), and the longest random back-off, s.
+    pub csma_max_backoffs: u32,
+    pub csma_backoff_s: f64,
     /// Optional bursty loss on every link.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub burst: Option<BurstConfig>,
     /// Scheduled outages.
     #[serde(rename = "outage", skip_serializing_if = "Vec::is_empty")]
     pub outages: Vec<OutageConfig>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Modulation {
+    #[default]
+    None,
+    Bpsk,
+    Fsk,
+    Table,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Absorption {
+    #[default]
+    Thorp,
+    FrancoisGarrison,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SoundSpeedModel {
+    #[default]
+    Constant,
+    Mackenzie,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Mac {
+    #[default]
+    Aloha,
+    Tdma,
+    Csma,
 }
 
 /// Default bit rate: 500 bit/s, between the WHOI Micro-Modem's FSK (80 bit/s) and the
@@ -111,6 +200,32 @@ impl Default for ChannelConfig {
             edges: Vec::new(),
             burst: None,
             outages: Vec::new(),
+            modem: "custom".into(),
+            preamble_s: 0.0,
+            processing_s: 0.0,
+            max_payload_bytes: 1024,
+            airtime_table: Vec::new(),
+            modulation: Modulation::None,
+            per_table: Vec::new(),
+            implementation_loss_db: 0.0,
+            source_level_db: 180.0,
+            carrier_khz: 25.0,
+            bandwidth_khz: 5.0,
+            spreading_factor: 1.5,
+            absorption: Absorption::Thorp,
+            sound_speed_model: SoundSpeedModel::Constant,
+            temperature_c: 10.0,
+            salinity_ppt: 35.0,
+            depth_m: 10.0,
+            ph: 8.0,
+            wind_mps: 5.0,
+            shipping: 0.5,
+            mac: Mac::Aloha,
+            tdma_slot_s: 5.0,
+            tdma_guard_s: 0.3,
+            tdma_order: Vec::new(),
+            csma_max_backoffs: 4,
+            csma_backoff_s: 1.0,
         }
     }
 }
@@ -206,6 +321,165 @@ impl ChannelConfig {
                 "channel.queue_capacity",
                 "allowed [0, 10000] packets",
             ));
+        }
+        check_range(
+            &mut e,
+            "channel.preamble_s",
+            self.preamble_s,
+            0.0,
+            60.0,
+            false,
+        );
+        check_range(
+            &mut e,
+            "channel.processing_s",
+            self.processing_s,
+            0.0,
+            60.0,
+            false,
+        );
+        if !(1..=65_536).contains(&self.max_payload_bytes) {
+            e.push(FieldError::new(
+                "channel.max_payload_bytes",
+                format!(
+                    "{} is out of range: allowed [1, 65536]",
+                    self.max_payload_bytes
+                ),
+            ));
+        }
+        for (k, w) in self.airtime_table.windows(2).enumerate() {
+            if !(w[1][0] > w[0][0] && w[1][1] >= w[0][1]) {
+                e.push(FieldError::new(
+                    format!("channel.airtime_table.{}", k + 1),
+                    "sizes must increase and airtimes not decrease",
+                ));
+            }
+        }
+        if self.modulation == Modulation::Table && self.per_table.is_empty() {
+            e.push(FieldError::new(
+                "channel.per_table",
+                "modulation = \"table\" needs a per_table of [snr_db, per] points",
+            ));
+        }
+        for (k, p) in self.per_table.iter().enumerate() {
+            if !(0.0..=1.0).contains(&p[1]) || (k > 0 && p[0] <= self.per_table[k - 1][0]) {
+                e.push(FieldError::new(
+                    format!("channel.per_table.{k}"),
+                    "points are [snr_db increasing, per in [0, 1]]",
+                ));
+            }
+        }
+        check_range(
+            &mut e,
+            "channel.source_level_db",
+            self.source_level_db,
+            100.0,
+            240.0,
+            false,
+        );
+        check_range(
+            &mut e,
+            "channel.implementation_loss_db",
+            self.implementation_loss_db,
+            0.0,
+            100.0,
+            false,
+        );
+        check_range(
+            &mut e,
+            "channel.carrier_khz",
+            self.carrier_khz,
+            0.1,
+            1000.0,
+            false,
+        );
+        check_range(
+            &mut e,
+            "channel.bandwidth_khz",
+            self.bandwidth_khz,
+            0.01,
+            2.0 * self.carrier_khz.max(0.01),
+            false,
+        );
+        check_range(
+            &mut e,
+            "channel.spreading_factor",
+            self.spreading_factor,
+            1.0,
+            2.0,
+            false,
+        );
+        check_range(
+            &mut e,
+            "channel.temperature_c",
+            self.temperature_c,
+            -2.0,
+            40.0,
+            false,
+        );
+        check_range(
+            &mut e,
+            "channel.salinity_ppt",
+            self.salinity_ppt,
+            0.0,
+            45.0,
+            false,
+        );
+        check_range(
+            &mut e,
+            "channel.depth_m",
+            self.depth_m,
+            0.0,
+            11_000.0,
+            false,
+        );
+        check_range(&mut e, "channel.ph", self.ph, 6.0, 9.5, false);
+        check_range(&mut e, "channel.wind_mps", self.wind_mps, 0.0, 60.0, false);
+        check_range(&mut e, "channel.shipping", self.shipping, 0.0, 1.0, false);
+        check_range(
+            &mut e,
+            "channel.tdma_slot_s",
+            self.tdma_slot_s,
+            0.0,
+            3600.0,
+            true,
+        );
+        check_range(
+            &mut e,
+            "channel.tdma_guard_s",
+            self.tdma_guard_s,
+            0.0,
+            self.tdma_slot_s.max(0.0),
+            false,
+        );
+        check_range(
+            &mut e,
+            "channel.csma_backoff_s",
+            self.csma_backoff_s,
+            0.0,
+            3600.0,
+            false,
+        );
+        if self.csma_max_backoffs > 1000 {
+            e.push(FieldError::new(
+                "channel.csma_max_backoffs",
+                "allowed [0, 1000]",
+            ));
+        }
+        if !crate::modems::PRESETS.iter().any(|p| p.0 == self.modem) {
+            let names: Vec<&str> = crate::modems::PRESETS.iter().map(|p| p.0).collect();
+            e.push(FieldError::new(
+                "channel.modem",
+                format!("unknown modem {:?}; presets are {names:?}", self.modem),
+            ));
+        }
+        for (k, n) in self.tdma_order.iter().enumerate() {
+            if !names.contains(n) {
+                e.push(FieldError::new(
+                    format!("channel.tdma_order.{k}"),
+                    format!("unknown node {n:?}; nodes are {names:?}"),
+                ));
+            }
         }
         let known = |n: &String| names.iter().any(|m| m == n);
         for (k, [a, b]) in self.edges.iter().enumerate() {
@@ -311,9 +585,86 @@ impl ChannelConfig {
         e
     }
 
-    /// Airtime of a packet of `payload_bytes`, s: (payload bits + header bits) / bitrate.
+    /// Airtime of a packet of `payload_bytes`, s: the preamble plus (payload bits + header
+    /// bits) / bitrate, or the measured `airtime_table` when given.
     pub fn airtime_s(&self, payload_bytes: usize) -> f64 {
-        (payload_bytes as f64 * 8.0 + self.header_bits as f64) / self.bitrate_bps
+        let b = payload_bytes as f64;
+        let body = match self.airtime_table.as_slice() {
+            [] => (b * 8.0 + self.header_bits as f64) / self.bitrate_bps,
+            [only] => only[1],
+            t => {
+                let k = t
+                    .windows(2)
+                    .position(|w| b <= w[1][0])
+                    .unwrap_or(t.len() - 2);
+                let (p, q) = (t[k], t[k + 1]);
+                (p[1] + (b - p[0]) * (q[1] - p[1]) / (q[0] - p[0])).max(0.0)
+            }
+        };
+        self.preamble_s + body
+    }
+
+    /// Sound speed in use, m/s.
+    pub fn sound_speed(&self) -> f64 {
+        match self.sound_speed_model {
+            SoundSpeedModel::Constant => self.sound_speed_mps,
+            SoundSpeedModel::Mackenzie => crate::acoustics::mackenzie_sound_speed(
+                self.temperature_c,
+                self.salinity_ppt,
+                self.depth_m,
+            ),
+        }
+    }
+
+    /// Absorption at the carrier, dB/km.
+    pub fn absorption_db_per_km(&self) -> f64 {
+        match self.absorption {
+            Absorption::Thorp => crate::acoustics::thorp_db_per_km(self.carrier_khz),
+            Absorption::FrancoisGarrison => crate::acoustics::francois_garrison_db_per_km(
+                self.carrier_khz,
+                self.temperature_c,
+                self.salinity_ppt,
+                self.depth_m,
+                self.ph,
+            ),
+        }
+    }
+
+    /// Ambient noise over the modem's band, dB re µPa².
+    pub fn band_noise_db(&self) -> f64 {
+        crate::acoustics::band_noise_db(
+            self.carrier_khz,
+            self.bandwidth_khz,
+            self.shipping,
+            self.wind_mps,
+        )
+    }
+
+    /// Received level of a transmission after `distance_m`, dB re µPa.
+    pub fn received_level_db(&self, distance_m: f64) -> f64 {
+        self.source_level_db
+            - crate::acoustics::transmission_loss_db(
+                distance_m,
+                self.spreading_factor,
+                self.absorption_db_per_km(),
+            )
+    }
+
+    /// Packet error rate of a `payload_bytes` packet at `sinr_db` (0 with `modulation = none`).
+    pub fn per(&self, sinr_db: f64, payload_bytes: usize) -> f64 {
+        use crate::acoustics as a;
+        let bits = payload_bytes as f64 * 8.0 + self.header_bits as f64;
+        let ebn0 = a::ebn0_from_snr(
+            sinr_db - self.implementation_loss_db,
+            self.bandwidth_khz,
+            self.bitrate_bps,
+        );
+        match self.modulation {
+            Modulation::None => 0.0,
+            Modulation::Bpsk => a::per_from_ber(a::ber_bpsk(ebn0), bits),
+            Modulation::Fsk => a::per_from_ber(a::ber_fsk(ebn0), bits),
+            Modulation::Table => a::per_from_table(&self.per_table, sinr_db),
+        }
     }
 
     /// Adjacency (who may decode whom) for nodes `names`, in order; `adj[src][dst]`.
@@ -346,6 +697,6 @@ impl ChannelConfig {
     /// airtime plus the extra delay (distance and jitter only add). The emulator may let nodes
     /// run this long without synchronising, since nothing they send can arrive sooner.
     pub fn min_latency_s(&self) -> f64 {
-        self.airtime_s(1) + self.extra_delay_s
+        self.airtime_s(1) + self.extra_delay_s + self.processing_s
     }
 }

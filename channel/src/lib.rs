@@ -6,6 +6,7 @@ pub mod acoustics;
 pub mod config;
 pub mod emulator;
 pub mod model;
+pub mod modems;
 pub mod records;
 pub mod transport;
 pub mod wire;

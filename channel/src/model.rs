@@ -48,10 +48,19 @@ pub enum DropReason {
     NodeDead,
     /// Receiver: still in the water when the mission ended.
     InFlight,
+    /// Sender: longer than the modem's `max_payload_bytes` (or than a TDMA slot).
+    TooLong,
+    /// Receiver: bit errors at the received SNR (`modulation` not "none").
+    BitError,
+    /// Sender: CSMA found the channel busy through every back-off.
+    BackoffExhausted,
 }
 
 impl DropReason {
-    pub const ALL: [DropReason; 10] = [
+    pub const ALL: [DropReason; 13] = [
+        DropReason::TooLong,
+        DropReason::BitError,
+        DropReason::BackoffExhausted,
         DropReason::QueueFull,
         DropReason::Loss,
         DropReason::Burst,
@@ -75,6 +84,9 @@ impl DropReason {
             DropReason::DecodeError => "decode_error",
             DropReason::NodeDead => "node_dead",
             DropReason::InFlight => "in_flight",
+            DropReason::TooLong => "too_long",
+            DropReason::BitError => "bit_error",
+            DropReason::BackoffExhausted => "backoff_exhausted",
         }
     }
 }
@@ -179,6 +191,8 @@ impl Track {
 struct Arrival {
     start: f64,
     end: f64,
+    /// Received level, dB re µPa (interference in the SINR).
+    level_db: f64,
     /// Transmission id, so an arrival does not collide with itself.
     tx: u64,
 }
@@ -199,6 +213,8 @@ struct Attempt {
     lost: bool,
     burst_lost: bool,
     malformed: bool,
+    level_db: f64,
+    u_bit: f64,
     bytes: std::rc::Rc<[u8]>,
 }
 
@@ -278,10 +294,18 @@ pub struct LinkModel {
     dead: Vec<bool>,
     records: Vec<PacketRecord>,
     stats: ChannelStats,
+    sound_speed_mps: f64,
+    noise_db: f64,
+    /// MAC back-offs draw from their own stream, so the MAC does not shift the loss pattern.
+    mac_rng: ChaCha8Rng,
+    /// TDMA slot index of each node.
+    tdma_slot: Vec<usize>,
 }
 
 /// Seed stream of the channel's generator (nodes use their own streams).
 pub const CHANNEL_RNG_STREAM: u64 = 1;
+/// Seed stream of the MAC's back-offs.
+pub const MAC_RNG_STREAM: u64 = 2;
 
 impl LinkModel {
     /// `seed` is the scenario's; the channel draws from its own ChaCha8 stream of it.
@@ -303,6 +327,20 @@ impl LinkModel {
             .collect();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(CHANNEL_RNG_STREAM);
+        let mut mac_rng = ChaCha8Rng::seed_from_u64(seed);
+        mac_rng.set_stream(MAC_RNG_STREAM);
+        let tdma_slot = (0..n)
+            .map(|i| {
+                if cfg.tdma_order.is_empty() {
+                    i
+                } else {
+                    cfg.tdma_order
+                        .iter()
+                        .position(|m| *m == names[i])
+                        .unwrap_or(cfg.tdma_order.len() + i)
+                }
+            })
+            .collect();
         let zero = Sample {
             position: [0.0; 2],
             velocity: [0.0; 2],
@@ -332,6 +370,10 @@ impl LinkModel {
             next_tx: 0,
             dead: vec![false; n],
             records: Vec::new(),
+            sound_speed_mps: cfg.sound_speed(),
+            noise_db: cfg.band_noise_db(),
+            mac_rng,
+            tdma_slot,
             stats: ChannelStats {
                 as_sender: vec![Counters::default(); n],
                 as_receiver: vec![Counters::default(); n],
@@ -376,7 +418,7 @@ impl LinkModel {
     /// with the receiver where it is at that instant: solve t = t_start + |p_dst(t) − src|/c by
     /// fixed-point iteration (a contraction: receivers move far slower than sound).
     pub fn arrival_time(&self, dst: usize, src_pos: [f64; 2], t_start: f64) -> (f64, f64) {
-        let c = self.cfg.sound_speed_mps;
+        let c = self.sound_speed_mps;
         let mut t = t_start;
         let mut d = 0.0;
         for _ in 0..4 {
@@ -425,17 +467,28 @@ impl LinkModel {
         self.next_seq[src] += 1;
         self.stats.as_sender[src].handed += 1;
         let len = bytes.len();
+        if len > self.cfg.max_payload_bytes as usize {
+            self.drop_at_sender(src, seq, t, len, DropReason::TooLong);
+            return;
+        }
         // FIFO modem: packets waiting = own transmissions not yet started at t.
-        let own = &mut self.own_tx[src];
+        let own = &self.own_tx[src];
         let waiting = own.iter().rev().take_while(|&&(s, _)| s > t).count();
         if waiting >= self.cfg.queue_capacity as usize && own.back().is_some_and(|&(_, e)| e > t) {
             self.drop_at_sender(src, seq, t, len, DropReason::QueueFull);
             return;
         }
-        let start = own.back().map_or(t, |&(_, e)| e.max(t));
+        let free = own.back().map_or(t, |&(_, e)| e.max(t));
         let airtime = self.cfg.airtime_s(len);
+        let start = match self.mac_start(src, free, airtime) {
+            Ok(s) => s,
+            Err(reason) => {
+                self.drop_at_sender(src, seq, t, len, reason);
+                return;
+            }
+        };
         let end = start + airtime;
-        own.push_back((start, end));
+        self.own_tx[src].push_back((start, end));
         self.stats.as_sender[src].transmitted += 1;
         let tx = self.next_tx;
         self.next_tx += 1;
@@ -451,10 +504,12 @@ impl LinkModel {
             }
             let (arrive, distance) = self.arrival_time(dst, src_pos, start);
             let in_range = distance <= self.cfg.max_range_m;
+            let level_db = self.cfg.received_level_db(distance);
             if in_range {
                 self.arrivals[dst].push_back(Arrival {
                     start: arrive,
                     end: arrive + airtime,
+                    level_db,
                     tx,
                 });
             }
@@ -466,6 +521,7 @@ impl LinkModel {
             let jitter = self.rng.random::<f64>() * self.cfg.jitter_s;
             let lost = self.rng.random::<f64>() < self.cfg.loss;
             let (u_state, u_loss) = (self.rng.random::<f64>(), self.rng.random::<f64>());
+            let u_bit = self.rng.random::<f64>();
             let burst_lost = match &self.cfg.burst {
                 None => false,
                 Some(b) => {
@@ -478,7 +534,7 @@ impl LinkModel {
                     u_loss < if *bad { b.loss_bad } else { b.loss_good }
                 }
             };
-            let t_rx = arrive + airtime + self.cfg.extra_delay_s + jitter;
+            let t_rx = arrive + airtime + self.cfg.extra_delay_s + self.cfg.processing_s + jitter;
             self.pending.push(Attempt {
                 tx,
                 src: src as u32,
@@ -494,6 +550,8 @@ impl LinkModel {
                 lost,
                 burst_lost,
                 malformed,
+                level_db,
+                u_bit,
                 bytes: payload.clone(),
             });
         }
@@ -530,12 +588,8 @@ impl LinkModel {
             Some(DropReason::Range)
         } else if self.own_tx[dst].iter().any(|&(s, e)| overlaps(s, e)) {
             Some(DropReason::HalfDuplex)
-        } else if self.cfg.collisions
-            && self.arrivals[dst]
-                .iter()
-                .any(|x| x.tx != a.tx && overlaps(x.start, x.end))
-        {
-            Some(DropReason::Collision)
+        } else if let Some(r) = self.phy_judgement(a, &overlaps) {
+            Some(r)
         } else if a.burst_lost {
             Some(DropReason::Burst)
         } else if a.lost {
@@ -544,6 +598,87 @@ impl LinkModel {
             Some(DropReason::DecodeError)
         } else {
             None
+        }
+    }
+
+    /// Collisions and bit errors. Without a modulation, any overlap destroys (when collisions
+    /// are on). With one, the packet fails with probability PER(SINR) (interference from every
+    /// overlapping in-range arrival added to the noise); a failure that the SNR alone would not
+    /// have caused is a `collision`, otherwise a `bit_error`.
+    fn phy_judgement(
+        &self,
+        a: &Attempt,
+        overlaps: &dyn Fn(f64, f64) -> bool,
+    ) -> Option<DropReason> {
+        let others = || {
+            self.arrivals[a.dst as usize]
+                .iter()
+                .filter(|x| x.tx != a.tx && overlaps(x.start, x.end))
+        };
+        if self.cfg.modulation == crate::config::Modulation::None {
+            return (self.cfg.collisions && others().next().is_some())
+                .then_some(DropReason::Collision);
+        }
+        let noise = 10f64.powf(self.noise_db / 10.0);
+        let interference: f64 = if self.cfg.collisions {
+            others().map(|x| 10f64.powf(x.level_db / 10.0)).sum()
+        } else {
+            0.0
+        };
+        let snr = a.level_db - self.noise_db;
+        let sinr = a.level_db - 10.0 * (noise + interference).log10();
+        let len = a.bytes.len();
+        if a.u_bit < self.cfg.per(sinr, len) {
+            Some(if a.u_bit >= self.cfg.per(snr, len) {
+                DropReason::Collision
+            } else {
+                DropReason::BitError
+            })
+        } else {
+            None
+        }
+    }
+
+    /// When a packet ready at `free` (the modem is idle from then) may start, by the MAC.
+    fn mac_start(&mut self, src: usize, free: f64, airtime: f64) -> Result<f64, DropReason> {
+        use crate::config::Mac;
+        match self.cfg.mac {
+            Mac::Aloha => Ok(free),
+            Mac::Tdma => {
+                let slot = self.cfg.tdma_slot_s;
+                let usable = slot - self.cfg.tdma_guard_s;
+                if airtime > usable + 1e-12 {
+                    return Err(DropReason::TooLong);
+                }
+                let slots = self.n.max(self.cfg.tdma_order.len()) as f64;
+                let frame = slots * slot;
+                let offset = self.tdma_slot[src] as f64 * slot;
+                // The first own slot whose usable part still fits the packet from `free` on.
+                let k = ((free - offset) / frame).floor().max(0.0);
+                for kk in [k, k + 1.0, k + 2.0] {
+                    let s0 = kk * frame + offset;
+                    let start = free.max(s0);
+                    if start + airtime <= s0 + usable + 1e-12 {
+                        return Ok(start);
+                    }
+                }
+                Ok((k + 1.0) * frame + offset)
+            }
+            Mac::Csma => {
+                // Carrier sense with what is known when the packet is processed: in-range
+                // arrivals at the sender overlapping the candidate start.
+                let mut start = free;
+                for _ in 0..=self.cfg.csma_max_backoffs {
+                    let busy = self.arrivals[src]
+                        .iter()
+                        .any(|x| x.start <= start && x.end > start);
+                    if !busy {
+                        return Ok(start);
+                    }
+                    start += self.mac_rng.random::<f64>() * self.cfg.csma_backoff_s;
+                }
+                Err(DropReason::BackoffExhausted)
+            }
         }
     }
 

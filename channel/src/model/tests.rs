@@ -398,3 +398,122 @@ fn safe_window_covers_the_minimum_latency() {
     assert_eq!(tick_at_or_after(0.30000000000000004, 0.1), 3);
     assert_eq!(tick_at_or_after(0.31, 0.1), 4);
 }
+
+#[test]
+fn too_long_packets_are_refused_at_the_sender() {
+    let cfg = ChannelConfig {
+        max_payload_bytes: 32,
+        ..ChannelConfig::default()
+    };
+    let (m, recs) = run_static(&cfg, &[[0.0, 0.0], [100.0, 0.0]], 30, &|k| {
+        if k == 0 {
+            vec![(0, state_packet(0.0))]
+        } else {
+            vec![]
+        }
+    });
+    assert_eq!(
+        m.stats().as_sender[0].sender_drops.get("too_long"),
+        Some(&1)
+    );
+    assert_eq!(recs.len(), 1);
+}
+
+fn busy_fleet(mac: crate::config::Mac) -> ChannelStats {
+    // Six nodes 300 m apart in a line, each handing a packet every 2 s at random-ish phases.
+    // TDMA: 2 s slots whose last 1.2 s are guard: a 0.784 s packet plus up to 1 s of
+    // propagation over the 1.5 km fleet ends inside its own slot everywhere.
+    let cfg = ChannelConfig {
+        mac,
+        tdma_slot_s: 2.0,
+        tdma_guard_s: 1.2,
+        queue_capacity: 50,
+        ..ChannelConfig::default()
+    };
+    let pos: Vec<[f64; 2]> = (0..6).map(|i| [300.0 * i as f64, 0.0]).collect();
+    let (m, _) = run_static(&cfg, &pos, 6000, &|k| {
+        (0..6usize)
+            .filter(|i| (k + 7 * *i as u64 * *i as u64).is_multiple_of(20))
+            .map(|i| (i, state_packet(k as f64)))
+            .collect()
+    });
+    m.stats().clone()
+}
+
+fn drops(st: &ChannelStats, reason: &str) -> u64 {
+    st.as_receiver
+        .iter()
+        .map(|c| c.drops.get(reason).copied().unwrap_or(0))
+        .sum()
+}
+
+#[test]
+fn tdma_never_collides_and_csma_collides_less_than_aloha() {
+    use crate::config::Mac;
+    let (aloha, csma, tdma) = (
+        busy_fleet(Mac::Aloha),
+        busy_fleet(Mac::Csma),
+        busy_fleet(Mac::Tdma),
+    );
+    let bad = |s: &ChannelStats| drops(s, "collision") + drops(s, "half_duplex");
+    assert!(
+        bad(&aloha) > 100,
+        "the load collides under ALOHA: {}",
+        bad(&aloha)
+    );
+    assert_eq!(
+        bad(&tdma),
+        0,
+        "TDMA: slots of 2 s with a 1.2 s guard over at most 1.5 km"
+    );
+    assert!(
+        bad(&csma) < bad(&aloha),
+        "CSMA {} vs ALOHA {}",
+        bad(&csma),
+        bad(&aloha)
+    );
+    let delivered = |s: &ChannelStats| s.as_receiver.iter().map(|c| c.delivered).sum::<u64>();
+    assert!(delivered(&tdma) > delivered(&aloha));
+}
+
+#[test]
+fn bit_errors_rise_with_range_and_fall_with_source_level() {
+    use crate::config::Modulation;
+    let cfg = |sl: f64| ChannelConfig {
+        modulation: Modulation::Fsk,
+        source_level_db: sl,
+        max_range_m: 1e5,
+        ..ChannelConfig::default()
+    };
+    let per_at = |c: &ChannelConfig, d: f64| c.per(c.received_level_db(d) - c.band_noise_db(), 25);
+    let c = cfg(150.0);
+    let pers: Vec<f64> = [100.0, 500.0, 1000.0, 2000.0, 4000.0]
+        .iter()
+        .map(|d| per_at(&c, *d))
+        .collect();
+    assert!(
+        pers.windows(2).all(|w| w[1] >= w[0]) && pers[0] < 0.01 && pers[4] > 0.5,
+        "{pers:?}"
+    );
+    // Where the weak source is losing packets, a 20 dB louder one loses fewer.
+    let d = (1..200)
+        .map(|k| k as f64 * 50.0)
+        .find(|d| per_at(&c, *d) > 0.05)
+        .unwrap();
+    assert!(per_at(&cfg(170.0), d) < per_at(&c, d), "at {d} m");
+    // And in the model: a far receiver loses packets as bit_error, a near one does not.
+    let (_, recs) = run_static(&c, &[[0.0, 0.0], [200.0, 0.0], [4000.0, 0.0]], 4000, &|k| {
+        if k % 10 == 0 {
+            vec![(0, state_packet(0.0))]
+        } else {
+            vec![]
+        }
+    });
+    let bit = |d: u32| {
+        recs.iter()
+            .filter(|r| r.dst == Some(d) && r.reason == Some(DropReason::BitError))
+            .count()
+    };
+    assert_eq!(bit(1), 0);
+    assert!(bit(2) > 300, "{}", bit(2));
+}
