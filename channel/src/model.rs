@@ -193,13 +193,12 @@ struct Arrival {
     end: f64,
     /// Received level, dB re µPa (interference in the SINR).
     level_db: f64,
-    /// Transmission id, so an arrival does not collide with itself.
-    tx: u64,
+    /// Sender: one modem's packets are sequential and never interfere with each other.
+    src: u32,
 }
 
 #[derive(Debug, Clone)]
 struct Attempt {
-    tx: u64,
     src: u32,
     dst: u32,
     seq: u32,
@@ -290,7 +289,6 @@ pub struct LinkModel {
     pending: Vec<Attempt>,
     ge_bad: Vec<bool>,
     next_seq: Vec<u32>,
-    next_tx: u64,
     dead: Vec<bool>,
     records: Vec<PacketRecord>,
     stats: ChannelStats,
@@ -367,7 +365,6 @@ impl LinkModel {
             pending: Vec::new(),
             ge_bad: vec![false; n * n],
             next_seq: vec![0; n],
-            next_tx: 0,
             dead: vec![false; n],
             records: Vec::new(),
             sound_speed_mps: cfg.sound_speed(),
@@ -490,8 +487,6 @@ impl LinkModel {
         let end = start + airtime;
         self.own_tx[src].push_back((start, end));
         self.stats.as_sender[src].transmitted += 1;
-        let tx = self.next_tx;
-        self.next_tx += 1;
         let malformed = len > wire::MAX_PACKET_BYTES || wire::decode::<Message>(bytes).is_err();
         if malformed {
             self.stats.malformed_transmissions += 1;
@@ -510,7 +505,7 @@ impl LinkModel {
                     start: arrive,
                     end: arrive + airtime,
                     level_db,
-                    tx,
+                    src: src as u32,
                 });
             }
             if !self.adj[src][dst] {
@@ -536,7 +531,6 @@ impl LinkModel {
             };
             let t_rx = arrive + airtime + self.cfg.extra_delay_s + self.cfg.processing_s + jitter;
             self.pending.push(Attempt {
-                tx,
                 src: src as u32,
                 dst: dst as u32,
                 seq,
@@ -576,8 +570,9 @@ impl LinkModel {
 
     fn judge(&self, a: &Attempt) -> Option<DropReason> {
         let dst = a.dst as usize;
-        // Intervals that merely touch (back-to-back packets) do not overlap.
-        const TOUCH_S: f64 = 1e-9;
+        // Intervals that merely touch do not overlap: back-to-back packets of one sender can
+        // overlap by microseconds at a receiver that moves in between; a modem shrugs that off.
+        const TOUCH_S: f64 = 1e-3;
         let overlaps =
             |s: f64, e: f64| s < a.arrival_end - TOUCH_S && e > a.arrival_start + TOUCH_S;
         if self.dead[dst] {
@@ -613,7 +608,7 @@ impl LinkModel {
         let others = || {
             self.arrivals[a.dst as usize]
                 .iter()
-                .filter(|x| x.tx != a.tx && overlaps(x.start, x.end))
+                .filter(|x| x.src != a.src && overlaps(x.start, x.end))
         };
         if self.cfg.modulation == crate::config::Modulation::None {
             return (self.cfg.collisions && others().next().is_some())
