@@ -609,21 +609,48 @@ fn a_modem_preset_acts_in_a_run() {
     let d = tmp("preset");
     let f = write(&d, "s.toml", &scenario(0.5, 60.0));
     let out = d.join("out");
-    let o = run(&f, &out, &["--in-process", "--set", "channel.modem=\"whoi_fsk\""]);
+    let o = run(
+        &f,
+        &out,
+        &["--in-process", "--set", "channel.modem=\"whoi_fsk\""],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&out);
     let sent = s["totals"]["sent"].as_u64().unwrap();
     assert!(sent > 0);
-    assert_eq!(s["totals"]["dropped_at_sender"]["too_long"].as_u64().unwrap(), sent);
+    assert_eq!(
+        s["totals"]["dropped_at_sender"]["too_long"]
+            .as_u64()
+            .unwrap(),
+        sent
+    );
     let resolved = std::fs::read_to_string(out.join("scenario.resolved.toml")).unwrap();
-    assert!(resolved.contains("bitrate_bps = 80.0") && resolved.contains("modulation = \"fsk\""), "{resolved}");
+    assert!(
+        resolved.contains("bitrate_bps = 80.0") && resolved.contains("modulation = \"fsk\""),
+        "{resolved}"
+    );
     // With a short-range low-power modem, far nodes lose packets to bit errors.
     let out2 = d.join("out2");
-    let far = scenario(0.5, 120.0).replace("position_m = [300.0, 50.0]", "position_m = [3200.0, 50.0]");
+    let far =
+        scenario(0.5, 120.0).replace("position_m = [300.0, 50.0]", "position_m = [3200.0, 50.0]");
     let f2 = write(&d, "far.toml", &far);
-    let o = run(&f2, &out2, &["--in-process", "--set", "channel.modem=\"nanomodem\""]);
+    let o = run(
+        &f2,
+        &out2,
+        &["--in-process", "--set", "channel.modem=\"nanomodem\""],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&out2);
-    assert!(s["nodes"]["target"]["dropped"]["bit_error"].as_u64().unwrap_or(0) > 0, "{}", s["nodes"]["target"]);
-    assert!(s["nodes"]["v1"]["dropped"]["bit_error"].is_null(), "near nodes hear each other");
+    assert!(
+        s["nodes"]["target"]["dropped"]["bit_error"]
+            .as_u64()
+            .unwrap_or(0)
+            > 0,
+        "{}",
+        s["nodes"]["target"]
+    );
+    assert!(
+        s["nodes"]["v1"]["dropped"]["bit_error"].is_null(),
+        "near nodes hear each other"
+    );
 }

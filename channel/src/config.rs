@@ -74,6 +74,9 @@ pub struct ChannelConfig {
     pub max_range_m: f64,
     /// Packets a modem holds while it is transmitting another, packets.
     pub queue_capacity: u32,
+    /// "fifo": waiting packets go out in order; "newest": a new packet replaces the waiting
+    /// ones (dropped as `superseded`): state messages where only the latest matters.
+    pub queue_policy: QueuePolicy,
     /// Whether overlapping receptions at a node destroy each other.
     pub collisions: bool,
     /// Who may decode whom.
@@ -145,6 +148,14 @@ pub struct ChannelConfig {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
+pub enum QueuePolicy {
+    #[default]
+    Fifo,
+    Newest,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
 pub enum Modulation {
     #[default]
     None,
@@ -195,6 +206,7 @@ impl Default for ChannelConfig {
             jitter_s: 0.0,
             max_range_m: 5000.0,
             queue_capacity: 8,
+            queue_policy: QueuePolicy::Fifo,
             collisions: true,
             graph: GraphKind::Complete,
             edges: Vec::new(),

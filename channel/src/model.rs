@@ -54,10 +54,13 @@ pub enum DropReason {
     BitError,
     /// Sender: CSMA found the channel busy through every back-off.
     BackoffExhausted,
+    /// Sender: replaced in the queue by a newer packet (`queue_policy = "newest"`).
+    Superseded,
 }
 
 impl DropReason {
-    pub const ALL: [DropReason; 13] = [
+    pub const ALL: [DropReason; 14] = [
+        DropReason::Superseded,
         DropReason::TooLong,
         DropReason::BitError,
         DropReason::BackoffExhausted,
@@ -87,6 +90,7 @@ impl DropReason {
             DropReason::TooLong => "too_long",
             DropReason::BitError => "bit_error",
             DropReason::BackoffExhausted => "backoff_exhausted",
+            DropReason::Superseded => "superseded",
         }
     }
 }
@@ -195,6 +199,8 @@ struct Arrival {
     level_db: f64,
     /// Sender: one modem's packets are sequential and never interfere with each other.
     src: u32,
+    /// Start of the transmission at the sender, s (identifies it with `src`).
+    t_tx: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -468,6 +474,9 @@ impl LinkModel {
             self.drop_at_sender(src, seq, t, len, DropReason::TooLong);
             return;
         }
+        if self.cfg.queue_policy == crate::config::QueuePolicy::Newest {
+            self.supersede_waiting(src, t);
+        }
         // FIFO modem: packets waiting = own transmissions not yet started at t.
         let own = &self.own_tx[src];
         let waiting = own.iter().rev().take_while(|&&(s, _)| s > t).count();
@@ -506,6 +515,7 @@ impl LinkModel {
                     end: arrive + airtime,
                     level_db,
                     src: src as u32,
+                    t_tx: start,
                 });
             }
             if !self.adj[src][dst] {
@@ -548,6 +558,45 @@ impl LinkModel {
                 u_bit,
                 bytes: payload.clone(),
             });
+        }
+    }
+
+    /// Drop every packet of `src` still waiting (not started) at `t`: a newer one replaces them.
+    fn supersede_waiting(&mut self, src: usize, t: f64) {
+        while let Some(&(start, _)) = self.own_tx[src].back() {
+            if start <= t {
+                break;
+            }
+            self.own_tx[src].pop_back();
+            self.stats.as_sender[src].transmitted -= 1;
+            *self.stats.as_sender[src]
+                .sender_drops
+                .entry(DropReason::Superseded.as_str())
+                .or_default() += 1;
+            let s32 = src as u32;
+            let mut info = None;
+            self.pending.retain(|a| {
+                let hit = a.src == s32 && a.t_tx == start;
+                if hit {
+                    info = Some((a.seq, a.t_handed, a.bytes.len()));
+                }
+                !hit
+            });
+            for q in &mut self.arrivals {
+                q.retain(|x| !(x.src == s32 && x.t_tx == start));
+            }
+            if let Some((seq, t_handed, len)) = info {
+                self.records.push(PacketRecord {
+                    t_handed,
+                    t_tx: None,
+                    src: s32,
+                    dst: None,
+                    seq,
+                    bytes: len as u32,
+                    t_rx: None,
+                    reason: Some(DropReason::Superseded),
+                });
+            }
         }
     }
 

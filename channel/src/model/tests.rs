@@ -517,3 +517,29 @@ fn bit_errors_rise_with_range_and_fall_with_source_level() {
     assert_eq!(bit(1), 0);
     assert!(bit(2) > 300, "{}", bit(2));
 }
+
+#[test]
+fn newest_queue_policy_supersedes_waiting_packets() {
+    let cfg = ChannelConfig {
+        queue_policy: crate::config::QueuePolicy::Newest,
+        ..ChannelConfig::default()
+    };
+    // Five packets at once: the first goes on the air, each later one replaces the waiting one.
+    let (m, recs) = run_static(&cfg, &[[0.0, 0.0], [10.0, 0.0]], 100, &|k| {
+        if k == 0 {
+            (0..5).map(|i| (0, state_packet(i as f64))).collect()
+        } else {
+            vec![]
+        }
+    });
+    let s = &m.stats().as_sender[0];
+    assert_eq!((s.handed, s.transmitted), (5, 2));
+    assert_eq!(s.sender_drops.get("superseded"), Some(&3));
+    let delivered: Vec<u32> = recs
+        .iter()
+        .filter(|r| r.dst == Some(1) && r.reason.is_none())
+        .map(|r| r.seq)
+        .collect();
+    assert_eq!(delivered, vec![0, 4], "the first and the newest");
+    assert_eq!(recs.len(), 2 + 3);
+}
