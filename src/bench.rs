@@ -56,7 +56,12 @@ struct Measured {
 fn run_once(exe: &Path, file: &Path, out: &Path, in_process: bool) -> Result<Measured, String> {
     let _ = std::fs::remove_dir_all(out);
     let mut cmd = Command::new(exe);
-    cmd.arg("run").arg(file).arg("--out").arg(out).arg("-q");
+    cmd.arg("run")
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .arg("-q")
+        .arg("--no-plots");
     if in_process {
         cmd.arg("--in-process");
     }

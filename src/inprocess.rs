@@ -79,6 +79,10 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         .map_err(io("node part"))?;
     }
     let summary = report::write_summary(out, s, &[]).map_err(io("summary.json"))?;
+    if opts.no_plots {
+    } else if let Err(e) = crate::plot::plot_run(out, s) {
+        eprintln!("shoal: figures not drawn: {e}");
+    }
     let processes = json!({
         "mode": "in-process",
         "launcher_pid": std::process::id(),

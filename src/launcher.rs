@@ -28,6 +28,8 @@ pub struct RunOptions {
     pub realtime: Option<f64>,
     pub in_process: bool,
     pub quiet: bool,
+    /// Skip the SVG figures (benchmarks).
+    pub no_plots: bool,
 }
 
 const SHM_DIR: &str = "/dev/shm";
@@ -306,6 +308,10 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         .collect();
     let summary =
         report::write_summary(out, s, &deaths).map_err(|e| format!("summary.json: {e}"))?;
+    if opts.no_plots {
+    } else if let Err(e) = crate::plot::plot_run(out, s) {
+        eprintln!("shoal: figures not drawn: {e}");
+    }
     let wall = wall0.elapsed().as_secs_f64();
     let processes = json!({
         "mode": "multi-process",

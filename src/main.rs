@@ -5,6 +5,7 @@ mod fleet;
 mod inprocess;
 mod launcher;
 mod link;
+mod plot;
 mod report;
 mod scenario;
 mod sweep;
@@ -104,6 +105,9 @@ enum Cmd {
         /// Print nothing but errors.
         #[arg(long, short)]
         quiet: bool,
+        /// Do not draw the SVG figures (`shoal plot` draws them later).
+        #[arg(long)]
+        no_plots: bool,
     },
     /// Load and validate a scenario without running it.
     Check {
@@ -115,6 +119,11 @@ enum Cmd {
     Sweep(sweep::SweepArgs),
     /// Link budget of one acoustic link: transmission loss, noise, SNR, BER, PER, airtime, delay.
     Link(link::LinkArgs),
+    /// Redraw the SVG figures of a run folder.
+    Plot {
+        /// A run's output folder.
+        run_dir: PathBuf,
+    },
     /// Measure ticks per second and memory for fleets of 1, 4, 16 and 32 nodes.
     Bench(bench::BenchArgs),
     #[command(name = "__emulator", hide = true)]
@@ -220,6 +229,7 @@ fn main() {
             realtime,
             in_process,
             quiet,
+            no_plots,
         } => {
             let loaded = load_or_exit(&scenario, &overrides);
             if let Some(f) = realtime {
@@ -238,6 +248,7 @@ fn main() {
                     realtime,
                     in_process,
                     quiet,
+                    no_plots,
                 },
             )
         }
@@ -262,6 +273,23 @@ fn main() {
         Cmd::Bench(args) => bench::run(&args),
         Cmd::Sweep(args) => sweep::run(&args),
         Cmd::Link(args) => link::run(&args),
+        Cmd::Plot { run_dir } => match scenario::load(&run_dir.join("scenario.resolved.toml"), &[])
+        {
+            Ok(l) => match plot::plot_run(&run_dir, &l.scenario) {
+                Ok(files) => {
+                    println!("{}: {}", run_dir.display(), files.join(", "));
+                    0
+                }
+                Err(e) => {
+                    eprintln!("error: {}: {e}", run_dir.display());
+                    1
+                }
+            },
+            Err(e) => {
+                eprintln!("error: {e}");
+                2
+            }
+        },
         Cmd::Emulator(c) => {
             let s = child_scenario(&c.out);
             let core = fleet::emulator_core(&s);

@@ -654,3 +654,46 @@ fn a_modem_preset_acts_in_a_run() {
         "near nodes hear each other"
     );
 }
+
+#[test]
+fn every_run_draws_its_figures_and_shoal_plot_redraws_them() {
+    let d = tmp("plots");
+    let f = write(&d, "s.toml", &scenario(0.5, 60.0));
+    let out = d.join("out");
+    assert!(run(&f, &out, &["--in-process"]).status.success());
+    let figs = [
+        "fig-trajectories.svg",
+        "fig-cross-track.svg",
+        "fig-speeds.svg",
+        "fig-broadcasts.svg",
+        "fig-channel.svg",
+    ];
+    let before: Vec<String> = figs
+        .iter()
+        .map(|n| std::fs::read_to_string(out.join(n)).unwrap())
+        .collect();
+    for (n, svg) in figs.iter().zip(&before) {
+        assert!(
+            svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{n}"
+        );
+        assert!(
+            svg.contains(">v0<") && svg.contains(">v2<"),
+            "{n} names the vehicles"
+        );
+    }
+    assert!(
+        before[0].contains("(m)") && before[1].contains("time (s)"),
+        "axes carry units"
+    );
+    for n in &figs {
+        std::fs::remove_file(out.join(n)).unwrap();
+    }
+    let o = Command::new(SHOAL).arg("plot").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let after: Vec<String> = figs
+        .iter()
+        .map(|n| std::fs::read_to_string(out.join(n)).unwrap())
+        .collect();
+    assert_eq!(before, after);
+}

@@ -328,6 +328,64 @@ impl Path {
         }
     }
 
+    /// Points along the path for drawing: `per_piece` per segment, or around a closed path.
+    pub fn sample(&self, per_piece: usize) -> Vec<[f64; 2]> {
+        let n = per_piece.max(2);
+        match self {
+            Path::Segments(segs) => {
+                let mut pts = Vec::new();
+                for seg in segs {
+                    match *seg {
+                        Segment::Line { start_m, end_m, .. } => {
+                            pts.push(start_m);
+                            pts.push(end_m);
+                        }
+                        Segment::Arc {
+                            center_m,
+                            radius_m,
+                            start_angle_rad,
+                            sweep_rad,
+                            ..
+                        } => {
+                            for k in 0..=n {
+                                let a = start_angle_rad + sweep_rad * k as f64 / n as f64;
+                                pts.push([
+                                    center_m[0] + radius_m * a.cos(),
+                                    center_m[1] + radius_m * a.sin(),
+                                ]);
+                            }
+                        }
+                    }
+                }
+                pts
+            }
+            Path::Circle {
+                center_m, radius_m, ..
+            } => (0..=n)
+                .map(|k| {
+                    let a = 2.0 * PI * k as f64 / n as f64;
+                    [
+                        center_m[0] + radius_m * a.cos(),
+                        center_m[1] + radius_m * a.sin(),
+                    ]
+                })
+                .collect(),
+            Path::Ellipse {
+                center_m,
+                semi_axes_m,
+                rotation_rad,
+                ..
+            } => (0..=n)
+                .map(|k| {
+                    let a = 2.0 * PI * k as f64 / n as f64;
+                    let (x, y) = (semi_axes_m[0] * a.cos(), semi_axes_m[1] * a.sin());
+                    let (c, s) = (rotation_rad.cos(), rotation_rad.sin());
+                    [center_m[0] + c * x - s * y, center_m[1] + s * x + c * y]
+                })
+                .collect(),
+        }
+    }
+
     /// Total length (closed paths: one lap), m.
     pub fn length_m(&self) -> f64 {
         match self {

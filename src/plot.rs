@@ -1,0 +1,500 @@
+//! SVG figures of a run (`shoal run` writes them; `shoal plot RUN_DIR` redraws them): the
+//! trajectories with the paths and the target, cross-track error, speeds, coordination error,
+//! broadcast instants (as Fig. 6.16) and a channel timeline. Drawn from the run's own files, so
+//! they are as deterministic as the run.
+
+use crate::scenario::Scenario;
+use std::fmt::Write;
+use std::path::Path;
+
+const COLORS: [&str; 10] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f",
+    "#bcbd22", "#17becf",
+];
+const W: f64 = 760.0;
+const H: f64 = 440.0;
+const L: f64 = 70.0;
+const R: f64 = 150.0;
+const T: f64 = 40.0;
+const B: f64 = 55.0;
+
+fn nice_step(span: f64) -> f64 {
+    let raw = span / 5.0;
+    let mag = 10f64.powf(raw.abs().max(1e-12).log10().floor());
+    let n = raw / mag;
+    mag * if n < 1.5 {
+        1.0
+    } else if n < 3.5 {
+        2.0
+    } else if n < 7.5 {
+        5.0
+    } else {
+        10.0
+    }
+}
+
+struct Frame {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+impl Frame {
+    fn new(points: impl Iterator<Item = (f64, f64)>, equal: bool) -> Frame {
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for (x, y) in points.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        if !x0.is_finite() {
+            (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+        }
+        if x1 - x0 < 1e-9 {
+            x1 = x0 + 1.0;
+        }
+        if y1 - y0 < 1e-9 {
+            y0 -= 0.5;
+            y1 += 0.5;
+        }
+        let (px, py) = ((x1 - x0) * 0.03, (y1 - y0) * 0.05);
+        let mut f = Frame {
+            x0: x0 - px,
+            x1: x1 + px,
+            y0: y0 - py,
+            y1: y1 + py,
+        };
+        if equal {
+            // Same metres per pixel on both axes.
+            let (sx, sy) = ((f.x1 - f.x0) / (W - L - R), (f.y1 - f.y0) / (H - T - B));
+            if sx > sy {
+                let c = (f.y0 + f.y1) / 2.0;
+                let h = sx * (H - T - B) / 2.0;
+                (f.y0, f.y1) = (c - h, c + h);
+            } else {
+                let c = (f.x0 + f.x1) / 2.0;
+                let w = sy * (W - L - R) / 2.0;
+                (f.x0, f.x1) = (c - w, c + w);
+            }
+        }
+        f
+    }
+    fn sx(&self, x: f64) -> f64 {
+        L + (x - self.x0) / (self.x1 - self.x0) * (W - L - R)
+    }
+    fn sy(&self, y: f64) -> f64 {
+        H - B - (y - self.y0) / (self.y1 - self.y0) * (H - T - B)
+    }
+}
+
+fn axes(s: &mut String, f: &Frame, title: &str, xl: &str, yl: &str) {
+    let _ = write!(s, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{title}</text>",
+        (L + W - R) / 2.0
+    );
+    let _ = writeln!(
+        s,
+        "<rect x=\"{L}\" y=\"{T}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#333\"/>",
+        W - L - R,
+        H - T - B
+    );
+    for (lo, hi, horizontal) in [(f.x0, f.x1, true), (f.y0, f.y1, false)] {
+        let step = nice_step(hi - lo);
+        let mut v = (lo / step).ceil() * step;
+        while v <= hi + 1e-12 {
+            let label = if step >= 1.0 {
+                format!("{v:.0}")
+            } else {
+                format!("{v:.*}", (-step.log10().floor()) as usize)
+            };
+            if horizontal {
+                let x = f.sx(v);
+                let _ = writeln!(s, "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#eee\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{label}</text>", H - B, H - B + 16.0);
+            } else {
+                let y = f.sy(v);
+                let _ = writeln!(s, "<line x1=\"{L}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#eee\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{label}</text>", W - R, L - 5.0, y + 4.0);
+            }
+            v += step;
+        }
+    }
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{xl}</text>",
+        (L + W - R) / 2.0,
+        H - 14.0
+    );
+    let _ = writeln!(
+        s,
+        "<text transform=\"translate(18,{}) rotate(-90)\" text-anchor=\"middle\">{yl}</text>",
+        (T + H - B) / 2.0
+    );
+}
+
+fn legend(s: &mut String, names: &[(String, &str, bool)]) {
+    for (i, (n, c, dashed)) in names.iter().enumerate() {
+        let y = T + 10.0 + 18.0 * i as f64;
+        let dash = if *dashed {
+            " stroke-dasharray=\"4 3\""
+        } else {
+            ""
+        };
+        let _ = writeln!(s, "<line x1=\"{}\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"{c}\" stroke-width=\"2\"{dash}/><text x=\"{}\" y=\"{}\">{n}</text>", W - R + 12.0, W - R + 32.0, W - R + 38.0, y + 4.0);
+    }
+}
+
+fn polyline(s: &mut String, f: &Frame, pts: &[(f64, f64)], color: &str, dashed: bool) {
+    // At most ~2000 points per line.
+    let step = (pts.len() / 2000).max(1);
+    let mut d = String::new();
+    for (x, y) in pts
+        .iter()
+        .step_by(step)
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+    {
+        let _ = write!(d, "{:.1},{:.1} ", f.sx(*x), f.sy(*y));
+    }
+    let dash = if dashed {
+        " stroke-dasharray=\"4 3\""
+    } else {
+        ""
+    };
+    let _ = writeln!(
+        s,
+        "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"1.5\"{dash} points=\"{}\"/>",
+        d.trim_end()
+    );
+}
+
+/// A line chart of several named series.
+pub fn line_chart(
+    title: &str,
+    xl: &str,
+    yl: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    equal: bool,
+    dashed: &[bool],
+) -> String {
+    let f = Frame::new(series.iter().flat_map(|(_, p)| p.iter().copied()), equal);
+    let mut s = String::new();
+    axes(&mut s, &f, title, xl, yl);
+    let mut names = Vec::new();
+    for (i, (n, p)) in series.iter().enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        let d = dashed.get(i).copied().unwrap_or(false);
+        polyline(&mut s, &f, p, c, d);
+        names.push((n.clone(), c, d));
+    }
+    legend(&mut s, &names);
+    s + "</svg>\n"
+}
+
+/// Events on one row per name: (row name, [(t, class)]), classes named in `classes`.
+pub fn raster_chart(
+    title: &str,
+    rows: &[(String, Vec<(f64, usize)>)],
+    classes: &[&str],
+    t_end: f64,
+) -> String {
+    let f = Frame {
+        x0: 0.0,
+        x1: t_end.max(1e-9),
+        y0: -0.5,
+        y1: rows.len() as f64 - 0.5,
+    };
+    let mut s = String::new();
+    let _ = write!(s, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{title}</text>",
+        (L + W - R) / 2.0
+    );
+    let _ = writeln!(
+        s,
+        "<rect x=\"{L}\" y=\"{T}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#333\"/>",
+        W - L - R,
+        H - T - B
+    );
+    let step = nice_step(t_end);
+    let mut v = 0.0;
+    while v <= t_end + 1e-9 {
+        let x = f.sx(v);
+        let _ = writeln!(s, "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#eee\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{v:.0}</text>", H - B, H - B + 16.0);
+        v += step;
+    }
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">time (s)</text>",
+        (L + W - R) / 2.0,
+        H - 14.0
+    );
+    let band = (H - T - B) / rows.len().max(1) as f64 * 0.35;
+    for (r, (name, ev)) in rows.iter().enumerate() {
+        let y = f.sy(r as f64);
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{name}</text>",
+            L - 5.0,
+            y + 4.0
+        );
+        for (t, c) in ev {
+            let x = f.sx(*t);
+            let off = (*c as f64 - (classes.len() as f64 - 1.0) / 2.0) * band
+                / classes.len().max(1) as f64;
+            let _ = writeln!(
+                s,
+                "<line x1=\"{x:.1}\" y1=\"{:.1}\" x2=\"{x:.1}\" y2=\"{:.1}\" stroke=\"{}\"/>",
+                y + off - band / 2.0 / classes.len().max(1) as f64 * 1.6,
+                y + off + band / 2.0 / classes.len().max(1) as f64 * 1.6,
+                COLORS[c % COLORS.len()]
+            );
+        }
+    }
+    let names: Vec<(String, &str, bool)> = classes
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.to_string(), COLORS[i % COLORS.len()], false))
+        .collect();
+    legend(&mut s, &names);
+    s + "</svg>\n"
+}
+
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap_or("")
+        .split(',')
+        .map(String::from)
+        .collect();
+    (
+        header,
+        lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect(),
+    )
+}
+
+fn column(h: &[String], rows: &[Vec<String>], x: &str, y: &str) -> Vec<(f64, f64)> {
+    let (Some(ix), Some(iy)) = (h.iter().position(|c| c == x), h.iter().position(|c| c == y))
+    else {
+        return vec![];
+    };
+    rows.iter()
+        .filter_map(|r| Some((r.get(ix)?.parse().ok()?, r.get(iy)?.parse().ok()?)))
+        .collect()
+}
+
+/// Draw every figure of the run in `out`; returns the files written.
+pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
+    let names = s.node_names();
+    let traces: Vec<(Vec<String>, Vec<Vec<String>>)> = names
+        .iter()
+        .map(|n| read_csv(&out.join(crate::fleet::trace_file(n))))
+        .collect();
+    let mut written = Vec::new();
+    let mut put = |name: &str, svg: String| -> std::io::Result<()> {
+        std::fs::write(out.join(name), svg)?;
+        written.push(name.to_string());
+        Ok(())
+    };
+    // Trajectories with the paths (dashed) and the target.
+    let mut series = Vec::new();
+    let mut dashed = Vec::new();
+    for (i, n) in names.iter().enumerate() {
+        series.push((n.clone(), column(&traces[i].0, &traces[i].1, "x_m", "y_m")));
+        dashed.push(false);
+    }
+    for v in &s.vehicles {
+        if v.guidance != shoal_agents::config::GuidanceKind::Reference {
+            let p = v.path.build(v.speed_mps);
+            let mut pts: Vec<(f64, f64)> = p.sample(64).into_iter().map(|q| (q[0], q[1])).collect();
+            if let shoal_agents::path::Path::Segments(_) = p {
+                // Extend lines a little beyond their waypoints, as the vehicles do.
+                if pts.len() >= 2 && matches!(v.path.kind, shoal_agents::config::PathKind::Line) {
+                    let last = traces[names.iter().position(|n| *n == v.name).unwrap_or(0)]
+                        .1
+                        .len();
+                    let _ = last;
+                    let (a, b) = (pts[0], pts[1]);
+                    let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+                    let reach = s.sim.duration_s * v.speed_mps.max(0.1) * 1.1;
+                    pts[1] = (
+                        a.0 + (b.0 - a.0) / len * reach.max(len),
+                        a.1 + (b.1 - a.1) / len * reach.max(len),
+                    );
+                }
+            }
+            series.push((format!("path {}", v.name), pts));
+            dashed.push(true);
+        }
+    }
+    put(
+        "fig-trajectories.svg",
+        line_chart(
+            "Trajectories (dashed: paths)",
+            "x (m)",
+            "y (m)",
+            &series,
+            true,
+            &dashed,
+        ),
+    )?;
+    let vehicles: Vec<usize> = (0..s.vehicles.len()).collect();
+    let per = |col: &str| -> Vec<(String, Vec<(f64, f64)>)> {
+        vehicles
+            .iter()
+            .map(|&i| {
+                (
+                    names[i].clone(),
+                    column(&traces[i].0, &traces[i].1, "t_s", col),
+                )
+            })
+            .collect()
+    };
+    if !vehicles.is_empty() {
+        put(
+            "fig-cross-track.svg",
+            line_chart(
+                "Cross-track error",
+                "time (s)",
+                "cross-track error e (m)",
+                &per("cross_track_error_m"),
+                false,
+                &[],
+            ),
+        )?;
+        put(
+            "fig-speeds.svg",
+            line_chart(
+                "Surge speed",
+                "time (s)",
+                "surge u (m/s)",
+                &per("surge_mps"),
+                false,
+                &[],
+            ),
+        )?;
+    }
+    if s.coordination.is_some() {
+        let adj = crate::fleet::vehicle_graph(s);
+        let g = per("gamma");
+        let ticks = g.iter().map(|x| x.1.len()).min().unwrap_or(0);
+        let zeta: Vec<(String, Vec<(f64, f64)>)> = (0..g.len())
+            .map(|i| {
+                let pts = (0..ticks)
+                    .map(|k| {
+                        let nb: Vec<f64> = (0..g.len())
+                            .filter(|&j| adj[i][j])
+                            .map(|j| g[j].1[k].1)
+                            .collect();
+                        (
+                            g[i].1[k].0,
+                            shoal_agents::coordination::coordination_error(g[i].1[k].1, &nb),
+                        )
+                    })
+                    .collect();
+                (g[i].0.clone(), pts)
+            })
+            .collect();
+        put(
+            "fig-coordination.svg",
+            line_chart(
+                "Coordination error zeta_i = gamma_i - mean of neighbours (4.20)",
+                "time (s)",
+                "zeta (gamma units)",
+                &zeta,
+                false,
+                &[],
+            ),
+        )?;
+    }
+    // Broadcast instants, from the summary.
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("summary.json")).unwrap_or_default(),
+    )
+    .unwrap_or_default();
+    let rows: Vec<(String, Vec<(f64, usize)>)> = names
+        .iter()
+        .map(|n| {
+            (
+                n.clone(),
+                summary["nodes"][n]["broadcast_times_s"]
+                    .as_array()
+                    .map(|a| {
+                        a.iter()
+                            .filter_map(|t| t.as_f64())
+                            .map(|t| (t, 0))
+                            .collect()
+                    })
+                    .unwrap_or_default(),
+            )
+        })
+        .collect();
+    put(
+        "fig-broadcasts.svg",
+        raster_chart(
+            "Broadcast instants (as Fig. 6.16)",
+            &rows,
+            &["broadcast"],
+            s.sim.duration_s,
+        ),
+    )?;
+    // Channel timeline: per receiver, deliveries and drops by reason, at t_rx (or t_handed).
+    let (h, pk) = read_csv(&out.join("packets.csv"));
+    let idx = |c: &str| h.iter().position(|x| x == c);
+    let mut classes: Vec<String> = vec!["delivered".into()];
+    let mut rows: Vec<(String, Vec<(f64, usize)>)> =
+        names.iter().map(|n| (n.clone(), vec![])).collect();
+    if let (Some(it), Some(ih), Some(is), Some(id), Some(io), Some(ir)) = (
+        idx("t_rx_s"),
+        idx("t_handed_s"),
+        idx("src"),
+        idx("dst"),
+        idx("outcome"),
+        idx("reason"),
+    ) {
+        for r in &pk {
+            let class = if r[io] == "delivered" {
+                "delivered".to_string()
+            } else {
+                r[ir].clone()
+            };
+            let c = match classes.iter().position(|x| *x == class) {
+                Some(c) => c,
+                None => {
+                    classes.push(class);
+                    classes.len() - 1
+                }
+            };
+            let (who, t) = if r[id] == "-" {
+                (&r[is], r[ih].parse().unwrap_or(0.0))
+            } else {
+                (&r[id], r[it].parse().unwrap_or(0.0))
+            };
+            if let Some(row) = rows.iter_mut().find(|x| x.0 == *who) {
+                row.1.push((t, c));
+            }
+        }
+    }
+    let class_refs: Vec<&str> = classes.iter().map(|c| c.as_str()).collect();
+    put(
+        "fig-channel.svg",
+        raster_chart(
+            "Channel: receptions by outcome (sender drops on the sender's row)",
+            &rows,
+            &class_refs,
+            s.sim.duration_s,
+        ),
+    )?;
+    Ok(written)
+}
