@@ -6,6 +6,7 @@ mod inprocess;
 mod launcher;
 mod link;
 mod plot;
+mod replay;
 mod report;
 mod scenario;
 mod sweep;

@@ -496,5 +496,7 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
             s.sim.duration_s,
         ),
     )?;
+    crate::replay::write_replay(out, s)?;
+    written.push("replay.html".to_string());
     Ok(written)
 }
