@@ -9,7 +9,7 @@ use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// Exit codes of `shoal run`.
@@ -30,6 +30,8 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Skip the SVG figures (benchmarks).
     pub no_plots: bool,
+    /// Serve the live view on this port (0: any free port).
+    pub view: Option<u16>,
 }
 
 const SHM_DIR: &str = "/dev/shm";
@@ -178,6 +180,11 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         .map_err(|e| e.to_string())?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the shoal binary: {e}"))?;
     let wall0 = Instant::now();
+    let realtime = if opts.view.is_some() {
+        opts.realtime.or(Some(1.0))
+    } else {
+        opts.realtime
+    };
     let common = |cmd: &mut Command| {
         cmd.arg("--out")
             .arg(out)
@@ -185,13 +192,16 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
             .arg(&ipc.prefix)
             .arg("--root")
             .arg(&ipc.root);
+        if opts.view.is_some() {
+            cmd.arg("--view");
+        }
     };
 
     let mut procs: Vec<Proc> = Vec::new();
     let mut emu = Command::new(&exe);
     emu.arg("__emulator");
     common(&mut emu);
-    if let Some(f) = opts.realtime {
+    if let Some(f) = realtime {
         emu.arg("--realtime").arg(f.to_string());
     }
     let mut child = emu
@@ -251,6 +261,43 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         }
     }
 
+    // The live view: odometry and counters from iceoryx2, served over HTTP by its own thread.
+    let view_stop = Arc::new(AtomicBool::new(false));
+    let mut viewer = None;
+    if let Some(port) = opts.view {
+        let node = ipc.create_node("shoal-viewer")?;
+        let odo = (0..s.node_count())
+            .map(|i| shoal_channel::transport::odometry_subscriber(&node, i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let status = shoal_channel::transport::status_subscriber(&node)?;
+        let control = shoal_channel::transport::control_publisher(&node)?;
+        let state = Arc::new(Mutex::new(crate::view::ViewState {
+            names: s.node_names(),
+            kinds: (0..s.node_count())
+                .map(|i| {
+                    if i < s.vehicles.len() {
+                        "vehicle"
+                    } else {
+                        "target"
+                    }
+                })
+                .collect(),
+            odometry: vec![None; s.node_count()],
+            dead: vec![false; s.node_count()],
+            paths: s
+                .vehicles
+                .iter()
+                .filter(|v| v.guidance != shoal_agents::config::GuidanceKind::Reference)
+                .map(|v| v.path.build(v.speed_mps).sample(64))
+                .collect(),
+            ..Default::default()
+        }));
+        let (port, handle) = crate::view::serve(port, state.clone(), view_stop.clone())
+            .map_err(|e| format!("live view: {e}"))?;
+        println!("live view: http://127.0.0.1:{port}/");
+        let _ = std::io::Write::flush(&mut std::io::stdout());
+        viewer = Some((node, odo, status, control, state, handle));
+    }
     // Watch the children until the emulator is done, a signal comes, or the emulator dies.
     let mut signal_exit = None;
     let mut announced = vec![false; procs.len()];
@@ -279,6 +326,23 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
             }
             break;
         }
+        if let Some((_, odo, status, control, state, _)) = &viewer {
+            let mut st = state.lock().unwrap();
+            for (i, sub) in odo.iter().enumerate() {
+                if let Some(o) = shoal_channel::transport::latest(sub) {
+                    st.odometry[i] = Some(o);
+                }
+                st.dead[i] = !procs[i + 1].running() && procs[i + 1].exit_code() != Some(0);
+            }
+            if let Some(x) = shoal_channel::transport::latest(status) {
+                st.status = Some(x);
+            }
+            if let Some(f) = st.pending_factor.take() {
+                if let Ok(sample) = control.loan_uninit() {
+                    let _ = sample.write_payload(f).send();
+                }
+            }
+        }
         if !procs[0].running() {
             break;
         }
@@ -294,6 +358,13 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         p.signal_it(libc::SIGKILL);
     }
     wait_all(&mut procs, Duration::from_secs(2));
+    if let Some((node, odo, status, control, state, handle)) = viewer.take() {
+        state.lock().unwrap().finished = true;
+        view_stop.store(true, Ordering::Relaxed);
+        let _ = handle.join();
+        drop((odo, status, control));
+        drop(node);
+    }
     cleanup_run(&ipc);
 
     let emulator_ok = procs[0].exit_code() == Some(0);
@@ -318,7 +389,8 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         "launcher_pid": std::process::id(),
         "iceoryx2_prefix": ipc.prefix,
         "iceoryx2_root": ipc.root,
-        "realtime": opts.realtime,
+        "realtime": realtime,
+        "view": opts.view.is_some(),
         "out": out.display().to_string(),
         "wall_s": wall,
         "processes": procs.iter().map(|p| json!({

@@ -10,6 +10,7 @@ mod replay;
 mod report;
 mod scenario;
 mod sweep;
+mod view;
 
 use clap::{Args, Parser, Subcommand};
 use scenario::Override;
@@ -109,6 +110,12 @@ enum Cmd {
         /// Do not draw the SVG figures (`shoal plot` draws them later).
         #[arg(long)]
         no_plots: bool,
+        /// Serve a live view on localhost (paced to the wall clock, 1x unless --realtime says).
+        #[arg(long)]
+        view: bool,
+        /// Port of the live view (0: any free port).
+        #[arg(long, default_value_t = 8080)]
+        port: u16,
     },
     /// Load and validate a scenario without running it.
     Check {
@@ -148,6 +155,8 @@ struct ChildArgs {
     root: String,
     #[arg(long)]
     realtime: Option<f64>,
+    #[arg(long)]
+    view: bool,
 }
 
 fn utc_stamp() -> String {
@@ -231,8 +240,14 @@ fn main() {
             in_process,
             quiet,
             no_plots,
+            view,
+            port,
         } => {
             let loaded = load_or_exit(&scenario, &overrides);
+            if view && in_process {
+                eprintln!("error: command line --view: the live view needs the multi-process run (drop --in-process)");
+                std::process::exit(launcher::EXIT_BAD_INPUT);
+            }
             if let Some(f) = realtime {
                 if !(f.is_finite() && f > 0.0) {
                     eprintln!("error: command line --realtime={f}: allowed (0, inf)");
@@ -250,6 +265,7 @@ fn main() {
                     in_process,
                     quiet,
                     no_plots,
+                    view: view.then_some(port),
                 },
             )
         }
@@ -302,6 +318,7 @@ fn main() {
                 out_dir: c.out,
                 realtime: c.realtime,
                 startup_timeout: std::time::Duration::from_secs(30),
+                view: c.view,
             };
             shoal_channel::emulator::run_emulator_process(core, shell)
         }
@@ -322,6 +339,8 @@ fn main() {
                 nodes: s.node_count(),
                 trace_path,
                 part_path,
+                view: c.view,
+                tick_s: s.sim.tick_s,
             };
             shoal_agents::process::run_node_process(runner, shell)
         }

@@ -109,3 +109,105 @@ fn the_browser_check_catches_a_javascript_error() {
     assert!(log.contains("Uncaught"), "{log}");
     let _ = std::fs::remove_file(bad);
 }
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn attr(dom: &str, name: &str) -> Option<String> {
+    dom.split(&format!("{name}=\""))
+        .nth(1)
+        .and_then(|r| r.split('"').next())
+        .map(String::from)
+}
+
+#[test]
+fn the_live_view_shows_every_vehicle_moving_and_a_killed_node_turns_red() {
+    let Some(browser) = chromium() else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install chromium (see .ci/run)"
+        );
+        eprintln!("skipped: no chromium on this machine");
+        return;
+    };
+    let port = free_port();
+    let out = std::env::temp_dir().join(format!("shoal-live-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let file =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis/fig4-ring-5-lines.toml");
+    let mut run = Command::new(SHOAL)
+        .arg("run")
+        .arg(&file)
+        .args([
+            "--view",
+            "--port",
+            &port.to_string(),
+            "--realtime=10",
+            "-q",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let url = format!("http://127.0.0.1:{port}/");
+    // Wait for the server.
+    let t0 = std::time::Instant::now();
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() && t0.elapsed().as_secs() < 20
+    {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let (a, log_a) = load(&browser, &url, 1500);
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let (b, log_b) = load(&browser, &url, 1500);
+    assert!(
+        !log_a.contains("Uncaught") && !log_b.contains("Uncaught"),
+        "JavaScript error: {log_a}{log_b}"
+    );
+    let (pa, pb) = (
+        attr(&a, "data-positions").expect("page state"),
+        attr(&b, "data-positions").expect("page state"),
+    );
+    let (pa, pb): (Vec<&str>, Vec<&str>) = (pa.split(';').collect(), pb.split(';').collect());
+    assert_eq!(pa.len(), 5);
+    for (x, y) in pa.iter().zip(&pb) {
+        assert!(*x != "-" && x != y, "every vehicle moves: {x} then {y}");
+    }
+    assert!(
+        a.contains("data-light=\"green\""),
+        "vehicles hearing their neighbours are green"
+    );
+    // Kill v3's process: its light turns red.
+    let kids: Vec<u32> = std::fs::read_to_string(format!("/proc/{0}/task/{0}/children", run.id()))
+        .unwrap()
+        .split_whitespace()
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    let victim = kids
+        .iter()
+        .find(|p| {
+            std::fs::read_to_string(format!("/proc/{p}/cmdline"))
+                .unwrap_or_default()
+                .replace('\0', " ")
+                .contains("--index 2 ")
+        })
+        .copied()
+        .expect("v3's process");
+    unsafe { libc::kill(victim as i32, libc::SIGKILL) };
+    std::thread::sleep(std::time::Duration::from_millis(800));
+    let (c, _) = load(&browser, &url, 1500);
+    assert!(
+        c.contains("data-node=\"v3\" data-light=\"red\""),
+        "killed node is red: {c}"
+    );
+    assert!(c.contains("data-node=\"v1\" data-light=\"green\""));
+    unsafe { libc::kill(run.id() as i32, libc::SIGTERM) };
+    let _ = run.wait();
+    let _ = std::fs::remove_dir_all(&out);
+}

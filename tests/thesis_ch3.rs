@@ -16,13 +16,11 @@ struct Run {
 }
 
 fn run(scenario: &str, extra: &[&str]) -> Run {
-    let tag: String = extra
-        .concat()
-        .chars()
-        .filter(|c| c.is_alphanumeric())
-        .collect();
+    // Tests run in parallel and share scenarios: every run gets its own folder.
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let out: PathBuf =
-        std::env::temp_dir().join(format!("shoal-ch3-{}-{scenario}-{tag}", std::process::id()));
+        std::env::temp_dir().join(format!("shoal-ch3-{}-{scenario}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("scenarios/thesis")

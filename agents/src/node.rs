@@ -298,6 +298,31 @@ impl NodeRunner {
         }
     }
 
+    /// What the viewer shows of this node now: its odometry.
+    pub fn odometry(&self, t_s: f64) -> shoal_channel::wire::Odometry {
+        let tr = self.logic.truth();
+        let news_age_s = self
+            .news
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != self.index)
+            .filter_map(|(_, n)| n.newest_t_tx.map(|tx| t_s - tx))
+            .fold(f64::INFINITY, f64::min);
+        shoal_channel::wire::Odometry {
+            t_s,
+            x_m: tr.position_m[0],
+            y_m: tr.position_m[1],
+            heading_rad: tr.velocity_mps[1].atan2(tr.velocity_mps[0]),
+            speed_mps: tr.velocity_mps[0].hypot(tr.velocity_mps[1]),
+            broadcasts: self.broadcast_times.len() as u64,
+            news_age_s: if news_age_s.is_finite() {
+                news_age_s
+            } else {
+                -1.0
+            },
+        }
+    }
+
     /// Trace text produced since the last call (CSV rows), for the shell to write out.
     pub fn take_trace(&mut self) -> String {
         std::mem::take(&mut self.trace)

@@ -25,6 +25,9 @@ pub struct NodeShell {
     pub nodes: usize,
     pub trace_path: PathBuf,
     pub part_path: PathBuf,
+    /// Publish odometry for the live view.
+    pub view: bool,
+    pub tick_s: f64,
 }
 
 pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
@@ -57,6 +60,11 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
     publisher
         .update_connections()
         .map_err(|e| format!("update_connections: {e:?}"))?;
+    let odometry = if shell.view {
+        Some(transport::odometry_publisher(&node, i)?)
+    } else {
+        None
+    };
 
     let mut trace = std::io::BufWriter::new(
         std::fs::File::create(&shell.trace_path)
@@ -101,6 +109,12 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
                     };
                     transport::send_frame(&publisher, header, &wire::encode(&report))?;
                     notifier.notify().map_err(|e| format!("notify: {e:?}"))?;
+                    if let Some(p) = &odometry {
+                        let t = (down.window_start + down.window_len as u64) as f64 * shell.tick_s;
+                        if let Ok(sample) = p.loan_uninit() {
+                            let _ = sample.write_payload(runner.odometry(t)).send();
+                        }
+                    }
                     trace
                         .write_all(runner.take_trace().as_bytes())
                         .map_err(|e| format!("trace: {e}"))?;

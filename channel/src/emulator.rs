@@ -169,6 +169,28 @@ impl EmulatorCore {
         packet_rows(&recs, &self.names, &mut self.csv);
     }
 
+    /// Deliveries and drops so far (drops in the order of `DropReason::ALL`), for the viewer.
+    pub fn counters(&self) -> (u64, [u64; 16]) {
+        let st = self.model.stats();
+        let mut drops = [0u64; 16];
+        for (k, r) in crate::model::DropReason::ALL.iter().enumerate().take(16) {
+            let name = r.as_str();
+            drops[k] = st
+                .as_receiver
+                .iter()
+                .chain(&st.as_sender)
+                .map(|c| {
+                    c.drops.get(name).copied().unwrap_or(0)
+                        + c.sender_drops.get(name).copied().unwrap_or(0)
+                })
+                .sum();
+        }
+        (st.as_receiver.iter().map(|c| c.delivered).sum(), drops)
+    }
+    pub fn tick_s(&self) -> f64 {
+        self.tick_s
+    }
+
     /// CSV rows recorded since the last call.
     pub fn take_csv(&mut self) -> String {
         std::mem::take(&mut self.csv)
@@ -198,8 +220,9 @@ pub struct EmulatorShell {
     pub out_dir: std::path::PathBuf,
     /// Pace windows to the wall clock at this many times real time.
     pub realtime: Option<f64>,
-    /// Called with the channel part when the run ends (written by the caller's format).
     pub startup_timeout: Duration,
+    /// Publish fleet counters for the live view and take pacing changes from it.
+    pub view: bool,
 }
 
 /// How long a wait blocks before the emulator checks that the nodes it waits for are alive.
@@ -305,7 +328,16 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
         }
     }
 
-    let wall0 = Instant::now();
+    let view_ports = if shell.view {
+        Some((
+            transport::status_publisher(&node)?,
+            transport::control_subscriber(&node)?,
+        ))
+    } else {
+        None
+    };
+    // Pacing: simulated time `sim_anchor` was due at wall time `wall_anchor`, at `factor`×.
+    let (mut wall_anchor, mut sim_anchor, mut factor) = (Instant::now(), 0.0f64, shell.realtime);
     let mut uplinks: Vec<Option<Uplink>> = vec![None; n];
     let mut exit = EXIT_OK;
     'run: loop {
@@ -325,9 +357,26 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
         let Some(grant) = core.next_grant() else {
             break;
         };
-        if let Some(f) = shell.realtime {
-            let due = Duration::from_secs_f64(grant.window_start as f64 * core.tick_s / f);
-            if let Some(wait) = due.checked_sub(wall0.elapsed()) {
+        let t_now = grant.window_start as f64 * core.tick_s;
+        if let Some((status, control)) = &view_ports {
+            if let Some(f) = transport::latest(control).filter(|f| f.is_finite() && *f > 0.0) {
+                (wall_anchor, sim_anchor, factor) = (Instant::now(), t_now, Some(f));
+            }
+            let (delivered, drops) = core.counters();
+            if let Ok(sample) = status.loan_uninit() {
+                let _ = sample
+                    .write_payload(crate::wire::ViewStatus {
+                        t_s: t_now,
+                        delivered,
+                        drops,
+                        realtime_factor: factor.unwrap_or(0.0),
+                    })
+                    .send();
+            }
+        }
+        if let Some(f) = factor {
+            let due = Duration::from_secs_f64(((t_now - sim_anchor) / f).max(0.0));
+            if let Some(wait) = due.checked_sub(wall_anchor.elapsed()) {
                 std::thread::sleep(wait);
             }
         }

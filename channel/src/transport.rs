@@ -225,3 +225,87 @@ pub fn wait_on(
     }
     Ok(if fired { Wake::Ready } else { Wake::Timeout })
 }
+
+pub type OdometryPublisher = Publisher<ipc::Service, crate::wire::Odometry, ()>;
+pub type OdometrySubscriber = Subscriber<ipc::Service, crate::wire::Odometry, ()>;
+pub type StatusPublisher = Publisher<ipc::Service, crate::wire::ViewStatus, ()>;
+pub type StatusSubscriber = Subscriber<ipc::Service, crate::wire::ViewStatus, ()>;
+pub type ControlPublisher = Publisher<ipc::Service, f64, ()>;
+pub type ControlSubscriber = Subscriber<ipc::Service, f64, ()>;
+
+pub fn odometry_name(i: usize) -> String {
+    format!("shoal/node/{i}/odom")
+}
+pub const VIEW_STATUS: &str = "shoal/view/status";
+pub const VIEW_CONTROL: &str = "shoal/view/control";
+
+/// A lossy viewing stream: the newest sample wins (safe overflow), no back-pressure.
+fn view_service<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<PubSubFactory<ipc::Service, T, ()>, TransportError> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<T>()
+        .enable_safe_overflow(true)
+        .history_size(1)
+        .subscriber_max_buffer_size(4)
+        .max_publishers(1)
+        .max_subscribers(2)
+        .max_nodes(3)
+        .open_or_create()
+        .map_err(err(name))
+}
+
+pub fn odometry_publisher(
+    node: &Node<ipc::Service>,
+    i: usize,
+) -> Result<OdometryPublisher, TransportError> {
+    view_service::<crate::wire::Odometry>(node, &odometry_name(i))?
+        .publisher_builder()
+        .create()
+        .map_err(err("odometry publisher"))
+}
+pub fn odometry_subscriber(
+    node: &Node<ipc::Service>,
+    i: usize,
+) -> Result<OdometrySubscriber, TransportError> {
+    view_service::<crate::wire::Odometry>(node, &odometry_name(i))?
+        .subscriber_builder()
+        .create()
+        .map_err(err("odometry subscriber"))
+}
+pub fn status_publisher(node: &Node<ipc::Service>) -> Result<StatusPublisher, TransportError> {
+    view_service::<crate::wire::ViewStatus>(node, VIEW_STATUS)?
+        .publisher_builder()
+        .create()
+        .map_err(err("status publisher"))
+}
+pub fn status_subscriber(node: &Node<ipc::Service>) -> Result<StatusSubscriber, TransportError> {
+    view_service::<crate::wire::ViewStatus>(node, VIEW_STATUS)?
+        .subscriber_builder()
+        .create()
+        .map_err(err("status subscriber"))
+}
+pub fn control_publisher(node: &Node<ipc::Service>) -> Result<ControlPublisher, TransportError> {
+    view_service::<f64>(node, VIEW_CONTROL)?
+        .publisher_builder()
+        .create()
+        .map_err(err("control publisher"))
+}
+pub fn control_subscriber(node: &Node<ipc::Service>) -> Result<ControlSubscriber, TransportError> {
+    view_service::<f64>(node, VIEW_CONTROL)?
+        .subscriber_builder()
+        .create()
+        .map_err(err("control subscriber"))
+}
+
+/// The newest sample on a lossy viewing stream, if any arrived.
+pub fn latest<T: std::fmt::Debug + ZeroCopySend + Copy>(
+    s: &Subscriber<ipc::Service, T, ()>,
+) -> Option<T> {
+    let mut last = None;
+    while let Ok(Some(sample)) = s.receive() {
+        last = Some(*sample.payload());
+    }
+    last
+}

@@ -106,6 +106,34 @@ pub struct FrameHeader {
     pub window_len: u32,
 }
 
+/// Odometry for viewing and recording, published by every node after each window over its own
+/// iceoryx2 service, outside the acoustic channel (never read by controllers).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("shoal::Odometry")]
+pub struct Odometry {
+    pub t_s: f64,
+    pub x_m: f64,
+    pub y_m: f64,
+    pub heading_rad: f64,
+    pub speed_mps: f64,
+    pub broadcasts: u64,
+    /// How old the newest news from any neighbour is, s (negative: nothing heard yet).
+    pub news_age_s: f64,
+}
+
+/// Fleet-wide counters the emulator publishes for the viewer after each window.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("shoal::ViewStatus")]
+pub struct ViewStatus {
+    pub t_s: f64,
+    pub delivered: u64,
+    /// Reception and sender drops, in the order of `DropReason::ALL`.
+    pub drops: [u64; 16],
+    pub realtime_factor: f64,
+}
+
 /// One packet delivered to a node at a given tick.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Delivery {
