@@ -160,6 +160,7 @@ function frame(ts) {
 }
 document.getElementById("play").onclick = () => { playing = !playing; document.getElementById("play").textContent = playing ? "pause" : "play"; };
 document.getElementById("slider").oninput = e => { t = D.duration_s * e.target.value / 1000; draw(); };
+draw();
 requestAnimationFrame(frame);
 </script></body></html>
 "##;

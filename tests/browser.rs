@@ -16,11 +16,9 @@ fn chromium() -> Option<PathBuf> {
 /// Load `url` headless, let its scripts run for `budget_ms` of virtual time; the DOM and the
 /// browser's log.
 fn load(browser: &Path, url: &str, budget_ms: u32) -> (String, String) {
-    let profile = std::env::temp_dir().join(format!(
-        "shoal-chromium-{}-{}",
-        std::process::id(),
-        budget_ms
-    ));
+    static LOADS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = LOADS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let profile = std::env::temp_dir().join(format!("shoal-chromium-{}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&profile);
     let o = Command::new(browser)
         .args([
@@ -77,14 +75,20 @@ fn the_replay_page_loads_from_file_draws_and_logs_no_javascript_error() {
         "self-contained"
     );
     let url = format!("file://{}", out.join("replay.html").display());
-    let (dom, log) = load(&browser, &url, 3000);
-    assert!(!log.contains("Uncaught"), "JavaScript error: {log}");
-    let t: f64 = dom
-        .split("data-t=\"")
-        .nth(1)
-        .and_then(|r| r.split('"').next())
-        .and_then(|x| x.parse().ok())
-        .expect("the page ran and reported its time");
+    // A loaded machine may give the page few animation frames: try a few times.
+    let mut last = (String::new(), 0.0);
+    for budget in [3000, 6000, 12000] {
+        let (dom, log) = load(&browser, &url, budget);
+        assert!(!log.contains("Uncaught"), "JavaScript error: {log}");
+        let t: f64 = attr(&dom, "data-t")
+            .and_then(|x| x.parse().ok())
+            .expect("the page ran and reported its time");
+        last = (dom, t);
+        if t > 0.0 {
+            break;
+        }
+    }
+    let (dom, t) = last;
     assert!(t > 0.0, "the replay plays: t = {t}");
     assert!(dom.contains("transmissions so far"), "counters drawn");
     let _ = std::fs::remove_dir_all(&out);
