@@ -94,7 +94,8 @@ impl Frame {
     }
 }
 
-fn axes(s: &mut String, f: &Frame, title: &str, xl: &str, yl: &str) {
+/// The SVG header, the title and the plot-area frame every figure shares.
+fn frame_open(s: &mut String, title: &str) {
     let _ = write!(s, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
     let _ = writeln!(
         s,
@@ -107,6 +108,10 @@ fn axes(s: &mut String, f: &Frame, title: &str, xl: &str, yl: &str) {
         W - L - R,
         H - T - B
     );
+}
+
+fn axes(s: &mut String, f: &Frame, title: &str, xl: &str, yl: &str) {
+    frame_open(s, title);
     for (lo, hi, horizontal) in [(f.x0, f.x1, true), (f.y0, f.y1, false)] {
         let step = nice_step(hi - lo);
         let mut v = (lo / step).ceil() * step;
@@ -211,18 +216,7 @@ pub fn raster_chart(
         y1: rows.len() as f64 - 0.5,
     };
     let mut s = String::new();
-    let _ = write!(s, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
-    let _ = writeln!(
-        s,
-        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{title}</text>",
-        (L + W - R) / 2.0
-    );
-    let _ = writeln!(
-        s,
-        "<rect x=\"{L}\" y=\"{T}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#333\"/>",
-        W - L - R,
-        H - T - B
-    );
+    frame_open(&mut s, title);
     let step = nice_step(t_end);
     let mut v = 0.0;
     while v <= t_end + 1e-9 {
@@ -267,7 +261,7 @@ pub fn raster_chart(
     s + "</svg>\n"
 }
 
-fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+pub(crate) fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     let mut lines = text.lines();
     let header = lines
@@ -284,7 +278,7 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     )
 }
 
-fn column(h: &[String], rows: &[Vec<String>], x: &str, y: &str) -> Vec<(f64, f64)> {
+pub(crate) fn column(h: &[String], rows: &[Vec<String>], x: &str, y: &str) -> Vec<(f64, f64)> {
     let (Some(ix), Some(iy)) = (h.iter().position(|c| c == x), h.iter().position(|c| c == y))
     else {
         return vec![];
@@ -386,25 +380,10 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
         )?;
     }
     if s.coordination.is_some() {
-        let adj = crate::fleet::vehicle_graph(s);
-        let g = per("gamma");
-        let ticks = g.iter().map(|x| x.1.len()).min().unwrap_or(0);
-        let zeta: Vec<(String, Vec<(f64, f64)>)> = (0..g.len())
-            .map(|i| {
-                let pts = (0..ticks)
-                    .map(|k| {
-                        let nb: Vec<f64> = (0..g.len())
-                            .filter(|&j| adj[i][j])
-                            .map(|j| g[j].1[k].1)
-                            .collect();
-                        (
-                            g[i].1[k].0,
-                            shoal_agents::coordination::coordination_error(g[i].1[k].1, &nb),
-                        )
-                    })
-                    .collect();
-                (g[i].0.clone(), pts)
-            })
+        let zeta: Vec<(String, Vec<(f64, f64)>)> = names
+            .iter()
+            .cloned()
+            .zip(crate::report::zeta_series(out, s))
             .collect();
         put(
             "fig-coordination.svg",

@@ -176,31 +176,45 @@ pub fn table(summary: &Value) -> String {
     out
 }
 
-/// The true coordination error zeta_i(t) = gamma_i − mean of the neighbours' gamma_j (4.20),
-/// computed after the run from every vehicle's trace (ground truth, which no vehicle has).
-// Indexing by tick across every vehicle's series reads better than zipped iterators here.
-#[allow(clippy::needless_range_loop)]
-fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
+/// Per vehicle, (t, zeta_i(t)): the true coordination error zeta_i = gamma_i − mean of the
+/// neighbours' gamma_j (4.20), from every vehicle's trace (ground truth, which no vehicle has),
+/// over the ticks every trace has.
+pub fn zeta_series(out: &Path, s: &Scenario) -> Vec<Vec<(f64, f64)>> {
     let adj = crate::fleet::vehicle_graph(s);
     let gammas: Vec<Vec<(f64, f64)>> = s
         .vehicles
         .iter()
         .map(|v| {
-            let text = std::fs::read_to_string(out.join(crate::fleet::trace_file(&v.name)))
-                .unwrap_or_default();
-            let mut lines = text.lines();
-            let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-            let ig = header.iter().position(|h| *h == "gamma");
-            lines
-                .filter_map(|l| {
-                    let c: Vec<&str> = l.split(',').collect();
-                    Some((c.first()?.parse().ok()?, c.get(ig?)?.parse().ok()?))
+            let (h, rows) = crate::plot::read_csv(&out.join(crate::fleet::trace_file(&v.name)));
+            crate::plot::column(&h, &rows, "t_s", "gamma")
+        })
+        .collect();
+    let ticks = gammas.iter().map(|g| g.len()).min().unwrap_or(0);
+    (0..gammas.len())
+        .map(|i| {
+            (0..ticks)
+                .map(|k| {
+                    let nb: Vec<f64> = (0..gammas.len())
+                        .filter(|&j| adj[i][j])
+                        .map(|j| gammas[j][k].1)
+                        .collect();
+                    (
+                        gammas[i][k].0,
+                        shoal_agents::coordination::coordination_error(gammas[i][k].1, &nb),
+                    )
                 })
                 .collect()
         })
-        .collect();
-    let n = gammas.len();
-    let ticks = gammas.iter().map(|g| g.len()).min().unwrap_or(0);
+        .collect()
+}
+
+/// Summary figures of the coordination error over the run.
+// Indexing by tick across every vehicle's series reads better than zipped iterators here.
+#[allow(clippy::needless_range_loop)]
+fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
+    let zetas = zeta_series(out, s);
+    let n = zetas.len();
+    let ticks = zetas.iter().map(|g| g.len()).min().unwrap_or(0);
     let final_from = s.sim.duration_s - s.sim.final_window_s;
     let mut bound = vec![0.0f64; n];
     let mut sum_sq = vec![0.0f64; n];
@@ -208,14 +222,10 @@ fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
     let mut last_bad: Option<f64> = None;
     let mut last_bad_i: Vec<Option<f64>> = vec![None; n];
     for k in 0..ticks {
-        let t = gammas[0][k].0;
+        let t = zetas[0][k].0;
         let mut worst = 0.0f64;
         for i in 0..n {
-            let nb: Vec<f64> = (0..n)
-                .filter(|&j| adj[i][j])
-                .map(|j| gammas[j][k].1)
-                .collect();
-            let z = shoal_agents::coordination::coordination_error(gammas[i][k].1, &nb);
+            let z = zetas[i][k].1;
             worst = worst.max(z.abs());
             if z.abs() >= threshold {
                 last_bad_i[i] = Some(t);
@@ -233,7 +243,7 @@ fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
         }
     }
     let end = if ticks > 0 {
-        gammas[0][ticks - 1].0
+        zetas[0][ticks - 1].0
     } else {
         0.0
     };
@@ -259,7 +269,7 @@ fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
         })
         .collect();
     json!({
-        "graph_connected": shoal_agents::coordination::connected(&adj),
+        "graph_connected": shoal_agents::coordination::connected(&crate::fleet::vehicle_graph(s)),
         "formation_threshold": threshold,
         "time_to_formation_s": formation,
         "zeta_bound_final_window": (count > 0).then(|| bound.iter().cloned().fold(0.0, f64::max)),

@@ -92,12 +92,7 @@ impl Scenario {
         let mut e = Vec::new();
         let s = &self.sim;
         let mut range = |path: &str, v: f64, lo: f64, hi: f64| {
-            if !(v.is_finite() && v > lo && v <= hi) {
-                e.push(FieldError::new(
-                    path,
-                    format!("{v} is out of range: allowed ({lo}, {hi}]"),
-                ));
-            }
+            shoal_channel::config::check_range(&mut e, path, v, lo, hi, true)
         };
         range("sim.tick_s", s.tick_s, 0.0, 10.0);
         range("sim.duration_s", s.duration_s, 0.0, 30.0 * 86_400.0);
@@ -205,12 +200,7 @@ impl Scenario {
 fn validate_coordination(c: &shoal_agents::coordination::CoordinationConfig) -> Vec<FieldError> {
     let mut e = Vec::new();
     let mut range = |k: &str, v: f64, lo: f64, hi: f64| {
-        if !(v.is_finite() && v >= lo && v <= hi) {
-            e.push(FieldError::new(
-                format!("coordination.{k}"),
-                format!("{v} is out of range: allowed [{lo}, {hi}]"),
-            ));
-        }
+        shoal_channel::config::check_range(&mut e, &format!("coordination.{k}"), v, lo, hi, false)
     };
     range("v_r", c.v_r, 0.0, 100.0);
     range("k_e", c.k_e, 0.0, 100.0);

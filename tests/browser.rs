@@ -6,6 +6,19 @@ use std::process::Command;
 
 const SHOAL: &str = env!("CARGO_BIN_EXE_shoal");
 
+/// The browser, or None on a machine without it (which CI must not be).
+fn browser_or_skip() -> Option<PathBuf> {
+    let b = chromium();
+    if b.is_none() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install chromium (see .ci/run)"
+        );
+        eprintln!("skipped: no chromium on this machine");
+    }
+    b
+}
+
 fn chromium() -> Option<PathBuf> {
     ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
         .iter()
@@ -49,12 +62,7 @@ fn load(browser: &Path, url: &str, budget_ms: u32) -> (String, String) {
 
 #[test]
 fn the_replay_page_loads_from_file_draws_and_logs_no_javascript_error() {
-    let Some(browser) = chromium() else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install chromium (see .ci/run)"
-        );
-        eprintln!("skipped: no chromium on this machine");
+    let Some(browser) = browser_or_skip() else {
         return;
     };
     let out = std::env::temp_dir().join(format!("shoal-replay-{}", std::process::id()));
@@ -96,11 +104,7 @@ fn the_replay_page_loads_from_file_draws_and_logs_no_javascript_error() {
 
 #[test]
 fn the_browser_check_catches_a_javascript_error() {
-    let Some(browser) = chromium() else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install chromium (see .ci/run)"
-        );
+    let Some(browser) = browser_or_skip() else {
         return;
     };
     let bad = std::env::temp_dir().join(format!("shoal-bad-{}.html", std::process::id()));
@@ -131,12 +135,7 @@ fn attr(dom: &str, name: &str) -> Option<String> {
 
 #[test]
 fn the_live_view_shows_every_vehicle_moving_and_a_killed_node_turns_red() {
-    let Some(browser) = chromium() else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must install chromium (see .ci/run)"
-        );
-        eprintln!("skipped: no chromium on this machine");
+    let Some(browser) = browser_or_skip() else {
         return;
     };
     let port = free_port();

@@ -1,37 +1,15 @@
 //! Cooperative path following (thesis chapter 4) over the emulated channel, on the shipped
 //! scenarios. Fleets run as real processes unless a test says otherwise.
 
+mod common;
+
+use common::SHOAL;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const SHOAL: &str = env!("CARGO_BIN_EXE_shoal");
-
 fn run(scenario: &str, extra: &[&str]) -> Value {
-    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let out: PathBuf =
-        std::env::temp_dir().join(format!("shoal-coop-{}-{scenario}-{n}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios/thesis")
-        .join(format!("{scenario}.toml"));
-    let o = Command::new(SHOAL)
-        .arg("run")
-        .arg(&file)
-        .arg("-q")
-        .arg("--out")
-        .arg(&out)
-        .args(extra)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{scenario}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let s =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let out = common::run_thesis(scenario, extra);
+    let s = common::read_summary(&out);
     let _ = std::fs::remove_dir_all(&out);
     s
 }
@@ -142,8 +120,7 @@ fn with_every_packet_lost_nothing_is_delivered_and_the_vehicles_still_follow_the
 
 #[test]
 fn a_sweep_tabulates_the_grid_names_a_threshold_and_repeats_exactly() {
-    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios/thesis/fig4-06-concentric-circles.toml");
+    let file = common::thesis_scenario("fig4-06-concentric-circles");
     let sweep = |tag: &str| -> (String, String) {
         let out = std::env::temp_dir().join(format!("shoal-sweep-{}-{tag}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);
@@ -207,8 +184,7 @@ fn a_sweep_tabulates_the_grid_names_a_threshold_and_repeats_exactly() {
 
 #[test]
 fn sweep_rejects_bad_values_before_running_anything() {
-    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios/thesis/fig4-06-concentric-circles.toml");
+    let file = common::thesis_scenario("fig4-06-concentric-circles");
     let o = Command::new(SHOAL)
         .arg("sweep")
         .arg(&file)

@@ -2,10 +2,7 @@
 //! (run in-process: the same node code as a fleet, without process start-up).
 
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-const SHOAL: &str = env!("CARGO_BIN_EXE_shoal");
+mod common;
 
 struct Run {
     summary: Value,
@@ -16,32 +13,10 @@ struct Run {
 }
 
 fn run(scenario: &str, extra: &[&str]) -> Run {
-    // Tests run in parallel and share scenarios: every run gets its own folder.
-    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let out: PathBuf =
-        std::env::temp_dir().join(format!("shoal-ch3-{}-{scenario}-{n}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios/thesis")
-        .join(format!("{scenario}.toml"));
-    let o = Command::new(SHOAL)
-        .arg("run")
-        .arg(&file)
-        .arg("--in-process")
-        .arg("-q")
-        .arg("--out")
-        .arg(&out)
-        .args(extra)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{scenario}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let summary: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let mut args = vec!["--in-process"];
+    args.extend_from_slice(extra);
+    let out = common::run_thesis(scenario, &args);
+    let summary = common::read_summary(&out);
     let text = std::fs::read_to_string(out.join("trace-medusa.csv")).unwrap();
     let mut lines = text.lines();
     let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();

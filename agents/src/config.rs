@@ -394,14 +394,7 @@ fn default_fault_period() -> f64 {
 }
 
 fn range(e: &mut Vec<FieldError>, path: String, v: f64, lo: f64, hi: f64, lo_open: bool) {
-    let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && v <= hi;
-    if !ok {
-        let lb = if lo_open { "(" } else { "[" };
-        e.push(FieldError::new(
-            path,
-            format!("{v} is out of range: allowed {lb}{lo}, {hi}]"),
-        ));
-    }
+    shoal_channel::config::check_range(e, &path, v, lo, hi, lo_open);
 }
 
 fn finite2(e: &mut Vec<FieldError>, path: String, v: [f64; 2]) {

@@ -342,10 +342,14 @@ impl NodeLogic for Vehicle {
         let v_m = self.noisy(self.water_velocity(), self.cfg.velocity_noise_mps);
         self.filter.update(p_m, v_m, dt);
 
-        // Guidance: course reference and speed reference.
-        let (mut course_ref, mut speed_ref) = match (&self.path, self.cfg.guidance) {
-            (Some(path), g) => {
-                let pr = path.project(p_m, self.hint_nav);
+        // Guidance: course reference and speed reference, from one projection of the
+        // measured position (also the source of gamma below).
+        let nav = self
+            .path
+            .as_ref()
+            .map(|path| path.project(p_m, self.hint_nav));
+        let (mut course_ref, mut speed_ref) = match (nav, self.cfg.guidance) {
+            (Some(pr), g) => {
                 self.hint_nav = pr.segment;
                 let e = pr.cross_track_error_m;
                 let course = match g {
@@ -366,9 +370,9 @@ impl NodeLogic for Vehicle {
             ),
         };
         let mut coordination_packet = None;
-        if let (Some(c), Some(path)) = (&mut self.coop, &self.path) {
+        if let (Some(c), Some(pr)) = (&mut self.coop, nav) {
             // gamma from the navigation projection, unwrapped over laps of closed paths.
-            let along = path.project(p_m, self.hint_nav).along_m;
+            let along = pr.along_m;
             if let Some(last) = c.last_along_m {
                 if c.lap_m > 0.0 && along - last < -c.lap_m / 2.0 {
                     c.laps += 1.0;

@@ -258,7 +258,9 @@ impl FieldError {
     }
 }
 
-pub(crate) fn check_range(
+/// Push an error unless `lo <(=) value <= hi` (finite, or +inf when `hi` is +inf): the one
+/// range check of every scenario field.
+pub fn check_range(
     errors: &mut Vec<FieldError>,
     path: &str,
     value: f64,

@@ -234,6 +234,20 @@ pub const EXIT_ERROR: i32 = 1;
 pub const EXIT_SIGINT: i32 = 130;
 pub const EXIT_SIGTERM: i32 = 143;
 
+/// Node's report for the window starting at `window_start`, if it has arrived (decoded, or the
+/// decoding error of a broken one).
+fn take_report(
+    sub: &transport::FrameSubscriber,
+    window_start: u64,
+) -> Result<Option<Result<Uplink, wire::DecodeError>>, String> {
+    while let Some((h, body)) = transport::receive_frame(sub)? {
+        if h.kind == FrameKind::Report && h.window_start == window_start {
+            return Ok(Some(wire::decode::<Uplink>(&body)));
+        }
+    }
+    Ok(None)
+}
+
 /// Run the emulator process: create every service, print `READY`, wait for every node's hello,
 /// then run the lockstep clock to the end. Writes `packets.csv` and `parts/channel.json`.
 pub fn run_emulator_process(mut core: EmulatorCore, shell: EmulatorShell) -> i32 {
@@ -405,19 +419,16 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
                 if !waiting[i] {
                     continue;
                 }
-                while let Some((h, body)) = transport::receive_frame(&subs[i])? {
-                    if h.kind == FrameKind::Report && h.window_start == grant.window_start {
-                        // A report that does not decode is a broken node: treat it as dead.
-                        match wire::decode::<Uplink>(&body) {
-                            Ok(u) => uplinks[i] = Some(u),
-                            Err(e) => {
-                                eprintln!("shoal emulator: bad report from {}: {e}", core.names[i]);
-                                core.node_died(i);
-                            }
-                        }
-                        waiting[i] = false;
+                match take_report(&subs[i], grant.window_start)? {
+                    Some(Ok(u)) => uplinks[i] = Some(u),
+                    // A report that does not decode is a broken node: treat it as dead.
+                    Some(Err(e)) => {
+                        eprintln!("shoal emulator: bad report from {}: {e}", core.names[i]);
+                        core.node_died(i);
                     }
+                    None => continue,
                 }
+                waiting[i] = false;
             }
             if !waiting.iter().any(|w| *w) {
                 break;
@@ -435,22 +446,15 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
                 Wake::Ready | Wake::Timeout => {}
             }
             if wake == Wake::Timeout {
-                if std::env::var_os("SHOAL_DEBUG").is_some() {
-                    eprintln!("emulator timeout at window {}", grant.window_start);
-                }
                 // Nothing new for a while: is everyone we wait for still alive?
                 let alive = shell.ipc.alive_node_names();
                 for i in 0..n {
                     if waiting[i] && !alive.contains(&transport::node_name(i)) {
                         // Last look: it may have reported just before it died.
-                        if let Some((h, body)) = transport::receive_frame(&subs[i])? {
-                            if h.kind == FrameKind::Report && h.window_start == grant.window_start {
-                                if let Ok(u) = wire::decode::<Uplink>(&body) {
-                                    uplinks[i] = Some(u);
-                                    waiting[i] = false;
-                                    continue;
-                                }
-                            }
+                        if let Some(Ok(u)) = take_report(&subs[i], grant.window_start)? {
+                            uplinks[i] = Some(u);
+                            waiting[i] = false;
+                            continue;
                         }
                         eprintln!(
                             "shoal emulator: node {} died (window at t = {} s); the others go on",

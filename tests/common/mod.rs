@@ -1,0 +1,48 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+pub const SHOAL: &str = env!("CARGO_BIN_EXE_shoal");
+
+/// A fresh output folder, unique per process and call (tests run in parallel and share
+/// scenarios).
+pub fn unique_out(tag: &str) -> PathBuf {
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let out = std::env::temp_dir().join(format!("shoal-{tag}-{}-{n}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    out
+}
+
+/// A shipped scenario of `scenarios/thesis/`.
+pub fn thesis_scenario(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/thesis")
+        .join(format!("{name}.toml"))
+}
+
+/// `shoal run` of a thesis scenario into a fresh folder, which must succeed; the folder.
+pub fn run_thesis(scenario: &str, extra: &[&str]) -> PathBuf {
+    let out = unique_out(scenario);
+    let o = Command::new(SHOAL)
+        .arg("run")
+        .arg(thesis_scenario(scenario))
+        .arg("-q")
+        .arg("--out")
+        .arg(&out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{scenario}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+pub fn read_summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
