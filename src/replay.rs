@@ -154,13 +154,16 @@ function draw() {
   document.getElementById("slider").value = Math.round(1000 * t / D.duration_s);
   document.body.dataset.t = t.toFixed(2);
 }
-function frame(ts) {
+// Driven by a timer and performance.now() rather than animation frames: a hidden or headless
+// page may get no animation frames at all, but its timers (and virtual time) still run.
+function frame() {
+  const ts = performance.now();
   if (last !== null && playing) t = Math.min(D.duration_s, t + (ts - last) / 1000 * Number(document.getElementById("speed").value));
-  last = ts; draw(); requestAnimationFrame(frame);
+  last = ts; draw(); setTimeout(frame, 40);
 }
 document.getElementById("play").onclick = () => { playing = !playing; document.getElementById("play").textContent = playing ? "pause" : "play"; };
 document.getElementById("slider").oninput = e => { t = D.duration_s * e.target.value / 1000; draw(); };
 draw();
-requestAnimationFrame(frame);
+frame();
 </script></body></html>
 "##;
