@@ -23,14 +23,67 @@ pub fn node_specs(s: &Scenario) -> Vec<NodeSpec> {
 }
 
 pub fn emulator_core(s: &Scenario) -> EmulatorCore {
-    EmulatorCore::new(
+    let mut core = EmulatorCore::new(
         &s.channel,
         &node_specs(s),
         s.sim.tick_s,
         s.total_ticks(),
         s.sim.max_sync_window_ticks,
         s.seed,
-    )
+    );
+    if let Some(t) = s.tracking.as_ref().filter(|t| t.ideal) {
+        if let Some(k) = s.node_names().iter().position(|n| *n == t.target) {
+            core.set_oracle_sources(vec![k as u32]);
+        }
+    }
+    core
+}
+
+/// Vehicles that coordinate their path parameters: the trackers when tracking, else all.
+fn coordinated(s: &Scenario, vehicle: usize) -> bool {
+    s.coordination.is_some() && (s.tracking.is_none() || s.is_tracker(vehicle))
+}
+
+/// A tracker's setup: the target, the mission plan's frame, its fellow trackers.
+fn tracking_setup(s: &Scenario, index: usize) -> Option<shoal_agents::tracker::TrackingSetup> {
+    let t = s.tracking.as_ref()?;
+    if index >= s.vehicles.len() || !s.is_tracker(index) {
+        return None;
+    }
+    let names = s.node_names();
+    let target_node = names.iter().position(|n| *n == t.target)? as u32;
+    let (frame_rate_rad_s, frame_heading0_rad) = s
+        .targets
+        .iter()
+        .find(|x| x.name == t.target)
+        .map_or((0.0, 0.0), |x| {
+            (x.frame_rate_rad_s, x.frame_heading_deg.to_radians())
+        });
+    let trackers: Vec<(u32, [f64; 2])> = (0..s.vehicles.len())
+        .filter(|&i| s.is_tracker(i))
+        .map(|i| (i as u32, s.vehicles[i].position_m))
+        .collect();
+    let leader = t
+        .leader
+        .as_ref()
+        .and_then(|l| names.iter().position(|n| n == l))
+        .map_or(trackers[0].0, |k| k as u32);
+    let adj = vehicle_graph(s);
+    Some(shoal_agents::tracker::TrackingSetup {
+        config: t.clone(),
+        target_node,
+        frame_rate_rad_s,
+        frame_heading0_rad,
+        neighbours: trackers
+            .iter()
+            .map(|(j, _)| *j)
+            .filter(|&j| adj[index][j as usize])
+            .collect(),
+        trackers,
+        me: index as u32,
+        leader,
+        tick_s: s.sim.tick_s,
+    })
 }
 
 /// Node `index`'s runner.
@@ -46,17 +99,22 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
     let coordination = s
         .coordination
         .as_ref()
-        .filter(|_| index < s.vehicles.len())
+        .filter(|_| index < s.vehicles.len() && coordinated(s, index))
         .map(|c| {
             let adj = vehicle_graph(s);
-            let n = s.vehicles.len();
+            let members: Vec<usize> = (0..s.vehicles.len())
+                .filter(|&j| coordinated(s, j))
+                .collect();
+            let n = members.len();
+            let rank = members.iter().position(|&j| j == index).unwrap_or(0);
             shoal_agents::vehicle::CoordinationSetup {
                 config: c.clone(),
-                neighbours: (0..n)
-                    .filter(|&j| adj[index][j])
-                    .map(|j| j as u32)
+                neighbours: members
+                    .iter()
+                    .filter(|&&j| adj[index][j])
+                    .map(|&j| j as u32)
                     .collect(),
-                phase_s: ((index as f64 * c.period_s / n as f64) / s.sim.tick_s).round()
+                phase_s: ((rank as f64 * c.period_s / n as f64) / s.sim.tick_s).round()
                     * s.sim.tick_s,
             }
         });
@@ -75,6 +133,7 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
                         substeps: s.sim.physics_substeps,
                         final_window_from_s: final_from,
                         coordination,
+                        tracking: tracking_setup(s, index),
                     },
                 )),
             )

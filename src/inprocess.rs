@@ -18,6 +18,50 @@ fn max_rss_kib() -> i64 {
     u.ru_maxrss
 }
 
+/// Step the fleet window by window through the frames' byte encoding; `after` runs after each
+/// window (with its start tick) to write or discard what the window produced.
+fn drive(
+    core: &mut shoal_channel::emulator::EmulatorCore,
+    runners: &mut [shoal_agents::NodeRunner],
+    mut after: impl FnMut(
+        &mut shoal_channel::emulator::EmulatorCore,
+        &mut [shoal_agents::NodeRunner],
+        u64,
+    ) -> Result<(), String>,
+) -> Result<(), String> {
+    while let Some(grant) = core.next_grant() {
+        let mut uplinks = Vec::with_capacity(runners.len());
+        for (i, r) in runners.iter_mut().enumerate() {
+            let down: Downlink =
+                wire::decode(&wire::encode(&grant.downlinks[i])).map_err(|e| e.to_string())?;
+            let up = r.run_window(&down);
+            let up: Uplink = wire::decode(&wire::encode(&up)).map_err(|e| e.to_string())?;
+            uplinks.push(Some(up));
+        }
+        core.complete(&uplinks);
+        after(core, runners, grant.window_start)?;
+    }
+    Ok(())
+}
+
+/// Run a scenario in memory and return every node's summary (traces and packet rows are
+/// dropped): what `shoal reproduce` needs, with the same code paths as a run.
+pub fn simulate(s: &crate::scenario::Scenario) -> Result<Vec<shoal_agents::NodeSummary>, String> {
+    let mut core = fleet::emulator_core(s);
+    let mut runners: Vec<_> = (0..s.node_count())
+        .map(|i| fleet::node_runner(s, i))
+        .collect();
+    drive(&mut core, &mut runners, |core, runners, _| {
+        for r in runners.iter_mut() {
+            r.take_trace();
+        }
+        core.take_csv();
+        Ok(())
+    })?;
+    core.finish(true);
+    Ok(runners.iter().map(|r| r.summary()).collect())
+}
+
 pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let s = &loaded.scenario;
     let out = &opts.out;
@@ -37,29 +81,21 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let mut csv = std::io::BufWriter::new(
         std::fs::File::create(out.join("packets.csv")).map_err(io("packets.csv"))?,
     );
-    while let Some(grant) = core.next_grant() {
+    drive(&mut core, &mut runners, |core, runners, window_start| {
         if let Some(f) = opts.realtime {
-            let due =
-                std::time::Duration::from_secs_f64(grant.window_start as f64 * s.sim.tick_s / f);
+            let due = std::time::Duration::from_secs_f64(window_start as f64 * s.sim.tick_s / f);
             if let Some(w) = due.checked_sub(wall0.elapsed()) {
                 std::thread::sleep(w);
             }
         }
-        let mut uplinks = Vec::with_capacity(runners.len());
         for (i, r) in runners.iter_mut().enumerate() {
-            let down: Downlink =
-                wire::decode(&wire::encode(&grant.downlinks[i])).map_err(|e| e.to_string())?;
-            let up = r.run_window(&down);
-            let up: Uplink = wire::decode(&wire::encode(&up)).map_err(|e| e.to_string())?;
-            uplinks.push(Some(up));
             traces[i]
                 .write_all(r.take_trace().as_bytes())
                 .map_err(io("trace"))?;
         }
-        core.complete(&uplinks);
         csv.write_all(core.take_csv().as_bytes())
-            .map_err(io("packets.csv"))?;
-    }
+            .map_err(io("packets.csv"))
+    })?;
     let part = core.finish(true);
     csv.write_all(core.take_csv().as_bytes())
         .map_err(io("packets.csv"))?;

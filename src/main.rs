@@ -8,6 +8,7 @@ mod link;
 mod plot;
 mod replay;
 mod report;
+mod reproduce;
 mod scenario;
 mod sweep;
 mod view;
@@ -134,6 +135,22 @@ enum Cmd {
     },
     /// Measure ticks per second and memory for fleets of 1, 4, 16 and 32 nodes.
     Bench(bench::BenchArgs),
+    /// Run the thesis' Tables 6.1-6.3 again and print Shoal's bounds beside the thesis'.
+    Reproduce {
+        /// One table only: 6.1 (radius), 6.2 (target speed) or 6.3 (ellipse).
+        #[arg(long, value_name = "TABLE")]
+        table: Option<String>,
+        /// Print JSON instead of the tables.
+        #[arg(long)]
+        json: bool,
+        /// Runs at once (default: the machine's cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Changes to the base scenario (scenarios/thesis/fig6-05-cmpf-medusa.toml), applied
+        /// before each table's condition, e.g. --set vehicle.0.maurya_omega_n_rad_s=0.1.
+        #[command(flatten)]
+        overrides: Overrides,
+    },
     #[command(name = "__emulator", hide = true)]
     Emulator(ChildArgs),
     #[command(name = "__node", hide = true)]
@@ -288,6 +305,25 @@ fn main() {
             0
         }
         Cmd::Bench(args) => bench::run(&args),
+        Cmd::Reproduce {
+            table,
+            json,
+            jobs,
+            overrides,
+        } => reproduce::run(&reproduce::ReproduceArgs {
+            table,
+            json,
+            overrides: match overrides.list() {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("shoal: {e}");
+                    std::process::exit(2);
+                }
+            },
+            jobs: jobs.unwrap_or_else(|| {
+                std::thread::available_parallelism().map_or(2, std::num::NonZeroUsize::get)
+            }),
+        }),
         Cmd::Sweep(args) => sweep::run(&args),
         Cmd::Link(args) => link::run(&args),
         Cmd::Plot { run_dir } => match scenario::load(&run_dir.join("scenario.resolved.toml"), &[])

@@ -55,6 +55,10 @@ pub struct Scenario {
     /// Present: the vehicles coordinate their path parameters (thesis ch. 4).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coordination: Option<shoal_agents::coordination::CoordinationConfig>,
+    /// Present: target tracking (thesis ch. 5 and 6) by the vehicles whose guidance is
+    /// "cmpf" or "encircle".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking: Option<shoal_agents::tracking::TrackingConfig>,
     #[serde(default)]
     pub channel: ChannelConfig,
     #[serde(default, rename = "vehicle")]
@@ -176,12 +180,66 @@ impl Scenario {
             e.extend(validate_coordination(c));
         }
         e.extend(self.channel.validate(&names));
+        e.extend(self.validate_tracking(&names));
+        e
+    }
+
+    /// Vehicles that track the target (guidance "cmpf" or "encircle").
+    pub fn is_tracker(&self, vehicle: usize) -> bool {
+        use shoal_agents::config::GuidanceKind::{Cmpf, Encircle};
+        matches!(self.vehicles[vehicle].guidance, Cmpf | Encircle)
+    }
+
+    fn validate_tracking(&self, names: &[String]) -> Vec<FieldError> {
+        let mut e = Vec::new();
+        let trackers: Vec<usize> = (0..self.vehicles.len())
+            .filter(|&i| self.is_tracker(i))
+            .collect();
+        match &self.tracking {
+            None => {
+                if let Some(&i) = trackers.first() {
+                    e.push(FieldError::new(
+                        format!("vehicle.{i}.guidance"),
+                        "\"cmpf\" and \"encircle\" need a [tracking] table naming the target",
+                    ));
+                }
+            }
+            Some(t) => {
+                e.extend(t.validate(names));
+                if trackers.is_empty() {
+                    e.push(FieldError::new(
+                        "tracking",
+                        "no vehicle tracks: give some guidance = \"cmpf\" or \"encircle\"",
+                    ));
+                }
+                if let Some(k) = names.iter().position(|n| *n == t.target) {
+                    if k < self.vehicles.len() && self.is_tracker(k) {
+                        e.push(FieldError::new(
+                            "tracking.target",
+                            format!("{:?} is itself a tracker", t.target),
+                        ));
+                    }
+                }
+                if let Some(l) = &t.leader {
+                    if !trackers.iter().any(|&i| self.vehicles[i].name == *l) {
+                        e.push(FieldError::new(
+                            "tracking.leader",
+                            format!("{l:?} is not a tracker"),
+                        ));
+                    }
+                }
+            }
+        }
         e
     }
 
     /// Fill in what the file may leave to the launcher: the broadcast phases (node i of N at
     /// i·period/N, rounded to a tick, so that periodic broadcasts do not all start at once).
     fn resolve(&mut self) {
+        // The ideal option hands over true states at window starts: exact only per tick.
+        if self.tracking.as_ref().is_some_and(|t| t.ideal) {
+            self.sim.max_sync_window_ticks = 1;
+        }
         let n = self.node_count().max(1) as f64;
         let tick = self.sim.tick_s;
         let phase = |i: usize, period: f64| ((i as f64 * period / n) / tick).round() * tick;

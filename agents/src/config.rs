@@ -26,6 +26,11 @@ pub enum GuidanceKind {
     Maurya,
     /// No path: follow `heading_schedule_deg` and `speed_schedule_mps` (Figs. 3.2, 3.3).
     Reference,
+    /// Cooperative moving-path following (ch. 6): `path` is drawn in the target's frame {P}
+    /// and followed in the virtual frame {VP} with P. Maurya's law; needs `[tracking]`.
+    Cmpf,
+    /// Target encircling by trajectory tracking (ch. 5, unicycle only); needs `[tracking]`.
+    Encircle,
 }
 
 /// Normalisation presets of the heading LQR (3.7)–(3.9); both with tau_max = 5 N·m.
@@ -339,6 +344,30 @@ pub struct TargetConfig {
     /// See [`VehicleConfig::broadcast_phase_s`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub broadcast_phase_s: Option<f64>,
+    /// Present: the target moves along this path (line, waypoints, lawn-mower, ...) at
+    /// `speed_mps` instead of at `velocity_mps`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<PathConfig>,
+    /// Speed along `path`, m/s (absent: |velocity_mps|).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_mps: Option<f64>,
+    /// Rotation omega_P of the path frame {P} attached to the target (section 6.3), rad/s,
+    /// and its initial orientation, degrees. Part of the mission plan every tracker knows.
+    #[serde(default)]
+    pub frame_rate_rad_s: f64,
+    #[serde(default)]
+    pub frame_heading_deg: f64,
+    /// Algorithm 1 (section 6.6.5): lower the speed on the formation error reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_adjust: Option<crate::tracking::SpeedAdjustConfig>,
+}
+
+impl TargetConfig {
+    /// The nominal speed, m/s.
+    pub fn nominal_speed_mps(&self) -> f64 {
+        self.speed_mps
+            .unwrap_or(self.velocity_mps[0].hypot(self.velocity_mps[1]))
+    }
 }
 
 fn default_target_velocity() -> [f64; 2] {
@@ -596,7 +625,14 @@ impl VehicleConfig {
                 }
             }
         }
-        if self.guidance == GuidanceKind::Reference {
+        if self.guidance == GuidanceKind::Encircle && self.model != VehicleModel::Unicycle {
+            e.push(FieldError::new(
+                format!("{p}.guidance"),
+                "\"encircle\" commands surge and yaw rate (5.8): it needs model = \"unicycle\"",
+            ));
+        }
+        if self.guidance == GuidanceKind::Encircle {
+        } else if self.guidance == GuidanceKind::Reference {
             if self.heading_schedule_deg.is_empty() && self.speed_schedule_mps.is_empty() {
                 e.push(FieldError::new(
                     format!("{p}.guidance"),
@@ -800,6 +836,31 @@ impl TargetConfig {
             self.broadcast_phase_s,
             tick_s,
         );
+        if let Some(path) = &self.path {
+            e.extend(path.validate(&format!("{p}.path")));
+        }
+        if let Some(v) = self.speed_mps {
+            range(&mut e, format!("{p}.speed_mps"), v, 0.0, 20.0, false);
+        }
+        range(
+            &mut e,
+            format!("{p}.frame_rate_rad_s"),
+            self.frame_rate_rad_s,
+            -10.0,
+            10.0,
+            false,
+        );
+        range(
+            &mut e,
+            format!("{p}.frame_heading_deg"),
+            self.frame_heading_deg,
+            -360.0,
+            360.0,
+            false,
+        );
+        if let Some(a) = &self.speed_adjust {
+            e.extend(a.validate(&format!("{p}.speed_adjust")));
+        }
         e
     }
 }

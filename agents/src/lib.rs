@@ -3,10 +3,12 @@
 //! modes ([`node::NodeRunner`]), and the iceoryx2 shell of a node process ([`process`]).
 //!
 //! Models and control laws are plain functions and structs: [`unicycle`] (thesis (5.1)),
-//! [`guidance`] (LOS, (3.15)).
+//! [`guidance`] (LOS, (3.15)), [`tracking`] (moving-path following, ch. 6), [`encircle`]
+//! (trajectory-tracking target encircling, ch. 5).
 
 pub mod config;
 pub mod coordination;
+pub mod encircle;
 pub mod estimator;
 pub mod guidance;
 pub mod lqr;
@@ -15,6 +17,8 @@ pub mod node;
 pub mod path;
 pub mod process;
 pub mod target;
+pub mod tracker;
+pub mod tracking;
 pub mod unicycle;
 pub mod vehicle;
 

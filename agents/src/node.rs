@@ -56,6 +56,9 @@ pub trait NodeLogic {
     fn quiet_until(&self, next_tick: u64) -> u64 {
         next_tick
     }
+    /// The `ideal` option: the true states the emulator hands over at a window's start
+    /// (thesis reproduction only; default: ignored).
+    fn oracle(&mut self, _states: &[shoal_channel::wire::OracleState]) {}
     /// The shortest packet the node may ever hand its modem, bytes (default 1: no promise).
     fn min_packet_bytes(&self) -> usize {
         1
@@ -223,6 +226,9 @@ impl NodeRunner {
 
     /// Run the window the downlink grants and report it.
     pub fn run_window(&mut self, down: &Downlink) -> Uplink {
+        if !down.oracle.is_empty() {
+            self.logic.oracle(&down.oracle);
+        }
         let mut ticks = Vec::with_capacity(down.window_len as usize);
         let mut next = 0;
         for k in 0..down.window_len as u64 {

@@ -1,28 +1,87 @@
-//! The target node: constant velocity over ground, broadcasting its state periodically.
-//! (The target issue adds paths, a rotating path frame and Algorithm 1.)
+//! The target node: moves at constant velocity over ground or along its own path (a kinematic
+//! point: lines, lawn-mower patterns), carries the path frame {P} (rotating at omega_P,
+//! section 6.3), broadcasts its state periodically, and with Algorithm 1 (section 6.6.5)
+//! lowers its speed on the formation error reports it receives.
 
 use crate::config::TargetConfig;
 use crate::node::{push_csv_row, NodeLogic, Periodic, Received, Truth};
+use crate::path::Path;
+use crate::tracking::SpeedAdjust;
 use shoal_channel::wire::{self, Message, STATE_MESSAGE_BYTES};
+
+/// Gain pulling a path-following target back onto its path, 1/s (keeps the kinematic point
+/// on arcs, where moving along the tangent drifts outwards).
+const PATH_HOLD_PER_S: f64 = 1.0;
 
 pub struct Target {
     position_m: [f64; 2],
+    /// Velocity at the nominal speed (constant-velocity targets).
+    nominal_velocity_mps: [f64; 2],
     velocity_mps: [f64; 2],
+    nominal_speed_mps: f64,
+    speed_mps: f64,
+    path: Option<Path>,
+    hint: usize,
+    frame_heading0_rad: f64,
+    frame_rate_rad_s: f64,
     tick_s: f64,
     broadcast: Periodic,
+    adjust: Option<SpeedAdjust>,
+    reports_received: u64,
+    min_speed_mps: f64,
+    last_formation_error_m: f64,
 }
 
 impl Target {
     pub fn new(cfg: &TargetConfig, tick_s: f64) -> Self {
-        Self {
+        let nominal = cfg.nominal_speed_mps();
+        let mut t = Self {
             position_m: cfg.position_m,
+            nominal_velocity_mps: cfg.velocity_mps,
             velocity_mps: cfg.velocity_mps,
+            nominal_speed_mps: nominal,
+            speed_mps: nominal,
+            path: cfg.path.as_ref().map(|p| p.build(nominal)),
+            hint: 0,
+            frame_heading0_rad: cfg.frame_heading_deg.to_radians(),
+            frame_rate_rad_s: cfg.frame_rate_rad_s,
             tick_s,
             broadcast: Periodic::from_seconds(
                 cfg.broadcast_period_s,
                 cfg.broadcast_phase_s.unwrap_or(0.0),
                 tick_s,
             ),
+            adjust: cfg.speed_adjust.map(SpeedAdjust::new),
+            reports_received: 0,
+            min_speed_mps: nominal,
+            last_formation_error_m: f64::NAN,
+        };
+        t.velocity_mps = t.velocity_now();
+        t
+    }
+
+    fn velocity_now(&mut self) -> [f64; 2] {
+        match &self.path {
+            Some(path) => {
+                let pr = path.project(self.position_m, self.hint);
+                self.hint = pr.segment;
+                // The path's speed profile scaled by Algorithm 1's factor.
+                let v = pr.speed_mps * self.speed_mps / self.nominal_speed_mps.max(1e-9);
+                let (s, c) = pr.course_rad.sin_cos();
+                let hold = -PATH_HOLD_PER_S * pr.cross_track_error_m;
+                [v * c - hold * s, v * s + hold * c]
+            }
+            None => {
+                let k = if self.nominal_speed_mps > 0.0 {
+                    self.speed_mps / self.nominal_speed_mps
+                } else {
+                    0.0
+                };
+                [
+                    self.nominal_velocity_mps[0] * k,
+                    self.nominal_velocity_mps[1] * k,
+                ]
+            }
         }
     }
     fn heading(&self) -> f64 {
@@ -38,10 +97,22 @@ impl NodeLogic for Target {
         &mut self,
         tick: u64,
         t_s: f64,
-        _inbox: &[Received],
+        inbox: &[Received],
         outbox: &mut Vec<Vec<u8>>,
         trace: &mut String,
     ) {
+        for r in inbox {
+            if let (Some(a), Message::FormationError { error_m, .. }) =
+                (&mut self.adjust, &r.message)
+            {
+                // Algorithm 1, once per report.
+                self.speed_mps = a.on_report(*error_m, self.speed_mps, self.nominal_speed_mps);
+                self.reports_received += 1;
+                self.min_speed_mps = self.min_speed_mps.min(self.speed_mps);
+                self.last_formation_error_m = *error_m;
+            }
+        }
+        self.velocity_mps = self.velocity_now();
         push_csv_row(
             trace,
             &[
@@ -50,6 +121,8 @@ impl NodeLogic for Target {
                 self.position_m[1],
                 self.heading(),
                 self.speed(),
+                self.frame_heading0_rad + self.frame_rate_rad_s * t_s,
+                self.last_formation_error_m,
             ],
         );
         if self.broadcast.fires(tick) {
@@ -72,7 +145,7 @@ impl NodeLogic for Target {
         }
     }
     fn trace_header(&self) -> &'static str {
-        "t_s,x_m,y_m,heading_rad,speed_mps"
+        "t_s,x_m,y_m,heading_rad,speed_mps,frame_heading_rad,formation_error_m"
     }
     fn min_packet_bytes(&self) -> usize {
         // Its only message has a fixed size (fixed-width floats).
@@ -82,6 +155,14 @@ impl NodeLogic for Target {
         self.broadcast.next_fire(next_tick)
     }
     fn mission_summary(&self) -> serde_json::Value {
-        serde_json::json!({ "final_position_m": self.position_m })
+        serde_json::json!({
+            "final_position_m": self.position_m,
+            "nominal_speed_mps": self.nominal_speed_mps,
+            "final_speed_mps": self.speed_mps,
+            "algorithm1": self.adjust.map(|_| serde_json::json!({
+                "formation_error_reports": self.reports_received,
+                "lowest_speed_mps": self.min_speed_mps,
+            })),
+        })
     }
 }

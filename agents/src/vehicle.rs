@@ -16,11 +16,16 @@ use crate::lqr::{BrysonLimits, HeadingServo};
 use crate::medusa::{self, MedusaParams, MedusaState, Thrust};
 use crate::node::{push_csv_row, NodeLogic, Periodic, Received, Truth};
 use crate::path::{Path, Projection};
+use crate::tracker::{Guide, Tracker, TrackingSetup};
+use crate::tracking::{self, Frame};
 use crate::unicycle::{self, UnicycleInput, UnicycleLimits, UnicycleState};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use shoal_channel::wire::{self, Message, COORDINATION_MESSAGE_BYTES, STATE_MESSAGE_BYTES};
+use shoal_channel::wire::{
+    self, Message, OracleState, COORDINATION_MESSAGE_BYTES, SHORT_MESSAGE_BYTES,
+    STATE_MESSAGE_BYTES,
+};
 
 /// Running statistics of the cross-track error over the final window of the mission.
 #[derive(Debug, Clone, Default)]
@@ -88,6 +93,7 @@ pub struct Vehicle {
     max_abs_cross_track_m: f64,
     current_now_mps: [f64; 2],
     coop: Option<Coop>,
+    tracker: Option<Tracker>,
 }
 
 /// The vehicle's part in a coordinated mission.
@@ -132,6 +138,8 @@ pub struct RunSetup {
     /// Start of the window over which the steady-state band is taken, s.
     pub final_window_from_s: f64,
     pub coordination: Option<CoordinationSetup>,
+    /// A tracker's mission (guidance = "cmpf" or "encircle").
+    pub tracking: Option<TrackingSetup>,
 }
 
 impl Vehicle {
@@ -148,8 +156,13 @@ impl Vehicle {
             substeps,
             final_window_from_s,
             coordination,
+            tracking,
         } = run;
-        let path = (cfg.guidance != GuidanceKind::Reference).then(|| cfg.path.build(cfg.speed_mps));
+        let path = (!matches!(
+            cfg.guidance,
+            GuidanceKind::Reference | GuidanceKind::Encircle
+        ))
+        .then(|| cfg.path.build(cfg.speed_mps));
         let closed = matches!(path, Some(Path::Circle { .. }) | Some(Path::Ellipse { .. }));
         let lap_m = if closed {
             path.as_ref().map_or(0.0, |p| p.length_m())
@@ -223,6 +236,7 @@ impl Vehicle {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(noise_rng_stream(index));
         Self {
+            tracker: tracking.map(|t| Tracker::new(t, psi0)),
             path,
             coop,
             filter: CurrentFilter::new(cfg.filter_k3, cfg.filter_k4, cfg.position_m),
@@ -297,9 +311,10 @@ impl Vehicle {
         self.faults.iter().find(|f| f.kind == kind && f.active(t))
     }
 
-    /// The cross-track error of the true position, m (for the figures, not for control).
-    pub fn true_projection(&mut self) -> Option<Projection> {
-        let p = self.position();
+    /// The cross-track error of the true position, m (for the figures, not for control); in
+    /// moving-path following, to the path in the frame followed.
+    pub fn true_projection(&mut self, frame: Option<&Frame>) -> Option<Projection> {
+        let p = frame.map_or(self.position(), |f| f.to_local(self.position()));
         let pr = self.path.as_ref()?.project(p, self.hint_true);
         self.hint_true = pr.segment;
         Some(pr)
@@ -315,6 +330,11 @@ impl NodeLogic for Vehicle {
         outbox: &mut Vec<Vec<u8>>,
         trace: &mut String,
     ) {
+        if let Some(tr) = &mut self.tracker {
+            for r in inbox {
+                tr.on_message(r.src, &r.message);
+            }
+        }
         // News of the neighbours resets our estimates of them (4.26), (6.6.6).
         if let Some(c) = &mut self.coop {
             for r in inbox {
@@ -344,10 +364,30 @@ impl NodeLogic for Vehicle {
 
         // Guidance: course reference and speed reference, from one projection of the
         // measured position (also the source of gamma below).
-        let nav = self
-            .path
-            .as_ref()
-            .map(|path| path.project(p_m, self.hint_nav));
+        // A tracker (ch. 6) steers by the target's frame: positions are taken in it.
+        let guide = match (&mut self.tracker, self.cfg.guidance) {
+            (Some(tr), GuidanceKind::Cmpf) => {
+                let g = tr.guide(t_s, p_m);
+                if tr.started_s == Some(t_s) {
+                    // The approach's integral means nothing on the moving path.
+                    self.maurya.integral_m_s = 0.0;
+                }
+                Some(g)
+            }
+            _ => None,
+        };
+        let frame = match guide {
+            Some(Guide::MovingPath(f)) => Some(f),
+            _ => None,
+        };
+        let local_p = frame.map_or(p_m, |f| f.to_local(p_m));
+        let nav = match (self.cfg.guidance, guide) {
+            (GuidanceKind::Cmpf, g) if !matches!(g, Some(Guide::MovingPath(_))) => None,
+            _ => self
+                .path
+                .as_ref()
+                .map(|path| path.project(local_p, self.hint_nav)),
+        };
         let (mut course_ref, mut speed_ref) = match (nav, self.cfg.guidance) {
             (Some(pr), g) => {
                 self.hint_nav = pr.segment;
@@ -359,10 +399,35 @@ impl NodeLogic for Vehicle {
                         self.surge().max(pr.speed_mps * 0.5),
                         dt,
                     ),
+                    // In the path's frame the vehicle moves at the local speed (6.8).
+                    GuidanceKind::Cmpf => self.maurya.heading(pr.course_rad, e, pr.speed_mps, dt),
                     _ => (-e / self.cfg.lookahead_m).atan() + pr.course_rad,
                 };
                 (course, pr.speed_mps)
             }
+            (None, GuidanceKind::Cmpf) => match guide {
+                Some(Guide::Approach { from_m, to_m }) => {
+                    // Section 6.5: path following along the line from the formation centre
+                    // to the target.
+                    let line = crate::guidance::Line {
+                        start_m: from_m,
+                        end_m: to_m,
+                    };
+                    let speed = self
+                        .tracker
+                        .as_ref()
+                        .map_or(0.0, |t| t.setup.config.approach_speed_mps);
+                    let course = self.maurya.heading(
+                        line.course_rad(),
+                        line.cross_track_error(p_m),
+                        speed,
+                        dt,
+                    );
+                    (course, speed)
+                }
+                _ => (self.heading(), 0.0),
+            },
+            (None, GuidanceKind::Encircle) => (self.heading(), 0.0),
             (None, _) => (
                 Self::schedule(&self.cfg.heading_schedule_deg, t_s)
                     .map_or(self.cfg.heading_deg.to_radians(), f64::to_radians),
@@ -415,15 +480,48 @@ impl NodeLogic for Vehicle {
                 });
             }
         }
-        if let Some(f) = self.fault(FaultKind::ForcedSpeed, t_s) {
-            speed_ref = f.speed_mps.unwrap_or(speed_ref);
+        let forced_speed = self
+            .fault(FaultKind::ForcedSpeed, t_s)
+            .and_then(|f| f.speed_mps);
+        if let (Some(f), Some(_)) = (frame, nav) {
+            // (6.9): the local law's velocity carried by the frame, less the current estimate
+            // (6.7), is the velocity through the water to steer.
+            let v_local = [speed_ref * course_ref.cos(), speed_ref * course_ref.sin()];
+            let current_estimate = if self.cfg.current_compensation {
+                self.filter.current_mps
+            } else {
+                [0.0; 2]
+            };
+            let v = tracking::moving_path_velocity(&f, local_p, v_local, current_estimate);
+            (course_ref, speed_ref) = tracking::heading_and_speed(v);
+            speed_ref = forced_speed.unwrap_or(speed_ref);
+        } else {
+            speed_ref = forced_speed.unwrap_or(speed_ref);
+            if self.cfg.current_compensation {
+                course_ref = compensate_current(
+                    course_ref,
+                    self.filter.current_mps,
+                    speed_ref.max(self.surge()),
+                );
+            }
         }
-        if self.cfg.current_compensation {
-            course_ref = compensate_current(
-                course_ref,
-                self.filter.current_mps,
-                speed_ref.max(self.surge()),
-            );
+        // Chapter 5: (5.8) commands surge and yaw rate directly.
+        let mut direct_command = None;
+        let mut tracker_packets = Vec::new();
+        let psi_now = self.heading();
+        if let Some(tr) = &mut self.tracker {
+            if self.cfg.guidance == GuidanceKind::Encircle {
+                let (cmd, packet) = tr.encircle(tick, t_s, p_m, psi_now, dt);
+                direct_command = Some(cmd.unwrap_or((0.0, 0.0)));
+                tracker_packets.extend(packet);
+                if let Some((u, _)) = direct_command {
+                    speed_ref = u;
+                }
+            }
+            let own_error = nav
+                .filter(|_| frame.is_some())
+                .map(|pr| pr.cross_track_error_m);
+            tracker_packets.extend(tr.reports(tick, t_s, own_error));
         }
         if let Some(f) = self.fault(FaultKind::HeadingOffset, t_s) {
             course_ref += f.offset_deg.unwrap_or(0.0).to_radians();
@@ -448,9 +546,13 @@ impl NodeLogic for Vehicle {
                 (thrust.surge_n, thrust.yaw_nm)
             }
             Body::Unicycle { limits, input, .. } => {
+                let (speed_mps, yaw_rate_rad_s) = direct_command.unwrap_or((
+                    speed_ref,
+                    self.cfg.heading_gain_per_s * wrap_angle(heading_ref - psi),
+                ));
                 *input = limits.saturate(UnicycleInput {
-                    speed_mps: speed_ref,
-                    yaw_rate_rad_s: self.cfg.heading_gain_per_s * wrap_angle(heading_ref - psi),
+                    speed_mps,
+                    yaw_rate_rad_s,
                 });
                 (0.0, 0.0)
             }
@@ -458,7 +560,11 @@ impl NodeLogic for Vehicle {
         self.effort_surge_n_s += tau_u.abs() * dt;
         self.effort_yaw_nm_s += tau_r.abs() * dt;
 
-        let truth = self.true_projection();
+        let truth = if self.cfg.guidance == GuidanceKind::Cmpf {
+            frame.and_then(|f| self.true_projection(Some(&f)))
+        } else {
+            self.true_projection(None)
+        };
         let e_true = truth.map(|p| p.cross_track_error_m);
         if let Some(e) = e_true {
             if t_s >= self.final_window_from_s {
@@ -467,6 +573,11 @@ impl NodeLogic for Vehicle {
             self.max_abs_cross_track_m = self.max_abs_cross_track_m.max(e.abs());
         }
         let p = self.position();
+        let tracked = self
+            .tracker
+            .as_ref()
+            .filter(|t| t.target.heard)
+            .map(|t| t.target.at(t_s, t.setup.config.propagate_target).0);
         let (u, v, r) = match &self.body {
             Body::Medusa { state, .. } => (state.surge_mps, state.sway_mps, state.yaw_rate_rad_s),
             Body::Unicycle { input, .. } => (input.speed_mps, 0.0, input.yaw_rate_rad_s),
@@ -495,6 +606,10 @@ impl NodeLogic for Vehicle {
                 self.coop.as_ref().map_or(f64::NAN, |c| c.own.gamma),
                 self.coop.as_ref().map_or(f64::NAN, |c| c.zeta_hat),
                 self.coop.as_ref().map_or(f64::NAN, |c| c.v_c),
+                tracked.map_or(f64::NAN, |t| t[0]),
+                tracked.map_or(f64::NAN, |t| t[1]),
+                frame.map_or(f64::NAN, |f| f.origin_m[0]),
+                frame.map_or(f64::NAN, |f| f.origin_m[1]),
             ],
         );
 
@@ -510,6 +625,12 @@ impl NodeLogic for Vehicle {
 
         if let Some(m) = coordination_packet {
             outbox.push(wire::encode(&m));
+        }
+        for m in tracker_packets {
+            outbox.push(wire::encode(&m));
+        }
+        if let Some(tr) = &mut self.tracker {
+            tr.advance(dt);
         }
         // (4.26): every estimate moves on at its agreed rate until the next news.
         if let Some(c) = &mut self.coop {
@@ -546,12 +667,20 @@ impl NodeLogic for Vehicle {
     }
 
     fn trace_header(&self) -> &'static str {
-        "t_s,x_m,y_m,heading_rad,surge_mps,sway_mps,yaw_rate_rad_s,heading_ref_rad,speed_ref_mps,cross_track_error_m,along_track_m,tau_u_n,tau_r_nm,current_est_x_mps,current_est_y_mps,current_x_mps,current_y_mps,gamma,gamma_hat_self,zeta_hat,v_c"
+        "t_s,x_m,y_m,heading_rad,surge_mps,sway_mps,yaw_rate_rad_s,heading_ref_rad,speed_ref_mps,cross_track_error_m,along_track_m,tau_u_n,tau_r_nm,current_est_x_mps,current_est_y_mps,current_x_mps,current_y_mps,gamma,gamma_hat_self,zeta_hat,v_c,target_est_x_m,target_est_y_m,frame_x_m,frame_y_m"
+    }
+
+    fn oracle(&mut self, states: &[OracleState]) {
+        if let Some(tr) = &mut self.tracker {
+            tr.on_oracle(states);
+        }
     }
 
     fn min_packet_bytes(&self) -> usize {
         // Its messages have fixed sizes (fixed-width floats).
-        if self.coop.is_some() {
+        if self.tracker.is_some() {
+            SHORT_MESSAGE_BYTES
+        } else if self.coop.is_some() {
             COORDINATION_MESSAGE_BYTES.min(STATE_MESSAGE_BYTES)
         } else {
             STATE_MESSAGE_BYTES
@@ -561,9 +690,13 @@ impl NodeLogic for Vehicle {
     fn quiet_until(&self, next_tick: u64) -> u64 {
         // State broadcasts are periodic; coordination broadcasts as its policy says.
         let state = self.broadcast.next_fire(next_tick);
-        match &self.coop {
-            Some(c) => state.min(c.policy.quiet_until(next_tick)),
+        let own = match &self.tracker {
+            Some(t) => state.min(t.next_send(next_tick)),
             None => state,
+        };
+        match &self.coop {
+            Some(c) => own.min(c.policy.quiet_until(next_tick)),
+            None => own,
         }
     }
 
@@ -588,6 +721,12 @@ impl NodeLogic for Vehicle {
             "final_position_m": self.position(),
             "final_heading_rad": self.heading(),
             "final_surge_mps": self.surge(),
+            "tracking": self.tracker.as_ref().map(|t| serde_json::json!({
+                "moving_path_from_s": t.started_s,
+                "target_reports_used": t.target.reports,
+                "algorithm1_reports_sent": t.reports_sent,
+                "last_formation_error_m": t.formation_error_m,
+            })),
         })
     }
 }
@@ -626,6 +765,7 @@ mod tests {
             substeps: 10,
             final_window_from_s: 400.0,
             coordination: None,
+            tracking: None,
         };
         let mut v = Vehicle::new(&cfg, &world, vec![], run);
         let (mut out, mut trace) = (Vec::new(), String::new());

@@ -11,7 +11,7 @@ use crate::config::ChannelConfig;
 use crate::model::{latency_ticks, safe_window_ticks, LinkModel, NodeSpec};
 use crate::records::{packet_rows, stats_json, PACKETS_CSV_HEADER};
 use crate::transport::{self, RunIpc, Wake};
-use crate::wire::{self, Downlink, FrameHeader, FrameKind, Uplink};
+use crate::wire::{self, Downlink, FrameHeader, FrameKind, OracleState, Uplink};
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use serde_json::{json, Value};
@@ -45,6 +45,9 @@ pub struct EmulatorCore {
     alive: Vec<bool>,
     deaths: Vec<(String, f64)>,
     csv: String,
+    /// The `ideal` option: nodes whose true state every grant carries, and the newest truths.
+    oracle_sources: Vec<u32>,
+    truths: Vec<OracleState>,
 }
 
 impl EmulatorCore {
@@ -78,7 +81,23 @@ impl EmulatorCore {
             alive: vec![true; nodes.len()],
             deaths: Vec::new(),
             csv: PACKETS_CSV_HEADER.to_string(),
+            oracle_sources: Vec::new(),
+            truths: nodes
+                .iter()
+                .enumerate()
+                .map(|(i, n)| OracleState {
+                    node: i as u32,
+                    position_m: n.initial_position_m,
+                    velocity_mps: [0.0; 2],
+                })
+                .collect(),
         }
+    }
+
+    /// The `ideal` option: hand every node the true state of `sources` in each grant. Exact
+    /// only with one-tick windows (the scenario enforces that).
+    pub fn set_oracle_sources(&mut self, sources: Vec<u32>) {
+        self.oracle_sources = sources;
     }
 
     /// The channel's latency bound in ticks (the window when nobody promises anything).
@@ -132,6 +151,11 @@ impl EmulatorCore {
                 window_start: start,
                 window_len: len,
                 deliveries,
+                oracle: self
+                    .oracle_sources
+                    .iter()
+                    .map(|&j| self.truths[j as usize])
+                    .collect(),
             })
             .collect();
         self.current = Some((start, len));
@@ -160,6 +184,10 @@ impl EmulatorCore {
             // A node that did not report (dead) sends nothing more.
             self.quiet_until[i] = u.as_ref().map_or(u64::MAX, |u| u.quiet_until);
             if let Some(u) = u {
+                if let Some(last) = u.ticks.last() {
+                    self.truths[i].position_m = last.position_m;
+                    self.truths[i].velocity_mps = last.velocity_mps;
+                }
                 self.node_latency_ticks[i] =
                     latency_ticks(&self.cfg, self.tick_s, u.min_packet_bytes as usize);
             }

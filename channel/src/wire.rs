@@ -70,12 +70,24 @@ pub enum Message {
         gamma: f64,
         gamma_rate: f64,
     },
+    /// The heading phi of a tracker's virtual vehicle, the exosystem (5.3)–(5.4), or of the
+    /// vehicle itself in the heading-feedback variant (section 5.5), rad.
+    Exosystem { stamp_s: f64, phi_rad: f64 },
+    /// A tracker's cross-track error to the moving path, m, for the formation error (6.13).
+    CrossTrack { stamp_s: f64, error_m: f64 },
+    /// The formation cross-track error (6.13), m, relayed by the leading tracker to the target
+    /// (Algorithm 1).
+    FormationError { stamp_s: f64, error_m: f64 },
 }
 
 /// Encoded size of [`Message::State`] (fixed: a tag byte and five f64), bytes.
 pub const STATE_MESSAGE_BYTES: usize = 41;
 /// Encoded size of [`Message::Coordination`] (a tag byte and three f64), bytes.
 pub const COORDINATION_MESSAGE_BYTES: usize = 25;
+
+/// Encoded size of [`Message::Exosystem`], [`Message::CrossTrack`] and
+/// [`Message::FormationError`] (a tag byte and two f64), bytes.
+pub const SHORT_MESSAGE_BYTES: usize = 17;
 
 /// Which frame an iceoryx2 sample carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
@@ -158,6 +170,17 @@ pub struct Downlink {
     pub window_len: u32,
     /// Sorted by tick, then arrival time, then sender.
     pub deliveries: Vec<Delivery>,
+    /// The `ideal` option only (thesis reproduction): the true state of the nodes the
+    /// scenario names, at the window's start. Outside the acoustic channel, and explicit.
+    pub oracle: Vec<OracleState>,
+}
+
+/// A node's true state, handed to trackers by the `ideal` option.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct OracleState {
+    pub node: u32,
+    pub position_m: [f64; 2],
+    pub velocity_mps: [f64; 2],
 }
 
 /// What a node did during one tick of a window.
@@ -207,6 +230,22 @@ mod tests {
             gamma_rate: 0.5,
         };
         assert_eq!(encode(&c).len(), COORDINATION_MESSAGE_BYTES);
+        for m in [
+            Message::Exosystem {
+                stamp_s: 1.0,
+                phi_rad: -2.0,
+            },
+            Message::CrossTrack {
+                stamp_s: 1.0,
+                error_m: 0.3,
+            },
+            Message::FormationError {
+                stamp_s: 1.0,
+                error_m: 1.3,
+            },
+        ] {
+            assert_eq!(encode(&m).len(), SHORT_MESSAGE_BYTES);
+        }
     }
 
     #[test]

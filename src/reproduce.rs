@@ -1,0 +1,260 @@
+//! `shoal reproduce`: the thesis' Tables 6.1–6.3 (cross-track error convergence regions of
+//! cooperative moving-path following with MEDUSA vehicles), run again and printed beside the
+//! thesis' bounds. Every run is the shipped Fig. 6.5 scenario with one condition changed; the
+//! runs are independent and go in parallel, in memory (the in-process mode's code paths).
+
+use crate::scenario::{self, Scenario};
+use serde_json::{json, Value};
+use shoal_agents::config::PathKind;
+
+/// The base scenario (embedded, so that the command works from any folder).
+const BASE_FILE: &str = "scenarios/thesis/fig6-05-cmpf-medusa.toml";
+const BASE: &str = include_str!("../scenarios/thesis/fig6-05-cmpf-medusa.toml");
+
+/// The agreement the issue asks of Tables 6.1 (R = 4..10 m) and 6.2, m.
+pub const TOLERANCE_M: f64 = 0.10;
+
+#[derive(Debug, Clone)]
+struct Case {
+    table: &'static str,
+    condition: String,
+    /// The thesis' lower and upper bound, m.
+    thesis: (f64, f64),
+    /// Whether the issue expects agreement within the tolerance.
+    expected: bool,
+    radius_m: f64,
+    ellipse: bool,
+    target_velocity_mps: [f64; 2],
+    frame_rate_rad_s: f64,
+}
+
+fn cases(table: Option<&str>) -> Vec<Case> {
+    let mut v = Vec::new();
+    let base = |t: &'static str, condition: String, thesis, expected| Case {
+        table: t,
+        condition,
+        thesis,
+        expected,
+        radius_m: 5.0,
+        ellipse: false,
+        target_velocity_mps: [0.05, 0.05],
+        frame_rate_rad_s: 0.0,
+    };
+    let t61 = [
+        (2.0, -0.12, 1.25),
+        (3.0, -1.50, 1.31),
+        (4.0, -0.47, 0.45),
+        (5.0, -0.40, 0.40),
+        (6.0, -0.30, 0.29),
+        (7.0, -0.26, 0.24),
+        (8.0, -0.23, 0.21),
+        (9.0, -0.20, 0.18),
+        (10.0, -0.18, 0.16),
+    ];
+    for (r, lo, hi) in t61 {
+        v.push(Case {
+            radius_m: r,
+            ..base("6.1", format!("R = {r} m"), (lo, hi), r >= 4.0)
+        });
+    }
+    let t62 = [
+        (0.05, -0.40, 0.40),
+        (0.07, -0.63, 0.63),
+        (0.10, -0.95, 0.95),
+        (0.12, -1.22, 1.20),
+        (0.15, -1.63, 1.56),
+    ];
+    for (s, lo, hi) in t62 {
+        v.push(Case {
+            target_velocity_mps: [s, s],
+            ..base("6.2", format!("v_P = [{s:.2}, {s:.2}] m/s"), (lo, hi), true)
+        });
+    }
+    let t63 = [
+        (0.00, 0.00, -0.90, 0.90),
+        (0.00, 0.05, -1.00, 1.00),
+        (0.02, 0.05, -1.75, 1.50),
+        (0.02, 0.10, -2.30, 2.00),
+        (0.02, 0.15, -2.80, 2.60),
+        (0.06, 0.05, -1.75, 1.50),
+        (0.10, 0.05, -1.75, 1.85),
+    ];
+    for (w, s, lo, hi) in t63 {
+        v.push(Case {
+            ellipse: true,
+            target_velocity_mps: [s, s],
+            frame_rate_rad_s: w,
+            ..base(
+                "6.3",
+                format!("ellipse, omega_P = {w:.2} rad/s, v_P = [{s:.2}, {s:.2}] m/s"),
+                (lo, hi),
+                false,
+            )
+        });
+    }
+    v.retain(|c| table.is_none_or(|t| t == c.table));
+    v
+}
+
+/// The Fig. 6.5 scenario under one case's condition. The speeds stay those of the thesis in
+/// m/s (v_r = 0.6, k_e = 0.2), so their values in gamma's units (rad/s) scale with 1/R.
+fn scenario_for(c: &Case, overrides: &[scenario::Override]) -> Result<Scenario, String> {
+    let mut s = scenario::load_str(BASE_FILE, BASE, overrides)
+        .map_err(|e| e.to_string())?
+        .scenario;
+    let scale = c.radius_m;
+    let coord = s
+        .coordination
+        .as_mut()
+        .ok_or("the base has [coordination]")?;
+    coord.v_r = 0.6 / scale;
+    coord.k_e = 0.2 / scale;
+    let n = s.vehicles.len();
+    for (i, v) in s.vehicles.iter_mut().enumerate() {
+        if c.ellipse {
+            // "axis lengths of 4.5 m and 5.5 m", read as semi-axes about the R = 5 m circle.
+            v.path.kind = PathKind::Ellipse;
+            v.path.semi_axes_m = Some([5.5, 4.5]);
+            v.path.radius_m = None;
+        } else {
+            v.path.radius_m = Some(c.radius_m);
+        }
+        // Uniform formation: vehicle i a third of the path ahead of vehicle i − 1.
+        let lap_m = v.path.build(v.speed_mps).length_m();
+        v.gamma_offset = -(i as f64) * lap_m / n as f64 / v.gamma_scale_m();
+    }
+    let t = s.targets.first_mut().ok_or("the base has a target")?;
+    t.velocity_mps = c.target_velocity_mps;
+    t.frame_rate_rad_s = c.frame_rate_rad_s;
+    Ok(s)
+}
+
+/// The fleet's cross-track band over the final window: the lowest minimum and highest maximum.
+fn band(s: &Scenario) -> Result<(f64, f64), String> {
+    let nodes = crate::inprocess::simulate(s)?;
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for n in nodes.iter().filter(|n| n.kind == "vehicle") {
+        let e = &n.mission["cross_track_error_m"];
+        let (Some(a), Some(b)) = (e["min"].as_f64(), e["max"].as_f64()) else {
+            return Err(format!("{}: no steady-state window", n.name));
+        };
+        lo = lo.min(a);
+        hi = hi.max(b);
+    }
+    Ok((lo, hi))
+}
+
+/// One run's band, or why it has none.
+type BandResult = Result<(f64, f64), String>;
+
+pub struct ReproduceArgs {
+    pub table: Option<String>,
+    pub overrides: Vec<scenario::Override>,
+    pub json: bool,
+    pub jobs: usize,
+}
+
+pub fn run(a: &ReproduceArgs) -> i32 {
+    if let Some(t) = &a.table {
+        if !["6.1", "6.2", "6.3"].contains(&t.as_str()) {
+            eprintln!("shoal reproduce: --table {t:?}: allowed 6.1, 6.2, 6.3");
+            return 2;
+        }
+    }
+    if let Err(e) = scenario::load_str(BASE_FILE, BASE, &a.overrides) {
+        eprintln!("{e}");
+        return 2;
+    }
+    let cases = cases(a.table.as_deref());
+    let t0 = std::time::Instant::now();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: std::sync::Mutex<Vec<Option<BandResult>>> =
+        std::sync::Mutex::new(vec![None; cases.len()]);
+    let jobs = a.jobs.max(1).min(cases.len().max(1));
+    std::thread::scope(|sc| {
+        for _ in 0..jobs {
+            sc.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(c) = cases.get(k) else { break };
+                let r = scenario_for(c, &a.overrides).and_then(|s| band(&s));
+                results.lock().expect("no panics while held")[k] = Some(r);
+            });
+        }
+    });
+    let results = results.into_inner().expect("threads joined");
+    let mut rows = Vec::new();
+    let mut failed = false;
+    for (c, r) in cases.iter().zip(results) {
+        match r.expect("every case ran") {
+            Ok((lo, hi)) => {
+                let d = (lo - c.thesis.0, hi - c.thesis.1);
+                let within = d.0.abs() <= TOLERANCE_M && d.1.abs() <= TOLERANCE_M;
+                rows.push(json!({
+                    "table": c.table, "condition": c.condition,
+                    "thesis_m": [c.thesis.0, c.thesis.1], "shoal_m": [lo, hi],
+                    "difference_m": [d.0, d.1], "within_tolerance": within,
+                    "tolerance_expected": c.expected,
+                }));
+            }
+            Err(e) => {
+                failed = true;
+                eprintln!("shoal reproduce: {}: {e}", c.condition);
+            }
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    if a.json {
+        let doc = json!({ "tolerance_m": TOLERANCE_M, "wall_s": wall, "jobs": jobs, "rows": rows });
+        println!("{}", serde_json::to_string_pretty(&doc).expect("json"));
+    } else {
+        print!("{}", table(&rows));
+        println!(
+            "{} runs of the Fig. 6.5 scenario (MEDUSA, thesis heading loop, Maurya omega_n = 0.08 rad/s) in {wall:.1} s on {jobs} threads",
+            rows.len()
+        );
+    }
+    if failed {
+        1
+    } else {
+        0
+    }
+}
+
+fn table(rows: &[Value]) -> String {
+    let mut s = String::new();
+    let mut last = "";
+    for r in rows {
+        let t = r["table"].as_str().unwrap_or("");
+        if t != last {
+            s.push_str(&format!(
+                "\nTable {t}: cross-track error convergence region, m\n{:<52} {:>15} {:>15} {:>15}  {}\n",
+                "condition", "thesis", "shoal", "difference", "within 0.10 m"
+            ));
+            last = t;
+        }
+        let pair = |k: &str| {
+            format!(
+                "[{:+.2}, {:+.2}]",
+                r[k][0].as_f64().unwrap_or(f64::NAN),
+                r[k][1].as_f64().unwrap_or(f64::NAN)
+            )
+        };
+        let verdict = match (
+            r["within_tolerance"].as_bool(),
+            r["tolerance_expected"].as_bool(),
+        ) {
+            (Some(true), _) => "yes",
+            (Some(false), Some(true)) => "NO",
+            _ => "no (not expected)",
+        };
+        s.push_str(&format!(
+            "{:<52} {:>15} {:>15} {:>15}  {verdict}\n",
+            r["condition"].as_str().unwrap_or(""),
+            pair("thesis_m"),
+            pair("shoal_m"),
+            pair("difference_m"),
+        ));
+    }
+    s
+}
