@@ -40,7 +40,7 @@ pub fn emulator_core(s: &Scenario) -> EmulatorCore {
 }
 
 /// Vehicles that coordinate their path parameters: the trackers when tracking, else all.
-fn coordinated(s: &Scenario, vehicle: usize) -> bool {
+pub fn coordinated(s: &Scenario, vehicle: usize) -> bool {
     s.coordination.is_some() && (s.tracking.is_none() || s.is_tracker(vehicle))
 }
 

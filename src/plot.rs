@@ -380,11 +380,7 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
         )?;
     }
     if s.coordination.is_some() {
-        let zeta: Vec<(String, Vec<(f64, f64)>)> = names
-            .iter()
-            .cloned()
-            .zip(crate::report::zeta_series(out, s))
-            .collect();
+        let zeta = crate::report::zeta_series(out, s);
         put(
             "fig-coordination.svg",
             line_chart(

@@ -87,6 +87,11 @@ pub fn write_summary(
             }
         }
     }
+    let tracking = s
+        .tracking
+        .as_ref()
+        .map(|t| tracking_summary(out, s, t))
+        .unwrap_or(Value::Null);
     let summary = json!({
         "schema_version": SCHEMA_VERSION,
         "scenario": s.name,
@@ -102,6 +107,7 @@ pub fn write_summary(
         "links": channel.as_ref().map(|c| c["channel"]["links"].clone()).unwrap_or(json!([])),
         "totals": channel.as_ref().map(|c| c["channel"]["totals"].clone()).unwrap_or(Value::Null),
         "coordination": coordination.map(|mut c| { if let Some(o) = c.as_object_mut() { o.remove("vehicles"); } c }).unwrap_or(Value::Null),
+        "tracking": tracking,
     });
     std::fs::write(
         out.join("summary.json"),
@@ -179,40 +185,143 @@ pub fn table(summary: &Value) -> String {
 /// Per vehicle, (t, zeta_i(t)): the true coordination error zeta_i = gamma_i − mean of the
 /// neighbours' gamma_j (4.20), from every vehicle's trace (ground truth, which no vehicle has),
 /// over the ticks every trace has.
-pub fn zeta_series(out: &Path, s: &Scenario) -> Vec<Vec<(f64, f64)>> {
+/// The coordination error (4.20) of every coordinated vehicle over time, by name.
+pub fn zeta_series(out: &Path, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
     let adj = crate::fleet::vehicle_graph(s);
-    let gammas: Vec<Vec<(f64, f64)>> = s
-        .vehicles
+    let members: Vec<usize> = (0..s.vehicles.len())
+        .filter(|&i| crate::fleet::coordinated(s, i))
+        .collect();
+    let gammas: Vec<Vec<(f64, f64)>> = members
         .iter()
-        .map(|v| {
-            let (h, rows) = crate::plot::read_csv(&out.join(crate::fleet::trace_file(&v.name)));
+        .map(|&i| {
+            let file = out.join(crate::fleet::trace_file(&s.vehicles[i].name));
+            let (h, rows) = crate::plot::read_csv(&file);
             crate::plot::column(&h, &rows, "t_s", "gamma")
         })
         .collect();
     let ticks = gammas.iter().map(|g| g.len()).min().unwrap_or(0);
-    (0..gammas.len())
-        .map(|i| {
-            (0..ticks)
+    (0..members.len())
+        .map(|a| {
+            let series = (0..ticks)
                 .map(|k| {
-                    let nb: Vec<f64> = (0..gammas.len())
-                        .filter(|&j| adj[i][j])
-                        .map(|j| gammas[j][k].1)
+                    let nb: Vec<f64> = (0..members.len())
+                        .filter(|&b| adj[members[a]][members[b]])
+                        .map(|b| gammas[b][k].1)
                         .collect();
                     (
-                        gammas[i][k].0,
-                        shoal_agents::coordination::coordination_error(gammas[i][k].1, &nb),
+                        gammas[a][k].0,
+                        shoal_agents::coordination::coordination_error(gammas[a][k].1, &nb),
                     )
                 })
-                .collect()
+                .collect();
+            (s.vehicles[members[a]].name.clone(), series)
         })
         .collect()
+}
+
+/// Mission figures of target tracking, from the traces (ground truth): each tracker's
+/// distance to the true target less the circle's radius, how well spread the trackers are
+/// around it (the largest departure of an angular gap from 2π/N), and how far each tracker's
+/// belief of the target was from the truth (what a lossy, slow channel costs).
+fn tracking_summary(out: &Path, s: &Scenario, t: &shoal_agents::tracking::TrackingConfig) -> Value {
+    use shoal_agents::config::{GuidanceKind, PathKind};
+    let read = |name: &str| crate::plot::read_csv(&out.join(crate::fleet::trace_file(name)));
+    let (th, trows) = read(&t.target);
+    let target = crate::plot::column(&th, &trows, "x_m", "y_m");
+    let final_from = s.sim.duration_s - s.sim.final_window_s;
+    let trackers: Vec<usize> = (0..s.vehicles.len()).filter(|&i| s.is_tracker(i)).collect();
+    let mut positions: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut times: Vec<f64> = Vec::new();
+    let mut per = Map::new();
+    for &i in &trackers {
+        let v = &s.vehicles[i];
+        let (h, rows) = read(&v.name);
+        let p = crate::plot::column(&h, &rows, "x_m", "y_m");
+        let belief = crate::plot::column(&h, &rows, "target_est_x_m", "target_est_y_m");
+        if times.is_empty() {
+            times = crate::plot::column(&h, &rows, "t_s", "t_s")
+                .iter()
+                .map(|x| x.0)
+                .collect();
+        }
+        let radius = match v.guidance {
+            GuidanceKind::Encircle => Some(t.encircle.radius_m),
+            _ if v.path.kind == PathKind::Circle => v.path.radius_m,
+            _ => None,
+        };
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut err_sum, mut err_max, mut err_n) = (0.0, 0.0f64, 0u64);
+        for (k, q) in p.iter().enumerate() {
+            let Some(c) = target.get(k) else { break };
+            let when = times.get(k).copied().unwrap_or(0.0);
+            if let (Some(r), true) = (radius, when >= final_from) {
+                let d = (q.0 - c.0).hypot(q.1 - c.1) - r;
+                lo = lo.min(d);
+                hi = hi.max(d);
+            }
+            if let Some(b) = belief.get(k).filter(|b| b.0.is_finite()) {
+                let e = (b.0 - c.0).hypot(b.1 - c.1);
+                err_sum += e;
+                err_max = err_max.max(e);
+                err_n += 1;
+            }
+        }
+        per.insert(
+            v.name.clone(),
+            json!({
+                "distance_minus_radius_final_window_m": lo.is_finite().then(|| json!([lo, hi])),
+                "target_belief_error_m": (err_n > 0).then(|| json!({ "mean": err_sum / err_n as f64, "max": err_max })),
+            }),
+        );
+        positions.push(p);
+    }
+    // Spread: angular gaps of the trackers about the true target.
+    let n = positions.len();
+    let mut spread = 0.0f64;
+    let mut samples = 0u64;
+    if n >= 2 {
+        let ticks = positions
+            .iter()
+            .map(|p| p.len())
+            .min()
+            .unwrap_or(0)
+            .min(target.len());
+        for k in 0..ticks {
+            if times.get(k).copied().unwrap_or(0.0) < final_from {
+                continue;
+            }
+            let c = target[k];
+            let mut a: Vec<f64> = positions
+                .iter()
+                .map(|p| (p[k].1 - c.1).atan2(p[k].0 - c.0))
+                .collect();
+            a.sort_by(f64::total_cmp);
+            let ideal = std::f64::consts::TAU / n as f64;
+            for j in 0..n {
+                let gap = if j + 1 < n {
+                    a[j + 1] - a[j]
+                } else {
+                    a[0] + std::f64::consts::TAU - a[j]
+                };
+                spread = spread.max((gap - ideal).abs());
+            }
+            samples += 1;
+        }
+    }
+    json!({
+        "target": t.target,
+        "ideal": t.ideal,
+        "trackers": per,
+        "spread_error_final_window_rad": (samples > 0).then_some(spread),
+    })
 }
 
 /// Summary figures of the coordination error over the run.
 // Indexing by tick across every vehicle's series reads better than zipped iterators here.
 #[allow(clippy::needless_range_loop)]
 fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
-    let zetas = zeta_series(out, s);
+    let (names, zetas): (Vec<String>, Vec<Vec<(f64, f64)>>) =
+        zeta_series(out, s).into_iter().unzip();
     let n = zetas.len();
     let ticks = zetas.iter().map(|g| g.len()).min().unwrap_or(0);
     let final_from = s.sim.duration_s - s.sim.final_window_s;
@@ -253,13 +362,12 @@ fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
         _ => None,
     };
     let formation = formation_time(last_bad);
-    let vehicles: Map<String, Value> = s
-        .vehicles
+    let vehicles: Map<String, Value> = names
         .iter()
         .enumerate()
-        .map(|(i, v)| {
+        .map(|(i, name)| {
             (
-                v.name.clone(),
+                name.clone(),
                 json!({
                     "zeta_bound_final_window": (count > 0).then_some(bound[i]),
                     "zeta_rms_final_window": (count > 0).then(|| (sum_sq[i] / count as f64).sqrt()),

@@ -46,7 +46,8 @@ pub struct EncircleConfig {
     /// Diagonal of K in (5.8), 1/s (thesis: 2 and 8).
     pub gain_per_s: [f64; 2],
     /// The circular law's gain k of (5.4), written dimensionless: the law uses
-    /// k = kappa / (omega_0·R)², the unit-speed form of Sepulchre's beacon control. Chosen: 1.
+    /// k = kappa / (omega_0·R)², the unit-speed form of Sepulchre's beacon control. Chosen: 0.5
+    /// (faster to the circle than 1 or more, which overshoot with the potential).
     pub circle_gain: f64,
     /// k_u of the potential (5.4), rad/s. Chosen: 0.05.
     pub potential_gain_rad_s: f64,
@@ -66,7 +67,7 @@ impl Default for EncircleConfig {
             omega0_rad_s: 0.1,
             delta_m: 0.2,
             gain_per_s: [8.0, 8.0],
-            circle_gain: 1.0,
+            circle_gain: 0.5,
             potential_gain_rad_s: 0.05,
             heading_feedback: false,
             phase: PhaseConvention::Uniform,

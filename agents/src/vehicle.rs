@@ -483,6 +483,10 @@ impl NodeLogic for Vehicle {
         let forced_speed = self
             .fault(FaultKind::ForcedSpeed, t_s)
             .and_then(|f| f.speed_mps);
+        let heading_offset = self
+            .fault(FaultKind::HeadingOffset, t_s)
+            .and_then(|f| f.offset_deg)
+            .map_or(0.0, f64::to_radians);
         if let (Some(f), Some(_)) = (frame, nav) {
             // (6.9): the local law's velocity carried by the frame, less the current estimate
             // (6.7), is the velocity through the water to steer.
@@ -523,9 +527,9 @@ impl NodeLogic for Vehicle {
                 .map(|pr| pr.cross_track_error_m);
             tracker_packets.extend(tr.reports(tick, t_s, own_error));
         }
-        if let Some(f) = self.fault(FaultKind::HeadingOffset, t_s) {
-            course_ref += f.offset_deg.unwrap_or(0.0).to_radians();
-        }
+        // A compass-like fault: the whole velocity command turns (for moving-path following,
+        // the thesis' Fig. 6.14 malfunction, the guidance carried into {U} wrongly rotated).
+        course_ref += heading_offset;
         let heading_ref = course_ref;
 
         // Inner loops.
