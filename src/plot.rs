@@ -279,16 +279,93 @@ pub(crate) fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
 }
 
 pub(crate) fn column(h: &[String], rows: &[Vec<String>], x: &str, y: &str) -> Vec<(f64, f64)> {
+    column_by_row(h, rows, x, y).into_iter().flatten().collect()
+}
+
+/// One entry per row (None where a value is missing), so that traces stay aligned by tick.
+pub(crate) fn column_by_row(
+    h: &[String],
+    rows: &[Vec<String>],
+    x: &str,
+    y: &str,
+) -> Vec<Option<(f64, f64)>> {
     let (Some(ix), Some(iy)) = (h.iter().position(|c| c == x), h.iter().position(|c| c == y))
     else {
         return vec![];
     };
     rows.iter()
-        .filter_map(|r| Some((r.get(ix)?.parse().ok()?, r.get(iy)?.parse().ok()?)))
+        .map(|r| Some((r.get(ix)?.parse().ok()?, r.get(iy)?.parse().ok()?)))
         .collect()
 }
 
 /// Draw every figure of the run in `out`; returns the files written.
+/// A vehicle's path as drawn on the trajectories: fixed paths where they are; a tracker's
+/// path in the target's frame where the target ended the run.
+fn drawn_path(
+    s: &Scenario,
+    v: &shoal_agents::VehicleConfig,
+    names: &[String],
+    traces: &[(Vec<String>, Vec<Vec<String>>)],
+) -> Option<Vec<(f64, f64)>> {
+    use shoal_agents::config::{GuidanceKind, PathKind};
+    if v.guidance == GuidanceKind::Reference {
+        return None;
+    }
+    let frame = if s.is_tracker_name(&v.name) {
+        // The target's last row: where the moving path ended.
+        let t = s.tracking.as_ref()?;
+        let k = names.iter().position(|n| *n == t.target)?;
+        let (h, rows) = &traces[k];
+        let last = rows.last()?;
+        let col = |c: &str| {
+            h.iter()
+                .position(|x| x == c)
+                .and_then(|i| last.get(i))
+                .and_then(|x| x.parse::<f64>().ok())
+        };
+        Some(shoal_agents::tracking::Frame {
+            origin_m: [col("x_m")?, col("y_m")?],
+            heading_rad: col("frame_heading_rad").unwrap_or(0.0),
+            ..Default::default()
+        })
+    } else {
+        None
+    };
+    let local: Vec<[f64; 2]> = if v.guidance == GuidanceKind::Encircle {
+        let r = s.tracking.as_ref()?.encircle.radius_m;
+        (0..=96)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 96.0;
+                [r * a.cos(), r * a.sin()]
+            })
+            .collect()
+    } else {
+        let p = v.path.build(v.speed_mps);
+        let mut pts = p.sample(64);
+        if matches!(p, shoal_agents::path::Path::Segments(_))
+            && v.path.kind == PathKind::Line
+            && pts.len() >= 2
+        {
+            // Extend lines beyond their two points, as the vehicles do.
+            let (a, b) = (pts[0], pts[1]);
+            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let reach = (s.sim.duration_s * v.speed_mps.max(0.1) * 1.1).max(len);
+            pts[1] = [
+                a[0] + (b[0] - a[0]) / len * reach,
+                a[1] + (b[1] - a[1]) / len * reach,
+            ];
+        }
+        pts
+    };
+    Some(
+        local
+            .into_iter()
+            .map(|q| frame.map_or(q, |f| f.to_inertial(q)))
+            .map(|q| (q[0], q[1]))
+            .collect(),
+    )
+}
+
 pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
     let names = s.node_names();
     let traces: Vec<(Vec<String>, Vec<Vec<String>>)> = names
@@ -309,25 +386,7 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
         dashed.push(false);
     }
     for v in &s.vehicles {
-        if v.guidance != shoal_agents::config::GuidanceKind::Reference {
-            let p = v.path.build(v.speed_mps);
-            let mut pts: Vec<(f64, f64)> = p.sample(64).into_iter().map(|q| (q[0], q[1])).collect();
-            if let shoal_agents::path::Path::Segments(_) = p {
-                // Extend lines a little beyond their waypoints, as the vehicles do.
-                if pts.len() >= 2 && matches!(v.path.kind, shoal_agents::config::PathKind::Line) {
-                    let last = traces[names.iter().position(|n| *n == v.name).unwrap_or(0)]
-                        .1
-                        .len();
-                    let _ = last;
-                    let (a, b) = (pts[0], pts[1]);
-                    let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
-                    let reach = s.sim.duration_s * v.speed_mps.max(0.1) * 1.1;
-                    pts[1] = (
-                        a.0 + (b.0 - a.0) / len * reach.max(len),
-                        a.1 + (b.1 - a.1) / len * reach.max(len),
-                    );
-                }
-            }
+        if let Some(pts) = drawn_path(s, v, &names, &traces) {
             series.push((format!("path {}", v.name), pts));
             dashed.push(true);
         }
@@ -374,6 +433,28 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
                 "time (s)",
                 "surge u (m/s)",
                 &per("surge_mps"),
+                false,
+                &[],
+            ),
+        )?;
+    }
+    // Target speeds (Algorithm 1 lowers them, Fig. 6.15a).
+    let targets: Vec<(String, Vec<(f64, f64)>)> = (s.vehicles.len()..names.len())
+        .map(|i| {
+            (
+                names[i].clone(),
+                column(&traces[i].0, &traces[i].1, "t_s", "speed_mps"),
+            )
+        })
+        .collect();
+    if s.tracking.is_some() && !targets.is_empty() {
+        put(
+            "fig-target-speed.svg",
+            line_chart(
+                "Target speed (Algorithm 1, Fig. 6.15a)",
+                "time (s)",
+                "speed (m/s)",
+                &targets,
                 false,
                 &[],
             ),

@@ -237,7 +237,7 @@ fn tracking_summary(out: &Path, s: &Scenario, t: &shoal_agents::tracking::Tracki
         let v = &s.vehicles[i];
         let (h, rows) = read(&v.name);
         let p = crate::plot::column(&h, &rows, "x_m", "y_m");
-        let belief = crate::plot::column(&h, &rows, "target_est_x_m", "target_est_y_m");
+        let belief = crate::plot::column_by_row(&h, &rows, "target_est_x_m", "target_est_y_m");
         if times.is_empty() {
             times = crate::plot::column(&h, &rows, "t_s", "t_s")
                 .iter()
@@ -259,7 +259,7 @@ fn tracking_summary(out: &Path, s: &Scenario, t: &shoal_agents::tracking::Tracki
                 lo = lo.min(d);
                 hi = hi.max(d);
             }
-            if let Some(b) = belief.get(k).filter(|b| b.0.is_finite()) {
+            if let Some(Some(b)) = belief.get(k) {
                 let e = (b.0 - c.0).hypot(b.1 - c.1);
                 err_sum += e;
                 err_max = err_max.max(e);

@@ -190,6 +190,16 @@ impl Scenario {
         matches!(self.vehicles[vehicle].guidance, Cmpf | Encircle)
     }
 
+    /// Whether the vehicle named `name` tracks the target.
+    pub fn is_tracker_name(&self, name: &str) -> bool {
+        self.tracking.is_some()
+            && self
+                .vehicles
+                .iter()
+                .position(|v| v.name == name)
+                .is_some_and(|i| self.is_tracker(i))
+    }
+
     fn validate_tracking(&self, names: &[String]) -> Vec<FieldError> {
         let mut e = Vec::new();
         let trackers: Vec<usize> = (0..self.vehicles.len())
