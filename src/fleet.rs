@@ -166,3 +166,88 @@ pub fn trace_file(name: &str) -> String {
 pub fn node_part_file(name: &str) -> String {
     format!("node-{name}.json")
 }
+
+/// A vehicle's path as the figures, the replay and the live view draw it: fixed where it is,
+/// or, for a tracker, carried by its target's frame {P} (points in {P}; anchored on the target
+/// node with the frame's orientation heading0 + rate·t).
+#[derive(Debug, Clone)]
+pub struct DrawnPath {
+    pub points_m: Vec<[f64; 2]>,
+    /// Node index of the target that carries the path.
+    pub anchor: Option<usize>,
+    pub frame_heading0_rad: f64,
+    pub frame_rate_rad_s: f64,
+}
+
+impl DrawnPath {
+    /// The path in {U} with its anchor at `anchor_m` at time `t_s`.
+    pub fn placed(&self, anchor_m: [f64; 2], t_s: f64) -> Vec<[f64; 2]> {
+        let f = shoal_agents::tracking::Frame {
+            origin_m: anchor_m,
+            heading_rad: self.frame_heading0_rad + self.frame_rate_rad_s * t_s,
+            ..Default::default()
+        };
+        self.points_m.iter().map(|&q| f.to_inertial(q)).collect()
+    }
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "pts": self.points_m, "anchor": self.anchor,
+            "h0": self.frame_heading0_rad, "w": self.frame_rate_rad_s,
+        })
+    }
+}
+
+/// Every vehicle's drawn path (none for `guidance = "reference"`), with the vehicle's name.
+pub fn drawn_paths(s: &Scenario) -> Vec<(String, DrawnPath)> {
+    use shoal_agents::config::{GuidanceKind, PathKind};
+    let names = s.node_names();
+    s.vehicles
+        .iter()
+        .filter(|v| v.guidance != GuidanceKind::Reference)
+        .map(|v| {
+            let anchor = s
+                .tracking
+                .as_ref()
+                .filter(|_| s.is_tracker_name(&v.name))
+                .and_then(|t| names.iter().position(|n| *n == t.target));
+            let (frame_heading0_rad, frame_rate_rad_s) = anchor
+                .and_then(|k| k.checked_sub(s.vehicles.len()))
+                .map_or((0.0, 0.0), |k| {
+                    let t = &s.targets[k];
+                    (t.frame_heading_deg.to_radians(), t.frame_rate_rad_s)
+                });
+            let points_m = if v.guidance == GuidanceKind::Encircle {
+                let r = s.tracking.as_ref().map_or(1.0, |t| t.encircle.radius_m);
+                (0..=96)
+                    .map(|k| {
+                        let a = std::f64::consts::TAU * k as f64 / 96.0;
+                        [r * a.cos(), r * a.sin()]
+                    })
+                    .collect()
+            } else {
+                let p = v.path.build(v.speed_mps);
+                let mut pts = p.sample(64);
+                if v.path.kind == PathKind::Line && pts.len() >= 2 {
+                    // Lines extend beyond their two points, as the vehicles follow them.
+                    let (a, b) = (pts[0], pts[1]);
+                    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+                    let reach = (s.sim.duration_s * v.speed_mps.max(0.1) * 1.1).max(len);
+                    pts[1] = [
+                        a[0] + (b[0] - a[0]) / len * reach,
+                        a[1] + (b[1] - a[1]) / len * reach,
+                    ];
+                }
+                pts
+            };
+            (
+                v.name.clone(),
+                DrawnPath {
+                    points_m,
+                    anchor,
+                    frame_heading0_rad,
+                    frame_rate_rad_s,
+                },
+            )
+        })
+        .collect()
+}

@@ -284,11 +284,9 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
                 .collect(),
             odometry: vec![None; s.node_count()],
             dead: vec![false; s.node_count()],
-            paths: s
-                .vehicles
+            paths: crate::fleet::drawn_paths(s)
                 .iter()
-                .filter(|v| v.guidance != shoal_agents::config::GuidanceKind::Reference)
-                .map(|v| v.path.build(v.speed_mps).sample(64))
+                .map(|(_, p)| p.to_json())
                 .collect(),
             ..Default::default()
         }));

@@ -299,73 +299,6 @@ pub(crate) fn column_by_row(
 }
 
 /// Draw every figure of the run in `out`; returns the files written.
-/// A vehicle's path as drawn on the trajectories: fixed paths where they are; a tracker's
-/// path in the target's frame where the target ended the run.
-fn drawn_path(
-    s: &Scenario,
-    v: &shoal_agents::VehicleConfig,
-    names: &[String],
-    traces: &[(Vec<String>, Vec<Vec<String>>)],
-) -> Option<Vec<(f64, f64)>> {
-    use shoal_agents::config::{GuidanceKind, PathKind};
-    if v.guidance == GuidanceKind::Reference {
-        return None;
-    }
-    let frame = if s.is_tracker_name(&v.name) {
-        // The target's last row: where the moving path ended.
-        let t = s.tracking.as_ref()?;
-        let k = names.iter().position(|n| *n == t.target)?;
-        let (h, rows) = &traces[k];
-        let last = rows.last()?;
-        let col = |c: &str| {
-            h.iter()
-                .position(|x| x == c)
-                .and_then(|i| last.get(i))
-                .and_then(|x| x.parse::<f64>().ok())
-        };
-        Some(shoal_agents::tracking::Frame {
-            origin_m: [col("x_m")?, col("y_m")?],
-            heading_rad: col("frame_heading_rad").unwrap_or(0.0),
-            ..Default::default()
-        })
-    } else {
-        None
-    };
-    let local: Vec<[f64; 2]> = if v.guidance == GuidanceKind::Encircle {
-        let r = s.tracking.as_ref()?.encircle.radius_m;
-        (0..=96)
-            .map(|k| {
-                let a = std::f64::consts::TAU * k as f64 / 96.0;
-                [r * a.cos(), r * a.sin()]
-            })
-            .collect()
-    } else {
-        let p = v.path.build(v.speed_mps);
-        let mut pts = p.sample(64);
-        if matches!(p, shoal_agents::path::Path::Segments(_))
-            && v.path.kind == PathKind::Line
-            && pts.len() >= 2
-        {
-            // Extend lines beyond their two points, as the vehicles do.
-            let (a, b) = (pts[0], pts[1]);
-            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-            let reach = (s.sim.duration_s * v.speed_mps.max(0.1) * 1.1).max(len);
-            pts[1] = [
-                a[0] + (b[0] - a[0]) / len * reach,
-                a[1] + (b[1] - a[1]) / len * reach,
-            ];
-        }
-        pts
-    };
-    Some(
-        local
-            .into_iter()
-            .map(|q| frame.map_or(q, |f| f.to_inertial(q)))
-            .map(|q| (q[0], q[1]))
-            .collect(),
-    )
-}
-
 pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
     let names = s.node_names();
     let traces: Vec<(Vec<String>, Vec<Vec<String>>)> = names
@@ -385,11 +318,26 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
         series.push((n.clone(), column(&traces[i].0, &traces[i].1, "x_m", "y_m")));
         dashed.push(false);
     }
-    for v in &s.vehicles {
-        if let Some(pts) = drawn_path(s, v, &names, &traces) {
-            series.push((format!("path {}", v.name), pts));
-            dashed.push(true);
-        }
+    for (name, dp) in crate::fleet::drawn_paths(s) {
+        // A tracker's path where its target ended the run.
+        let pts = match dp.anchor {
+            None => dp.points_m.clone(),
+            Some(k) => {
+                let end = column(&traces[k].0, &traces[k].1, "x_m", "y_m");
+                let t_end = column(&traces[k].0, &traces[k].1, "t_s", "t_s");
+                match (end.last(), t_end.last()) {
+                    (Some(p), Some(t)) => dp.placed([p.0, p.1], t.0),
+                    _ => continue,
+                }
+            }
+        };
+        let label = if dp.anchor.is_some() {
+            format!("path {} (at the end)", name)
+        } else {
+            format!("path {name}")
+        };
+        series.push((label, pts.into_iter().map(|q| (q[0], q[1])).collect()));
+        dashed.push(true);
     }
     put(
         "fig-trajectories.svg",

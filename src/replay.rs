@@ -50,11 +50,9 @@ pub fn write_replay(out: &Path, s: &Scenario) -> std::io::Result<()> {
         })
         .collect();
     let tracks: Vec<Vec<[f64; 4]>> = names.iter().map(|n| trace(out, n)).collect();
-    let paths: Vec<Vec<[f64; 2]>> = s
-        .vehicles
+    let paths: Vec<serde_json::Value> = crate::fleet::drawn_paths(s)
         .iter()
-        .filter(|v| v.guidance != shoal_agents::config::GuidanceKind::Reference)
-        .map(|v| v.path.build(v.speed_mps).sample(64))
+        .map(|(_, p)| p.to_json())
         .collect();
     // Transmissions: (t_tx, src index, outcome counts) from packets.csv (first row per packet).
     let text = std::fs::read_to_string(out.join("packets.csv")).unwrap_or_default();
@@ -101,7 +99,7 @@ const colors = ["#1f77b4","#d62728","#2ca02c","#9467bd","#ff7f0e","#8c564b","#e3
 document.getElementById("title").textContent = "Shoal replay: " + D.scenario;
 let xs = [], ys = [];
 for (const tr of D.tracks) for (const p of tr) { if (isFinite(p[1])) { xs.push(p[1]); ys.push(p[2]); } }
-for (const pa of D.paths) for (const p of pa) { xs.push(p[0]); ys.push(p[1]); }
+for (const pa of D.paths) if (pa.anchor === null) for (const p of pa.pts) { xs.push(p[0]); ys.push(p[1]); }
 let x0 = Math.min(...xs), x1 = Math.max(...xs), y0 = Math.min(...ys), y1 = Math.max(...ys);
 const pad = 0.08 * Math.max(x1 - x0, y1 - y0, 1);
 x0 -= pad; x1 += pad; y0 -= pad; y1 += pad;
@@ -116,18 +114,32 @@ function at(tr, t) {
   const f = b[0] > a[0] ? Math.min(1, Math.max(0, (t - a[0]) / (b[0] - a[0]))) : 0;
   return [a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2]), a[3] + f * (b[3] - a[3])];
 }
+// A path in {U}: fixed, or carried by its target's frame (6.4).
+function placed(pa, a, t) {
+  if (pa.anchor === null) return pa.pts;
+  const h = pa.h0 + pa.w * t, c = Math.cos(h), s = Math.sin(h);
+  return pa.pts.map(p => [a[0] + c * p[0] - s * p[1], a[1] + s * p[0] + c * p[1]]);
+}
 function draw() {
   g.clearRect(0, 0, cv.width, cv.height);
   g.setLineDash([4, 3]); g.strokeStyle = "#bbb";
-  for (const pa of D.paths) { g.beginPath(); pa.forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke(); }
+  for (const pa of D.paths) {
+    const a = pa.anchor === null ? null : at(D.tracks[pa.anchor], t);
+    if (pa.anchor !== null && !a) continue;
+    g.beginPath(); placed(pa, a, t).forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke();
+  }
   g.setLineDash([]);
   // Rings: sound spreading from each transmission (2 s of sound shown, scaled to the view).
   let sent = 0;
+  const lastRing = {};
   for (const [tt, i] of D.tx) {
     if (tt > t) break;
     sent++;
     const age = t - tt;
     if (age > 3) continue;
+    // At most one ring per node per second: a fast link would otherwise fill the view.
+    if (lastRing[i] !== undefined && tt - lastRing[i] < 1) continue;
+    lastRing[i] = tt;
     const p = at(D.tracks[i], tt); if (!p) continue;
     g.strokeStyle = colors[i % colors.length]; g.globalAlpha = Math.max(0, 1 - age / 3);
     g.beginPath(); g.arc(X(p[0]), Y(p[1]), age * D.sound_speed_mps * sc / 100, 0, 2 * Math.PI); g.stroke();

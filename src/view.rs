@@ -19,8 +19,8 @@ pub struct ViewState {
     /// A pacing factor asked for from the page, not yet passed to the emulator.
     pub pending_factor: Option<f64>,
     pub finished: bool,
-    /// The vehicles' paths, sampled, m (drawn dashed).
-    pub paths: Vec<Vec<[f64; 2]>>,
+    /// The vehicles' paths, sampled, m (drawn dashed), as [`crate::fleet::DrawnPath::to_json`].
+    pub paths: Vec<serde_json::Value>,
 }
 
 /// News older than this turns a vehicle's light amber, s.
@@ -139,7 +139,13 @@ function draw() {
   const X = x => (x - x0) * sc, Y = y => cv.height - (y - y0) * sc;
   g.clearRect(0, 0, cv.width, cv.height);
   g.setLineDash([4, 3]); g.strokeStyle = "#bbb";
-  for (const pa of S.paths) { g.beginPath(); pa.forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke(); }
+  for (const pa of S.paths) {
+    const n = pa.anchor === null ? null : S.nodes[pa.anchor];
+    if (n && n.x === null) continue;
+    const h = pa.h0 + pa.w * (S.t_s || 0), c = Math.cos(h), s = Math.sin(h);
+    const pts = n ? pa.pts.map(p => [n.x + c * p[0] - s * p[1], n.y + s * p[0] + c * p[1]]) : pa.pts;
+    g.beginPath(); pts.forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke();
+  }
   g.setLineDash([]);
   const now = performance.now();
   rings = rings.filter(r => now - r.t0 < 3000);
