@@ -365,8 +365,11 @@ pub struct TargetConfig {
 impl TargetConfig {
     /// The nominal speed, m/s.
     pub fn nominal_speed_mps(&self) -> f64 {
-        self.speed_mps
-            .unwrap_or(self.velocity_mps[0].hypot(self.velocity_mps[1]))
+        let v = self.velocity_mps[0].hypot(self.velocity_mps[1]);
+        match self.path {
+            Some(_) => self.speed_mps.unwrap_or(v),
+            None => v,
+        }
     }
 }
 
@@ -841,6 +844,12 @@ impl TargetConfig {
         }
         if let Some(v) = self.speed_mps {
             range(&mut e, format!("{p}.speed_mps"), v, 0.0, 20.0, false);
+            if self.path.is_none() {
+                e.push(FieldError::new(
+                    format!("{p}.speed_mps"),
+                    "is the speed along `path`: give a path, or set velocity_mps alone",
+                ));
+            }
         }
         range(
             &mut e,

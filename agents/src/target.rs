@@ -166,3 +166,82 @@ impl NodeLogic for Target {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{PathConfig, PathKind};
+    use crate::tracking::SpeedAdjustConfig;
+
+    fn target(path: Option<PathConfig>, adjust: Option<SpeedAdjustConfig>) -> Target {
+        let cfg = TargetConfig {
+            name: "t".into(),
+            position_m: [0.0, 0.0],
+            velocity_mps: [0.05, 0.05],
+            broadcast_period_s: 0.0,
+            broadcast_phase_s: None,
+            speed_mps: path.as_ref().map(|_| 0.5),
+            path,
+            frame_rate_rad_s: 0.0,
+            frame_heading_deg: 0.0,
+            speed_adjust: adjust,
+        };
+        Target::new(&cfg, 0.1)
+    }
+
+    #[test]
+    fn a_target_on_a_lawn_mower_stays_on_it_at_its_speed() {
+        let path = PathConfig {
+            kind: PathKind::Lawnmower,
+            origin_m: Some([0.0, 0.0]),
+            heading_deg: Some(0.0),
+            leg_length_m: Some(50.0),
+            spacing_m: Some(10.0),
+            legs: Some(3),
+            ..Default::default()
+        };
+        let shape = path.build(0.5);
+        let mut t = target(Some(path), None);
+        let (mut out, mut trace) = (Vec::new(), String::new());
+        let mut worst: f64 = 0.0;
+        for k in 0..2000 {
+            t.step(k, k as f64 * 0.1, &[], &mut out, &mut trace);
+            let pr = shape.project(t.position_m, 0);
+            worst = worst.max(pr.cross_track_error_m.abs());
+            assert!((t.speed() - 0.5).abs() < 0.02, "speed {}", t.speed());
+        }
+        assert!(worst < 0.05, "off the path by {worst} m");
+        // 200 s at 0.5 m/s: past the first leg and the first turn (50 + 5π m).
+        assert!(t.position_m[1] > 5.0, "{:?}", t.position_m);
+    }
+
+    #[test]
+    fn formation_error_reports_slow_the_target_by_algorithm_1() {
+        let adjust = SpeedAdjustConfig {
+            decrease_rate: 0.1,
+            threshold1_m: 1.2,
+            threshold2_m: 2.0,
+            min_speed_mps: 0.05,
+            reset_below_m: 0.65,
+        };
+        let mut t = target(None, Some(adjust));
+        let report = |e: f64| Received {
+            src: 1,
+            seq: 0,
+            t_tx: 0.0,
+            t_rx: 0.0,
+            message: Message::FormationError {
+                stamp_s: 0.0,
+                error_m: e,
+            },
+        };
+        let (mut out, mut trace) = (Vec::new(), String::new());
+        let v0 = t.speed();
+        t.step(0, 0.0, &[report(1.5)], &mut out, &mut trace);
+        assert!((t.speed() - 0.9 * v0).abs() < 1e-12);
+        // Along its constant course.
+        assert!((t.velocity_mps[0] - t.velocity_mps[1]).abs() < 1e-15);
+        t.step(1, 0.1, &[report(0.5)], &mut out, &mut trace);
+        assert!((t.speed() - v0).abs() < 1e-12);
+    }
+}
