@@ -179,6 +179,37 @@ pub fn table(summary: &Value) -> String {
         num(&summary["sync_windows"]),
         summary["completed"]
     ));
+    let c = &summary["coordination"];
+    if c.is_object() {
+        out.push_str(&format!(
+            "coordination: |zeta| bound over the final window {}, formation from {} s\n",
+            num(&c["zeta_bound_final_window"]),
+            num(&c["time_to_formation_s"])
+        ));
+    }
+    let tr = &summary["tracking"];
+    if let Some(trackers) = tr["trackers"].as_object() {
+        let (mut lo, mut hi, mut belief) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+        for v in trackers.values() {
+            let d = &v["distance_minus_radius_final_window_m"];
+            if let (Some(a), Some(b)) = (d[0].as_f64(), d[1].as_f64()) {
+                lo = lo.min(a);
+                hi = hi.max(b);
+            }
+            belief = belief.max(v["target_belief_error_m"]["mean"].as_f64().unwrap_or(0.0));
+        }
+        let band = if lo.is_finite() {
+            format!("[{lo:+.3}, {hi:+.3}] m")
+        } else {
+            "-".into()
+        };
+        out.push_str(&format!(
+            "tracking {}: distance to it less the radius {band}, spread error {} rad, belief error (mean, worst tracker) {belief:.3} m{}\n",
+            tr["target"].as_str().unwrap_or(""),
+            num(&tr["spread_error_final_window_rad"]),
+            if tr["ideal"] == true { " (ideal knowledge)" } else { "" },
+        ));
+    }
     out
 }
 

@@ -237,7 +237,10 @@ fn trackers_that_know_the_target_only_through_a_lossy_channel_still_converge_and
         );
         // The cost: a belief of the target that is off and old.
         let belief = &v["target_belief_error_m"];
-        assert!(belief["mean"].as_f64().unwrap() > 0.01, "{name}: {belief}");
+        assert!(
+            belief["mean"].as_f64().unwrap() > 0.0 && belief["max"].as_f64().unwrap() > 0.1,
+            "{name}: {belief}"
+        );
         let age = &s["nodes"][name]["news"]["auv"];
         assert!(age["age_mean_s"].as_f64().unwrap() > 2.5, "{name}: {age}");
     }
