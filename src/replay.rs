@@ -122,11 +122,17 @@ function placed(pa, a, t) {
 }
 function draw() {
   g.clearRect(0, 0, cv.width, cv.height);
+  delete document.body.dataset.carried;
   g.setLineDash([4, 3]); g.strokeStyle = "#bbb";
   for (const pa of D.paths) {
     const a = pa.anchor === null ? null : at(D.tracks[pa.anchor], t);
     if (pa.anchor !== null && !a) continue;
-    g.beginPath(); placed(pa, a, t).forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke();
+    const pts = placed(pa, a, t);
+    if (a && !document.body.dataset.carried) {
+      // For tests: the first carried path's first point and its anchor, now.
+      document.body.dataset.carried = [pts[0][0], pts[0][1], a[0], a[1]].map(v => v.toFixed(3)).join(",");
+    }
+    g.beginPath(); pts.forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke();
   }
   g.setLineDash([]);
   // Rings: sound spreading from each transmission (2 s of sound shown, scaled to the view).

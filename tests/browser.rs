@@ -62,17 +62,42 @@ fn load(browser: &Path, url: &str, budget_ms: u32) -> (String, String) {
 
 #[test]
 fn the_replay_page_loads_from_file_draws_and_logs_no_javascript_error() {
-    let Some(browser) = browser_or_skip() else {
+    replay_plays("fig4-ring-5-lines", "120");
+}
+
+#[test]
+fn a_tracking_replay_draws_the_path_moving_with_its_target() {
+    let Some(dom) = replay_plays("fig6-04-cmpf-unicycle", "60") else {
         return;
     };
-    let out = std::env::temp_dir().join(format!("shoal-replay-{}", std::process::id()));
+    // The circle of R = 5 m is drawn about the target where it is at the page's time.
+    let v: Vec<f64> = attr(&dom, "data-carried")
+        .expect("a carried path is drawn")
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let r = (v[0] - v[2]).hypot(v[1] - v[3]);
+    assert!((r - 5.0).abs() < 0.01, "{v:?}");
+    let t: f64 = attr(&dom, "data-t").unwrap().parse().unwrap();
+    // The target starts at (0, 8) and moves at [0.05, 0.05] m/s.
+    assert!(
+        (v[2] - 0.05 * t).abs() < 0.05 && (v[3] - 8.0 - 0.05 * t).abs() < 0.05,
+        "{v:?} at {t}"
+    );
+}
+
+/// Run `scenario`, load its replay page: the page's DOM once it has played (None: no browser).
+fn replay_plays(scenario: &str, duration_s: &str) -> Option<String> {
+    let browser = browser_or_skip()?;
+    let out = std::env::temp_dir().join(format!("shoal-replay-{scenario}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let file =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis/fig4-ring-5-lines.toml");
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/thesis")
+        .join(format!("{scenario}.toml"));
     let o = Command::new(SHOAL)
         .arg("run")
         .arg(&file)
-        .args(["--in-process", "-q", "--duration", "120", "--out"])
+        .args(["--in-process", "-q", "--duration", duration_s, "--out"])
         .arg(&out)
         .output()
         .unwrap();
@@ -100,6 +125,7 @@ fn the_replay_page_loads_from_file_draws_and_logs_no_javascript_error() {
     assert!(t > 0.0, "the replay plays: t = {t}");
     assert!(dom.contains("transmissions so far"), "counters drawn");
     let _ = std::fs::remove_dir_all(&out);
+    Some(dom)
 }
 
 #[test]
