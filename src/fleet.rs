@@ -80,6 +80,7 @@ fn tracking_setup(s: &Scenario, index: usize) -> Option<shoal_agents::tracker::T
             .filter(|&j| adj[index][j as usize])
             .collect(),
         trackers,
+        encircles: s.vehicles[index].guidance == shoal_agents::config::GuidanceKind::Encircle,
         me: index as u32,
         leader,
         tick_s: s.sim.tick_s,

@@ -36,6 +36,8 @@ pub struct TrackingSetup {
     pub leader: u32,
     /// Trackers this one hears for the chapter-5 potential (the communication graph).
     pub neighbours: Vec<u32>,
+    /// Chapter 5's law (guidance = "encircle") rather than chapter 6's.
+    pub encircles: bool,
     pub tick_s: f64,
 }
 
@@ -82,7 +84,7 @@ impl Tracker {
         // Phases spread the trackers' reports and exchanges over the period.
         let phase = |period: f64| ((rank as f64 * period / n as f64) / tick).round() * tick;
         let report = Periodic::from_seconds(c.report_interval_s, phase(c.report_interval_s), tick);
-        let exchange = if c.encircle.reference == ReferenceKind::Exosystem {
+        let exchange = if setup.encircles && c.encircle.reference == ReferenceKind::Exosystem {
             Periodic::from_seconds(
                 c.encircle.exchange_period_s,
                 phase(c.encircle.exchange_period_s),
@@ -355,5 +357,88 @@ impl Tracker {
             )
         });
         (command, packet)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn setup(threshold_m: f64) -> TrackingSetup {
+        let config: TrackingConfig = toml::from_str(&format!(
+            "target = \"t\"\napproach_threshold_m = {threshold_m}\nreport_interval_s = 10.0"
+        ))
+        .unwrap();
+        TrackingSetup {
+            config,
+            target_node: 3,
+            frame_rate_rad_s: 0.0,
+            frame_heading0_rad: 0.0,
+            trackers: vec![(0, [0.0, 0.0]), (1, [2.0, 0.0]), (2, [4.0, 0.0])],
+            me: 0,
+            leader: 0,
+            neighbours: vec![1, 2],
+            encircles: false,
+            tick_s: 0.1,
+        }
+    }
+
+    fn state(x: f64, y: f64) -> Message {
+        Message::State {
+            stamp_s: 0.0,
+            x_m: x,
+            y_m: y,
+            heading_rad: 0.0,
+            speed_mps: 0.1,
+        }
+    }
+
+    #[test]
+    fn the_approach_ends_near_the_target_with_the_virtual_frame_at_the_formation_centre() {
+        let mut tr = Tracker::new(setup(7.0), 0.0);
+        assert_eq!(tr.guide(0.0, [0.0, 0.0]), Guide::NoTarget);
+        tr.on_message(3, &state(50.0, 0.0));
+        // The others are heard where they are: the centre is their mean.
+        tr.on_message(1, &state(2.0, 1.0));
+        tr.on_message(2, &state(4.0, -1.0));
+        match tr.guide(0.0, [0.0, 0.0]) {
+            Guide::Approach { from_m, to_m } => {
+                assert!((from_m[0] - 2.0).abs() < 1e-12 && from_m[1].abs() < 1e-12);
+                assert_eq!(to_m, [50.0, 0.0]);
+            }
+            g => panic!("{g:?}"),
+        }
+        // Dead-reckoned: at 0.1 m/s the target is at x = 51 after 10 s.
+        let (p, _) = tr.target.at(10.0, true);
+        assert!((p[0] - 51.0).abs() < 1e-12);
+        tr.on_message(3, &state(6.0, 0.0));
+        match tr.guide(0.0, [0.0, 0.0]) {
+            Guide::MovingPath(f) => {
+                assert!((f.origin_m[0] - 2.0).abs() < 1e-12, "{f:?}");
+                // (6.11): the target's velocity plus a pull towards it.
+                assert!(f.velocity_mps[0] > 0.1);
+            }
+            g => panic!("{g:?}"),
+        }
+        assert_eq!(tr.started_s, Some(0.0));
+    }
+
+    #[test]
+    fn the_leader_relays_the_largest_cross_track_error() {
+        let mut tr = Tracker::new(setup(0.0), 0.0);
+        tr.on_message(
+            1,
+            &Message::CrossTrack {
+                stamp_s: 0.0,
+                error_m: -1.4,
+            },
+        );
+        // Tracker 0 reports at tick 0 of every 100 (its phase).
+        match tr.reports(0, 0.0, Some(0.3)) {
+            Some(Message::FormationError { error_m, .. }) => assert_eq!(error_m, 1.4),
+            m => panic!("{m:?}"),
+        }
+        assert_eq!(tr.reports(1, 0.1, Some(0.3)), None);
+        assert_eq!(tr.next_send(1), 100);
     }
 }
