@@ -110,29 +110,36 @@ pub fn run(a: &BenchArgs) -> i32 {
     if !a.json {
         println!("shoal bench: {duration} s missions at a {} s tick ({ticks} ticks), best of {repeat}; {} cores", a.tick, std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
         println!(
-            "{:>5} {:>12} {:>10} {:>12} {:>10} {:>9} {:>14} {:>13}",
+            "{:>5} {:>12} {:>10} {:>12} {:>10} {:>9} {:>11} {:>14} {:>13}",
             "nodes",
             "mp ticks/s",
             "mp RTF",
             "ip ticks/s",
             "ip RTF",
             "mp/ip",
+            "per tick",
             "node RSS MiB",
             "emu RSS MiB"
         );
     }
     for &n in &a.nodes {
         let file = dir.join(format!("bench-{n}.toml"));
-        if let Err(e) = std::fs::write(&file, scenario(n, duration, a.tick)) {
+        // A tenth of the mission: the difference of the two wall times is the cost of the
+        // ticks alone, without process start-up and shutdown.
+        let short = dir.join(format!("bench-{n}-short.toml"));
+        let short_ticks = (ticks / 10.0).round();
+        if let Err(e) = std::fs::write(&file, scenario(n, duration, a.tick))
+            .and_then(|_| std::fs::write(&short, scenario(n, short_ticks * a.tick, a.tick)))
+        {
             eprintln!("shoal bench: {e}");
             return 1;
         }
-        let best = |in_process: bool| -> Result<Measured, String> {
+        let best = |file: &Path, in_process: bool| -> Result<Measured, String> {
             let mut best: Option<Measured> = None;
             for r in 0..repeat {
                 let m = run_once(
                     &exe,
-                    &file,
+                    file,
                     &dir.join(format!("out-{n}-{in_process}-{r}")),
                     in_process,
                 )?;
@@ -142,13 +149,26 @@ pub fn run(a: &BenchArgs) -> i32 {
             }
             Ok(best.expect("at least one repetition"))
         };
-        let (mp, ip) = match (best(false), best(true)) {
-            (Ok(m), Ok(i)) => (m, i),
-            (Err(e), _) | (_, Err(e)) => {
+        let runs = (
+            best(&file, false),
+            best(&file, true),
+            best(&short, false),
+            best(&short, true),
+        );
+        let (mp, ip, mp_short, ip_short) = match runs {
+            (Ok(m), Ok(i), Ok(ms), Ok(is)) => (m, i, ms, is),
+            (Err(e), ..) | (_, Err(e), ..) | (_, _, Err(e), _) | (.., Err(e)) => {
                 eprintln!("shoal bench: {n} nodes: {e}");
                 return 1;
             }
         };
+        // Marginal cost per tick, s (None when the difference drowns in noise).
+        let marginal = |full: &Measured, part: &Measured| {
+            let d = full.wall_s - part.wall_s;
+            (d > 0.0).then(|| d / (ticks - short_ticks))
+        };
+        let (mp_tick, ip_tick) = (marginal(&mp, &mp_short), marginal(&ip, &ip_short));
+        let steady_ratio = mp_tick.zip(ip_tick).map(|(m, i)| m / i);
         let mib = |k: Option<i64>| {
             k.map(|k| format!("{:.1}", k as f64 / 1024.0))
                 .unwrap_or("-".into())
@@ -159,16 +179,19 @@ pub fn run(a: &BenchArgs) -> i32 {
                                "max_node_rss_kib": mp.max_node_rss_kib, "emulator_rss_kib": mp.emulator_rss_kib },
             "in_process": { "wall_s": ip.wall_s, "ticks_per_s": ticks / ip.wall_s, "real_time_factor": duration / ip.wall_s, "rss_kib": ip.max_node_rss_kib },
             "multi_over_in_process_time": mp.wall_s / ip.wall_s,
+            "startup_s": { "multi_process": mp_tick.map(|t| mp.wall_s - t * ticks), "in_process": ip_tick.map(|t| ip.wall_s - t * ticks) },
+            "multi_over_in_process_per_tick": steady_ratio,
         });
         if !a.json {
             println!(
-                "{:>5} {:>12.0} {:>9.0}x {:>12.0} {:>9.0}x {:>8.2}x {:>14} {:>13}",
+                "{:>5} {:>12.0} {:>9.0}x {:>12.0} {:>9.0}x {:>8.2}x {:>11} {:>14} {:>13}",
                 n,
                 ticks / mp.wall_s,
                 duration / mp.wall_s,
                 ticks / ip.wall_s,
                 duration / ip.wall_s,
                 mp.wall_s / ip.wall_s,
+                steady_ratio.map_or("-".into(), |r| format!("{r:.2}x")),
                 mib(mp.max_node_rss_kib),
                 mib(mp.emulator_rss_kib)
             );
@@ -178,7 +201,7 @@ pub fn run(a: &BenchArgs) -> i32 {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&rows).expect("json"));
     } else {
-        println!("mp = multi-process (wall time of `shoal run`, process start-up included); ip = --in-process; RTF = simulated / wall time; RSS = peak resident memory (max over node processes)");
+        println!("mp = multi-process (wall time of `shoal run`, process start-up included); ip = --in-process; RTF = simulated / wall time; per tick = mp/ip of the marginal cost of a tick (the full mission less a tenth of it: start-up excluded); RSS = peak resident memory (max over node processes)");
     }
     let _ = std::fs::remove_dir_all(&dir);
     0
