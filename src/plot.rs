@@ -121,6 +121,11 @@ fn axes(s: &mut String, f: &Frame, title: &str, xl: &str, yl: &str) {
             } else {
                 format!("{v:.*}", (-step.log10().floor()) as usize)
             };
+            // A tick a rounding error below zero reads "-0".
+            let label = match label.strip_prefix('-') {
+                Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+                _ => label,
+            };
             if horizontal {
                 let x = f.sx(v);
                 let _ = writeln!(s, "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#eee\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{label}</text>", H - B, H - B + 16.0);
@@ -395,6 +400,20 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
             )
         })
         .collect();
+    let distances = crate::report::distance_series(out, s);
+    if !distances.is_empty() {
+        put(
+            "fig-target-distance.svg",
+            line_chart(
+                "Distance to the target less the radius (error in relation to {P}, Fig. 6.12)",
+                "time (s)",
+                "distance - R (m)",
+                &distances,
+                false,
+                &[],
+            ),
+        )?;
+    }
     if s.tracking.is_some() && !targets.is_empty() {
         put(
             "fig-target-speed.svg",

@@ -254,11 +254,44 @@ pub fn zeta_series(out: &Path, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
 /// distance to the true target less the circle's radius, how well spread the trackers are
 /// around it (the largest departure of an angular gap from 2π/N), and how far each tracker's
 /// belief of the target was from the truth (what a lossy, slow channel costs).
-fn tracking_summary(out: &Path, s: &Scenario, t: &shoal_agents::tracking::TrackingConfig) -> Value {
+/// Per tracker on a circle, its distance to the true target less the radius over time, m:
+/// the error in relation to {P} (Fig. 6.12), from the traces.
+pub fn distance_series(out: &Path, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
     use shoal_agents::config::{GuidanceKind, PathKind};
+    let Some(t) = &s.tracking else {
+        return vec![];
+    };
     let read = |name: &str| crate::plot::read_csv(&out.join(crate::fleet::trace_file(name)));
     let (th, trows) = read(&t.target);
     let target = crate::plot::column(&th, &trows, "x_m", "y_m");
+    (0..s.vehicles.len())
+        .filter(|&i| s.is_tracker(i))
+        .filter_map(|i| {
+            let v = &s.vehicles[i];
+            let radius = match v.guidance {
+                GuidanceKind::Encircle => Some(t.encircle.radius_m),
+                _ if v.path.kind == PathKind::Circle => v.path.radius_m,
+                _ => None,
+            }?;
+            let (h, rows) = read(&v.name);
+            let when = crate::plot::column(&h, &rows, "t_s", "t_s");
+            let p = crate::plot::column(&h, &rows, "x_m", "y_m");
+            let d = p
+                .iter()
+                .zip(&target)
+                .zip(&when)
+                .map(|((q, c), w)| (w.0, (q.0 - c.0).hypot(q.1 - c.1) - radius))
+                .collect();
+            Some((v.name.clone(), d))
+        })
+        .collect()
+}
+
+fn tracking_summary(out: &Path, s: &Scenario, t: &shoal_agents::tracking::TrackingConfig) -> Value {
+    let read = |name: &str| crate::plot::read_csv(&out.join(crate::fleet::trace_file(name)));
+    let (th, trows) = read(&t.target);
+    let target = crate::plot::column(&th, &trows, "x_m", "y_m");
+    let distances = distance_series(out, s);
     let final_from = s.sim.duration_s - s.sim.final_window_s;
     let trackers: Vec<usize> = (0..s.vehicles.len()).filter(|&i| s.is_tracker(i)).collect();
     let mut positions: Vec<Vec<(f64, f64)>> = Vec::new();
@@ -275,21 +308,16 @@ fn tracking_summary(out: &Path, s: &Scenario, t: &shoal_agents::tracking::Tracki
                 .map(|x| x.0)
                 .collect();
         }
-        let radius = match v.guidance {
-            GuidanceKind::Encircle => Some(t.encircle.radius_m),
-            _ if v.path.kind == PathKind::Circle => v.path.radius_m,
-            _ => None,
-        };
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        let (mut err_sum, mut err_max, mut err_n) = (0.0, 0.0f64, 0u64);
-        for (k, q) in p.iter().enumerate() {
-            let Some(c) = target.get(k) else { break };
-            let when = times.get(k).copied().unwrap_or(0.0);
-            if let (Some(r), true) = (radius, when >= final_from) {
-                let d = (q.0 - c.0).hypot(q.1 - c.1) - r;
-                lo = lo.min(d);
-                hi = hi.max(d);
+        if let Some((_, d)) = distances.iter().find(|(n, _)| *n == v.name) {
+            for &(_, e) in d.iter().filter(|(when, _)| *when >= final_from) {
+                lo = lo.min(e);
+                hi = hi.max(e);
             }
+        }
+        let (mut err_sum, mut err_max, mut err_n) = (0.0, 0.0f64, 0u64);
+        for k in 0..p.len() {
+            let Some(c) = target.get(k) else { break };
             if let Some(Some(b)) = belief.get(k) {
                 let e = (b.0 - c.0).hypot(b.1 - c.1);
                 err_sum += e;
