@@ -72,6 +72,18 @@ pub fn noise_rng_stream(index: usize) -> u64 {
     1000 + index as u64
 }
 
+/// What the guidance stage hands the rest of a tick.
+struct Guidance {
+    /// The frame a tracker follows ({VP}), if it is following one.
+    frame: Option<Frame>,
+    /// The measured position in that frame (in {U} otherwise), m.
+    local_p: [f64; 2],
+    /// The tick's projection on the path, if there is one to follow.
+    nav: Option<Projection>,
+    course_ref: f64,
+    speed_ref: f64,
+}
+
 pub struct Vehicle {
     cfg: VehicleConfig,
     world: WorldConfig,
@@ -319,51 +331,11 @@ impl Vehicle {
         self.hint_true = pr.segment;
         Some(pr)
     }
-}
 
-impl NodeLogic for Vehicle {
-    fn step(
-        &mut self,
-        tick: u64,
-        t_s: f64,
-        inbox: &[Received],
-        outbox: &mut Vec<Vec<u8>>,
-        trace: &mut String,
-    ) {
-        if let Some(tr) = &mut self.tracker {
-            for r in inbox {
-                tr.on_message(r.src, &r.message);
-            }
-        }
-        // News of the neighbours resets our estimates of them (4.26), (6.6.6).
-        if let Some(c) = &mut self.coop {
-            for r in inbox {
-                if let Message::Coordination {
-                    stamp_s,
-                    gamma,
-                    gamma_rate,
-                } = r.message
-                {
-                    let rate = match c.cfg.estimator_rate {
-                        EstimatorRate::Nominal => c.cfg.v_r,
-                        EstimatorRate::Reported => gamma_rate,
-                    };
-                    if let Some((_, e)) = c.others.iter_mut().find(|(j, _)| *j == r.src) {
-                        e.reset(gamma, rate, stamp_s, t_s, c.cfg.timestamps);
-                    }
-                }
-            }
-        }
-        let dt = self.tick_s;
-        let current = self.world.current_at(t_s);
-        self.current_now_mps = current;
-        // Navigation: measured position and water-relative velocity, then the filter (3.25).
-        let p_m = self.noisy(self.position(), self.cfg.position_noise_m);
-        let v_m = self.noisy(self.water_velocity(), self.cfg.velocity_noise_mps);
-        self.filter.update(p_m, v_m, dt);
-
-        // Guidance: course reference and speed reference, from one projection of the
-        // measured position (also the source of gamma below).
+    /// Guidance at `t_s` from the measured position `p_m`: what the vehicle steers by (a
+    /// tracker's frame, if any), the one projection of the tick (also the source of gamma)
+    /// and the course and speed references before coordination and compensation.
+    fn guidance(&mut self, t_s: f64, dt: f64, p_m: [f64; 2]) -> Guidance {
         // A tracker (ch. 6) steers by the target's frame: positions are taken in it.
         let guide = match (&mut self.tracker, self.cfg.guidance) {
             (Some(tr), GuidanceKind::Cmpf) => {
@@ -388,7 +360,7 @@ impl NodeLogic for Vehicle {
                 .as_ref()
                 .map(|path| path.project(local_p, self.hint_nav)),
         };
-        let (mut course_ref, mut speed_ref) = match (nav, self.cfg.guidance) {
+        let (course_ref, speed_ref) = match (nav, self.cfg.guidance) {
             (Some(pr), g) => {
                 self.hint_nav = pr.segment;
                 let e = pr.cross_track_error_m;
@@ -434,6 +406,65 @@ impl NodeLogic for Vehicle {
                 Self::schedule(&self.cfg.speed_schedule_mps, t_s).unwrap_or(self.cfg.speed_mps),
             ),
         };
+        Guidance {
+            frame,
+            local_p,
+            nav,
+            course_ref,
+            speed_ref,
+        }
+    }
+}
+
+impl NodeLogic for Vehicle {
+    fn step(
+        &mut self,
+        tick: u64,
+        t_s: f64,
+        inbox: &[Received],
+        outbox: &mut Vec<Vec<u8>>,
+        trace: &mut String,
+    ) {
+        if let Some(tr) = &mut self.tracker {
+            for r in inbox {
+                tr.on_message(r.src, &r.message);
+            }
+        }
+        // News of the neighbours resets our estimates of them (4.26), (6.6.6).
+        if let Some(c) = &mut self.coop {
+            for r in inbox {
+                if let Message::Coordination {
+                    stamp_s,
+                    gamma,
+                    gamma_rate,
+                } = r.message
+                {
+                    let rate = match c.cfg.estimator_rate {
+                        EstimatorRate::Nominal => c.cfg.v_r,
+                        EstimatorRate::Reported => gamma_rate,
+                    };
+                    if let Some((_, e)) = c.others.iter_mut().find(|(j, _)| *j == r.src) {
+                        e.reset(gamma, rate, stamp_s, t_s, c.cfg.timestamps);
+                    }
+                }
+            }
+        }
+        let dt = self.tick_s;
+        let current = self.world.current_at(t_s);
+        self.current_now_mps = current;
+        // Navigation: measured position and water-relative velocity, then the filter (3.25).
+        let p_m = self.noisy(self.position(), self.cfg.position_noise_m);
+        let v_m = self.noisy(self.water_velocity(), self.cfg.velocity_noise_mps);
+        self.filter.update(p_m, v_m, dt);
+
+        // Guidance: course and speed references from one projection of the measured position.
+        let Guidance {
+            frame,
+            local_p,
+            nav,
+            mut course_ref,
+            mut speed_ref,
+        } = self.guidance(t_s, dt, p_m);
         let mut coordination_packet = None;
         if let (Some(c), Some(pr)) = (&mut self.coop, nav) {
             // gamma from the navigation projection, unwrapped over laps of closed paths.
