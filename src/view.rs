@@ -144,6 +144,8 @@ function draw() {
     if (n && n.x === null) continue;
     const h = pa.h0 + pa.w * (S.t_s || 0), c = Math.cos(h), s = Math.sin(h);
     const pts = n ? pa.pts.map(p => [n.x + c * p[0] - s * p[1], n.y + s * p[0] + c * p[1]]) : pa.pts;
+    // For tests: the first carried path's first point and its anchor.
+    if (n) document.body.dataset.carried = [pts[0][0], pts[0][1], n.x, n.y].map(v => v.toFixed(3)).join(",");
     g.beginPath(); pts.forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke();
   }
   g.setLineDash([]);

@@ -240,3 +240,53 @@ fn the_live_view_shows_every_vehicle_moving_and_a_killed_node_turns_red() {
     let _ = run.wait();
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn the_live_view_carries_a_trackers_path_with_its_target() {
+    let Some(browser) = browser_or_skip() else {
+        return;
+    };
+    let port = free_port();
+    let out = std::env::temp_dir().join(format!("shoal-live-track-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let file =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis/fig6-04-cmpf-unicycle.toml");
+    let mut run = Command::new(SHOAL)
+        .arg("run")
+        .arg(&file)
+        .args(["--view", "--port", &port.to_string(), "--realtime=20", "-q"])
+        .args(["--duration", "300", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() && t0.elapsed().as_secs() < 20
+    {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let (dom, log) = load(&browser, &format!("http://127.0.0.1:{port}/"), 1500);
+    unsafe { libc::kill(run.id() as i32, libc::SIGTERM) };
+    let _ = run.wait();
+    let _ = std::fs::remove_dir_all(&out);
+    assert!(!log.contains("Uncaught"), "JavaScript error: {log}");
+    let positions = attr(&dom, "data-positions").expect("page state");
+    assert_eq!(
+        positions.split(';').count(),
+        4,
+        "three trackers and the target"
+    );
+    let v: Vec<f64> = attr(&dom, "data-carried")
+        .expect("a carried path is drawn")
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    // The R = 5 m circle about the target as the page last saw it.
+    assert!(
+        ((v[0] - v[2]).hypot(v[1] - v[3]) - 5.0).abs() < 0.01,
+        "{v:?}"
+    );
+    let target = positions.split(';').nth(3).unwrap();
+    assert_eq!(target, format!("{:.3},{:.3}", v[2], v[3]));
+}
