@@ -22,9 +22,7 @@ use std::path::PathBuf;
     name = "shoal",
     version,
     about = "Run fleets of marine vehicles, each its own process, over an emulated acoustic channel",
-    after_help = "Examples:\n  shoal run scenarios/two-lines.toml\n  shoal run scenarios/two-lines.toml --loss 0.3 --delay 1.0 --seed 7\n  shoal run scenarios/two-lines.toml --set channel.bitrate_bps=80 --set vehicle.0.speed_mps=0.7\n  shoal run scenarios/two-lines.toml --realtime=10\n  shoal run scenarios/thesis/fig4-ring-5-lines.toml --view --port 8080\n  shoal plot runs/two-lines-20261214-120000\n  shoal check scenarios/two-lines.toml\n  shoal sweep scenarios/thesis/fig4-ring-5-lines.toml --kc 0.1:0.5:0.1 --loss 0,0.1,0.3 --seeds 3 --max-coord-error 0.5\n  shoal link --range 100:3000:500 --preset whoi_fsk\n  shoal run scenarios/thesis/ch7-mission.toml --view
-  shoal reproduce --table 6.1
-  shoal bench --quick\n\nExit codes: 0 ok, 1 failure, 2 bad input, 3 a node died, 4 the emulator died, 130/143 interrupted."
+    after_help = "Examples:\n  shoal run scenarios/two-lines.toml\n  shoal run scenarios/two-lines.toml --loss 0.3 --delay 1.0 --seed 7\n  shoal run scenarios/two-lines.toml --set channel.bitrate_bps=80 --set vehicle.0.speed_mps=0.7\n  shoal run scenarios/two-lines.toml --realtime=10\n  shoal run scenarios/thesis/fig4-ring-5-lines.toml --view --port 8080\n  shoal plot runs/two-lines-20261214-120000\n  shoal check scenarios/two-lines.toml\n  shoal sweep scenarios/thesis/fig4-ring-5-lines.toml --kc 0.1:0.5:0.1 --loss 0,0.1,0.3 --seeds 3 --max-coord-error 0.5\n  shoal link --range 100:3000:500 --preset whoi_fsk\n  shoal run scenarios/thesis/ch7-mission.toml --view\n  shoal reproduce --table 6.1\n  shoal bench --quick\n\nExit codes: 0 ok, 1 failure, 2 bad input, 3 a node died, 4 the emulator died, 130/143 interrupted."
 )]
 struct Cli {
     #[command(subcommand)]
