@@ -138,6 +138,80 @@ struct Coop {
     v_c: f64,
 }
 
+impl Coop {
+    /// A neighbour's coordination message resets our estimate of it (4.26), (6.6.6).
+    fn hear(&mut self, r: &Received, t_s: f64) {
+        if let Message::Coordination {
+            stamp_s,
+            gamma,
+            gamma_rate,
+        } = r.message
+        {
+            let rate = match self.cfg.estimator_rate {
+                EstimatorRate::Nominal => self.cfg.v_r,
+                EstimatorRate::Reported => gamma_rate,
+            };
+            if let Some((_, e)) = self.others.iter_mut().find(|(j, _)| *j == r.src) {
+                e.reset(gamma, rate, stamp_s, t_s, self.cfg.timestamps);
+            }
+        }
+    }
+
+    /// One tick of the coordination (ch. 4, 6.6.6) on the tick's projection `pr`: gamma, the
+    /// estimated coordination error (4.27) and correction (4.28), the speed reference
+    /// scale·(v_r + v_c) (4.21), and the broadcast the trigger policy asks for (resetting the
+    /// sender's own estimate, as its neighbours will).
+    fn step(&mut self, tick: u64, t_s: f64, pr: &Projection) -> (f64, Option<Message>) {
+        let mut packet = None;
+        // gamma from the navigation projection, unwrapped over laps of closed paths.
+        let along = pr.along_m;
+        if let Some(last) = self.last_along_m {
+            if self.lap_m > 0.0 && along - last < -self.lap_m / 2.0 {
+                self.laps += 1.0;
+            } else if self.lap_m > 0.0 && along - last > self.lap_m / 2.0 {
+                self.laps -= 1.0;
+            }
+        }
+        self.last_along_m = Some(along);
+        self.gamma = (along + self.laps * self.lap_m) / self.scale_m + self.offset;
+        // (4.27)–(4.28) on the estimates of the neighbours heard so far.
+        let heard: Vec<f64> = self
+            .others
+            .iter()
+            .filter(|(_, e)| e.heard)
+            .map(|(_, e)| e.gamma)
+            .collect();
+        self.zeta_hat = crate::coordination::coordination_error(self.gamma, &heard);
+        self.v_c = self.law.correction(self.zeta_hat);
+        let rate = self.cfg.v_r + self.v_c;
+        let speed_ref = (self.scale_m * rate).max(0.0);
+        // (6.14) and friends: broadcast, and reset our own estimate as the neighbours will.
+        let err = if self.own.heard {
+            (self.gamma - self.own.gamma).abs()
+        } else {
+            f64::INFINITY
+        };
+        if t_s >= self.first_broadcast_s - 1e-9
+            && self
+                .policy
+                .fire(tick, t_s, err, t_s - self.last_broadcast_s)
+        {
+            let own_rate = match self.cfg.estimator_rate {
+                EstimatorRate::Nominal => self.cfg.v_r,
+                EstimatorRate::Reported => rate,
+            };
+            self.own.reset(self.gamma, own_rate, t_s, t_s, false);
+            self.last_broadcast_s = t_s;
+            packet = Some(Message::Coordination {
+                stamp_s: t_s,
+                gamma: self.gamma,
+                gamma_rate: rate,
+            });
+        }
+        (speed_ref, packet)
+    }
+}
+
 /// Where a vehicle sits in its run.
 #[derive(Debug, Clone)]
 pub struct RunSetup {
@@ -433,20 +507,7 @@ impl NodeLogic for Vehicle {
         // News of the neighbours resets our estimates of them (4.26), (6.6.6).
         if let Some(c) = &mut self.coop {
             for r in inbox {
-                if let Message::Coordination {
-                    stamp_s,
-                    gamma,
-                    gamma_rate,
-                } = r.message
-                {
-                    let rate = match c.cfg.estimator_rate {
-                        EstimatorRate::Nominal => c.cfg.v_r,
-                        EstimatorRate::Reported => gamma_rate,
-                    };
-                    if let Some((_, e)) = c.others.iter_mut().find(|(j, _)| *j == r.src) {
-                        e.reset(gamma, rate, stamp_s, t_s, c.cfg.timestamps);
-                    }
-                }
+                c.hear(r, t_s);
             }
         }
         let dt = self.tick_s;
@@ -467,49 +528,9 @@ impl NodeLogic for Vehicle {
         } = self.guidance(t_s, dt, p_m);
         let mut coordination_packet = None;
         if let (Some(c), Some(pr)) = (&mut self.coop, nav) {
-            // gamma from the navigation projection, unwrapped over laps of closed paths.
-            let along = pr.along_m;
-            if let Some(last) = c.last_along_m {
-                if c.lap_m > 0.0 && along - last < -c.lap_m / 2.0 {
-                    c.laps += 1.0;
-                } else if c.lap_m > 0.0 && along - last > c.lap_m / 2.0 {
-                    c.laps -= 1.0;
-                }
-            }
-            c.last_along_m = Some(along);
-            c.gamma = (along + c.laps * c.lap_m) / c.scale_m + c.offset;
-            // (4.27)–(4.28) on the estimates of the neighbours heard so far.
-            let heard: Vec<f64> = c
-                .others
-                .iter()
-                .filter(|(_, e)| e.heard)
-                .map(|(_, e)| e.gamma)
-                .collect();
-            c.zeta_hat = crate::coordination::coordination_error(c.gamma, &heard);
-            c.v_c = c.law.correction(c.zeta_hat);
-            let rate = c.cfg.v_r + c.v_c;
-            speed_ref = (c.scale_m * rate).max(0.0);
-            // (6.14) and friends: broadcast, and reset our own estimate as the neighbours will.
-            let err = if c.own.heard {
-                (c.gamma - c.own.gamma).abs()
-            } else {
-                f64::INFINITY
-            };
-            if t_s >= c.first_broadcast_s - 1e-9
-                && c.policy.fire(tick, t_s, err, t_s - c.last_broadcast_s)
-            {
-                let own_rate = match c.cfg.estimator_rate {
-                    EstimatorRate::Nominal => c.cfg.v_r,
-                    EstimatorRate::Reported => rate,
-                };
-                c.own.reset(c.gamma, own_rate, t_s, t_s, false);
-                c.last_broadcast_s = t_s;
-                coordination_packet = Some(Message::Coordination {
-                    stamp_s: t_s,
-                    gamma: c.gamma,
-                    gamma_rate: rate,
-                });
-            }
+            let (speed, packet) = c.step(tick, t_s, &pr);
+            speed_ref = speed;
+            coordination_packet = packet;
         }
         let forced_speed = self
             .fault(FaultKind::ForcedSpeed, t_s)
