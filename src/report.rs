@@ -254,71 +254,106 @@ pub fn zeta_series(out: &Path, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
 /// distance to the true target less the circle's radius, how well spread the trackers are
 /// around it (the largest departure of an angular gap from 2π/N), and how far each tracker's
 /// belief of the target was from the truth (what a lossy, slow channel costs).
+/// The traces a tracking summary reads, read once: the target's true track and, per tracker,
+/// its true track, its belief of the target and its circle's radius (None on other paths).
+struct TrackingTraces {
+    times_s: Vec<f64>,
+    target_m: Vec<(f64, f64)>,
+    trackers: Vec<TrackerTrace>,
+}
+
+struct TrackerTrace {
+    name: String,
+    radius_m: Option<f64>,
+    position_m: Vec<(f64, f64)>,
+    /// Row-aligned: None before the tracker heard of the target.
+    belief_m: Vec<Option<(f64, f64)>>,
+}
+
+impl TrackingTraces {
+    fn read(out: &Path, s: &Scenario) -> Option<Self> {
+        use shoal_agents::config::{GuidanceKind, PathKind};
+        let t = s.tracking.as_ref()?;
+        let read = |name: &str| crate::plot::read_csv(&out.join(crate::fleet::trace_file(name)));
+        let (th, trows) = read(&t.target);
+        let times_s = crate::plot::column(&th, &trows, "t_s", "t_s")
+            .iter()
+            .map(|x| x.0)
+            .collect();
+        let target_m = crate::plot::column(&th, &trows, "x_m", "y_m");
+        let trackers = (0..s.vehicles.len())
+            .filter(|&i| s.is_tracker(i))
+            .map(|i| {
+                let v = &s.vehicles[i];
+                let (h, rows) = read(&v.name);
+                TrackerTrace {
+                    name: v.name.clone(),
+                    radius_m: match v.guidance {
+                        GuidanceKind::Encircle => Some(t.encircle.radius_m),
+                        _ if v.path.kind == PathKind::Circle => v.path.radius_m,
+                        _ => None,
+                    },
+                    position_m: crate::plot::column(&h, &rows, "x_m", "y_m"),
+                    belief_m: crate::plot::column_by_row(
+                        &h,
+                        &rows,
+                        "target_est_x_m",
+                        "target_est_y_m",
+                    ),
+                }
+            })
+            .collect();
+        Some(Self {
+            times_s,
+            target_m,
+            trackers,
+        })
+    }
+
+    /// Per tracker on a circle, its distance to the true target less the radius over time.
+    fn distances(&self) -> Vec<(String, Vec<(f64, f64)>)> {
+        self.trackers
+            .iter()
+            .filter_map(|tr| {
+                let r = tr.radius_m?;
+                let d = tr
+                    .position_m
+                    .iter()
+                    .zip(&self.target_m)
+                    .zip(&self.times_s)
+                    .map(|((q, c), w)| (*w, (q.0 - c.0).hypot(q.1 - c.1) - r))
+                    .collect();
+                Some((tr.name.clone(), d))
+            })
+            .collect()
+    }
+}
+
 /// Per tracker on a circle, its distance to the true target less the radius over time, m:
 /// the error in relation to {P} (Fig. 6.12), from the traces.
 pub fn distance_series(out: &Path, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
-    use shoal_agents::config::{GuidanceKind, PathKind};
-    let Some(t) = &s.tracking else {
-        return vec![];
-    };
-    let read = |name: &str| crate::plot::read_csv(&out.join(crate::fleet::trace_file(name)));
-    let (th, trows) = read(&t.target);
-    let target = crate::plot::column(&th, &trows, "x_m", "y_m");
-    (0..s.vehicles.len())
-        .filter(|&i| s.is_tracker(i))
-        .filter_map(|i| {
-            let v = &s.vehicles[i];
-            let radius = match v.guidance {
-                GuidanceKind::Encircle => Some(t.encircle.radius_m),
-                _ if v.path.kind == PathKind::Circle => v.path.radius_m,
-                _ => None,
-            }?;
-            let (h, rows) = read(&v.name);
-            let when = crate::plot::column(&h, &rows, "t_s", "t_s");
-            let p = crate::plot::column(&h, &rows, "x_m", "y_m");
-            let d = p
-                .iter()
-                .zip(&target)
-                .zip(&when)
-                .map(|((q, c), w)| (w.0, (q.0 - c.0).hypot(q.1 - c.1) - radius))
-                .collect();
-            Some((v.name.clone(), d))
-        })
-        .collect()
+    TrackingTraces::read(out, s).map_or_else(Vec::new, |t| t.distances())
 }
 
 fn tracking_summary(out: &Path, s: &Scenario, t: &shoal_agents::tracking::TrackingConfig) -> Value {
-    let read = |name: &str| crate::plot::read_csv(&out.join(crate::fleet::trace_file(name)));
-    let (th, trows) = read(&t.target);
-    let target = crate::plot::column(&th, &trows, "x_m", "y_m");
-    let distances = distance_series(out, s);
+    let Some(traces) = TrackingTraces::read(out, s) else {
+        return Value::Null;
+    };
+    let distances = traces.distances();
+    let (times, target) = (&traces.times_s, &traces.target_m);
     let final_from = s.sim.duration_s - s.sim.final_window_s;
-    let trackers: Vec<usize> = (0..s.vehicles.len()).filter(|&i| s.is_tracker(i)).collect();
-    let mut positions: Vec<Vec<(f64, f64)>> = Vec::new();
-    let mut times: Vec<f64> = Vec::new();
     let mut per = Map::new();
-    for &i in &trackers {
-        let v = &s.vehicles[i];
-        let (h, rows) = read(&v.name);
-        let p = crate::plot::column(&h, &rows, "x_m", "y_m");
-        let belief = crate::plot::column_by_row(&h, &rows, "target_est_x_m", "target_est_y_m");
-        if times.is_empty() {
-            times = crate::plot::column(&h, &rows, "t_s", "t_s")
-                .iter()
-                .map(|x| x.0)
-                .collect();
-        }
+    for tr in &traces.trackers {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        if let Some((_, d)) = distances.iter().find(|(n, _)| *n == v.name) {
+        if let Some((_, d)) = distances.iter().find(|(n, _)| *n == tr.name) {
             for &(_, e) in d.iter().filter(|(when, _)| *when >= final_from) {
                 lo = lo.min(e);
                 hi = hi.max(e);
             }
         }
         let (mut err_sum, mut err_max, mut err_n) = (0.0, 0.0f64, 0u64);
-        for k in 0..p.len() {
-            let Some(c) = target.get(k) else { break };
-            if let Some(Some(b)) = belief.get(k) {
+        for (b, c) in tr.belief_m.iter().zip(target) {
+            if let Some(b) = b {
                 let e = (b.0 - c.0).hypot(b.1 - c.1);
                 err_sum += e;
                 err_max = err_max.max(e);
@@ -326,15 +361,15 @@ fn tracking_summary(out: &Path, s: &Scenario, t: &shoal_agents::tracking::Tracki
             }
         }
         per.insert(
-            v.name.clone(),
+            tr.name.clone(),
             json!({
                 "distance_minus_radius_final_window_m": lo.is_finite().then(|| json!([lo, hi])),
                 "target_belief_error_m": (err_n > 0).then(|| json!({ "mean": err_sum / err_n as f64, "max": err_max })),
             }),
         );
-        positions.push(p);
     }
     // Spread: angular gaps of the trackers about the true target.
+    let positions: Vec<&Vec<(f64, f64)>> = traces.trackers.iter().map(|t| &t.position_m).collect();
     let n = positions.len();
     let mut spread = 0.0f64;
     let mut samples = 0u64;

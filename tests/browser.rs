@@ -159,39 +159,40 @@ fn attr(dom: &str, name: &str) -> Option<String> {
         .map(String::from)
 }
 
-#[test]
-fn the_live_view_shows_every_vehicle_moving_and_a_killed_node_turns_red() {
-    let Some(browser) = browser_or_skip() else {
-        return;
-    };
+/// Start `shoal run SCENARIO --view` on a free port with `extra` arguments, and wait until the
+/// page is up and the fleet has run a little: the run, the page's URL, the output folder.
+fn start_live(scenario: &str, extra: &[&str]) -> (std::process::Child, String, PathBuf) {
     let port = free_port();
-    let out = std::env::temp_dir().join(format!("shoal-live-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!("shoal-live-{scenario}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let file =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis/fig4-ring-5-lines.toml");
-    let mut run = Command::new(SHOAL)
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios/thesis")
+        .join(format!("{scenario}.toml"));
+    let run = Command::new(SHOAL)
         .arg("run")
         .arg(&file)
-        .args([
-            "--view",
-            "--port",
-            &port.to_string(),
-            "--realtime=10",
-            "-q",
-            "--out",
-        ])
+        .args(["--view", "--port", &port.to_string(), "-q"])
+        .args(extra)
+        .arg("--out")
         .arg(&out)
         .stdout(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let url = format!("http://127.0.0.1:{port}/");
-    // Wait for the server.
     let t0 = std::time::Instant::now();
     while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() && t0.elapsed().as_secs() < 20
     {
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
     std::thread::sleep(std::time::Duration::from_millis(1500));
+    (run, format!("http://127.0.0.1:{port}/"), out)
+}
+
+#[test]
+fn the_live_view_shows_every_vehicle_moving_and_a_killed_node_turns_red() {
+    let Some(browser) = browser_or_skip() else {
+        return;
+    };
+    let (mut run, url, out) = start_live("fig4-ring-5-lines", &["--realtime=10"]);
     let (a, log_a) = load(&browser, &url, 1500);
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let (b, log_b) = load(&browser, &url, 1500);
@@ -246,27 +247,11 @@ fn the_live_view_carries_a_trackers_path_with_its_target() {
     let Some(browser) = browser_or_skip() else {
         return;
     };
-    let port = free_port();
-    let out = std::env::temp_dir().join(format!("shoal-live-track-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let file =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis/fig6-04-cmpf-unicycle.toml");
-    let mut run = Command::new(SHOAL)
-        .arg("run")
-        .arg(&file)
-        .args(["--view", "--port", &port.to_string(), "--realtime=20", "-q"])
-        .args(["--duration", "300", "--out"])
-        .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() && t0.elapsed().as_secs() < 20
-    {
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    }
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let (dom, log) = load(&browser, &format!("http://127.0.0.1:{port}/"), 1500);
+    let (mut run, url, out) = start_live(
+        "fig6-04-cmpf-unicycle",
+        &["--realtime=20", "--duration", "300"],
+    );
+    let (dom, log) = load(&browser, &url, 1500);
     unsafe { libc::kill(run.id() as i32, libc::SIGTERM) };
     let _ = run.wait();
     let _ = std::fs::remove_dir_all(&out);

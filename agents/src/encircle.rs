@@ -32,7 +32,7 @@ pub enum PhaseConvention {
 
 /// `[tracking.encircle]`: chapter 5's parameters. Values the thesis does not give are
 /// marked chosen.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EncircleConfig {
     pub reference: ReferenceKind,

@@ -28,7 +28,8 @@ pub struct Target {
     broadcast: Periodic,
     adjust: Option<SpeedAdjust>,
     reports_received: u64,
-    min_speed_mps: f64,
+    /// The lowest speed Algorithm 1 brought it to, m/s.
+    lowest_speed_mps: f64,
     last_formation_error_m: f64,
 }
 
@@ -53,7 +54,7 @@ impl Target {
             ),
             adjust: cfg.speed_adjust.map(SpeedAdjust::new),
             reports_received: 0,
-            min_speed_mps: nominal,
+            lowest_speed_mps: nominal,
             last_formation_error_m: f64::NAN,
         };
         t.velocity_mps = t.velocity_now();
@@ -108,7 +109,7 @@ impl NodeLogic for Target {
                 // Algorithm 1, once per report.
                 self.speed_mps = a.on_report(*error_m, self.speed_mps, self.nominal_speed_mps);
                 self.reports_received += 1;
-                self.min_speed_mps = self.min_speed_mps.min(self.speed_mps);
+                self.lowest_speed_mps = self.lowest_speed_mps.min(self.speed_mps);
                 self.last_formation_error_m = *error_m;
             }
         }
@@ -161,7 +162,7 @@ impl NodeLogic for Target {
             "final_speed_mps": self.speed_mps,
             "algorithm1": self.adjust.map(|_| serde_json::json!({
                 "formation_error_reports": self.reports_received,
-                "lowest_speed_mps": self.min_speed_mps,
+                "lowest_speed_mps": self.lowest_speed_mps,
             })),
         })
     }

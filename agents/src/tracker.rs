@@ -55,6 +55,8 @@ struct Mate {
 
 pub struct Tracker {
     pub setup: TrackingSetup,
+    /// This tracker's place among the trackers (0-based: i − 1 of (5.20)).
+    rank: usize,
     pub target: TargetTrack,
     mates: Vec<Mate>,
     oracle: Option<OracleState>,
@@ -107,6 +109,7 @@ impl Tracker {
             })
             .collect();
         Self {
+            rank,
             mates,
             target: TargetTrack::default(),
             oracle: None,
@@ -122,14 +125,6 @@ impl Tracker {
             formation_error_m: None,
             setup,
         }
-    }
-
-    pub fn rank(&self) -> usize {
-        self.setup
-            .trackers
-            .iter()
-            .position(|(j, _)| *j == self.setup.me)
-            .unwrap_or(0)
     }
 
     /// A packet from node `src`.
@@ -316,8 +311,7 @@ impl Tracker {
         heading_rad: f64,
         dt: f64,
     ) -> (Option<(f64, f64)>, Option<Message>) {
-        let cfg = self.setup.config.encircle.clone();
-        let rank = self.rank();
+        let cfg = self.setup.config.encircle;
         let n = self.setup.trackers.len();
         let own_phi = if cfg.heading_feedback {
             heading_rad
@@ -345,7 +339,9 @@ impl Tracker {
                 self.exo.advance(&cfg, r_hat, dt);
                 now
             }
-            ReferenceKind::Trigonometric => encircle::trigonometric_reference(&cfg, t_s, rank, n),
+            ReferenceKind::Trigonometric => {
+                encircle::trigonometric_reference(&cfg, t_s, self.rank, n)
+            }
         };
         let command = target.map(|p| {
             encircle::tracking_law(
