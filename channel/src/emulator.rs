@@ -184,7 +184,7 @@ impl EmulatorCore {
             // A node that did not report (dead) sends nothing more.
             self.quiet_until[i] = u.as_ref().map_or(u64::MAX, |u| u.quiet_until);
             if let Some(u) = u {
-                if let Some(last) = u.ticks.last() {
+                if let Some(last) = u.ticks.last().filter(|_| !self.oracle_sources.is_empty()) {
                     self.truths[i].position_m = last.position_m;
                     self.truths[i].velocity_mps = last.velocity_mps;
                 }
