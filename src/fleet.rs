@@ -3,9 +3,9 @@
 use crate::scenario::Scenario;
 use shoal_agents::target::Target;
 use shoal_agents::vehicle::Vehicle;
-use shoal_agents::NodeRunner;
-use shoal_channel::emulator::EmulatorCore;
 use shoal_channel::NodeSpec;
+use shoal_runtime::emulator::EmulatorCore;
+use shoal_runtime::NodeRunner;
 
 /// The channel's view of the nodes, in index order.
 pub fn node_specs(s: &Scenario) -> Vec<NodeSpec> {

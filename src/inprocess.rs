@@ -7,7 +7,8 @@ use crate::launcher::{node_paths, RunOptions, EXIT_OK};
 use crate::report;
 use crate::scenario::Loaded;
 use serde_json::json;
-use shoal_channel::wire::{self, Downlink, Uplink};
+use shoal_base::codec as wire;
+use shoal_runtime::frames::{Downlink, Uplink};
 use std::io::Write;
 use std::time::Instant;
 
@@ -21,11 +22,11 @@ fn max_rss_kib() -> i64 {
 /// Step the fleet window by window through the frames' byte encoding; `after` runs after each
 /// window (with its start tick) to write or discard what the window produced.
 fn drive(
-    core: &mut shoal_channel::emulator::EmulatorCore,
-    runners: &mut [shoal_agents::NodeRunner],
+    core: &mut shoal_runtime::emulator::EmulatorCore,
+    runners: &mut [shoal_runtime::NodeRunner],
     mut after: impl FnMut(
-        &mut shoal_channel::emulator::EmulatorCore,
-        &mut [shoal_agents::NodeRunner],
+        &mut shoal_runtime::emulator::EmulatorCore,
+        &mut [shoal_runtime::NodeRunner],
         u64,
     ) -> Result<(), String>,
 ) -> Result<(), String> {
@@ -46,7 +47,7 @@ fn drive(
 
 /// Run a scenario in memory and return every node's summary (traces and packet rows are
 /// dropped): what `shoal reproduce` needs, with the same code paths as a run.
-pub fn simulate(s: &crate::scenario::Scenario) -> Result<Vec<shoal_agents::NodeSummary>, String> {
+pub fn simulate(s: &crate::scenario::Scenario) -> Result<Vec<shoal_runtime::NodeSummary>, String> {
     let mut core = fleet::emulator_core(s);
     let mut runners: Vec<_> = (0..s.node_count())
         .map(|i| fleet::node_runner(s, i))

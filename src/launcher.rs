@@ -42,14 +42,14 @@ fn ipc_root_base() -> PathBuf {
 }
 
 /// This run's iceoryx2 prefix and root: unique per launcher process and run.
-fn run_ipc() -> shoal_channel::transport::RunIpc {
+fn run_ipc() -> shoal_runtime::transport::RunIpc {
     let pid = std::process::id();
     let nonce = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.subsec_nanos())
         .unwrap_or(0);
     let id = format!("{pid}_{nonce:x}");
-    shoal_channel::transport::RunIpc {
+    shoal_runtime::transport::RunIpc {
         prefix: format!("{SHM_TAG}{id}_"),
         root: ipc_root_base().join(&id).display().to_string(),
     }
@@ -82,7 +82,7 @@ pub fn cleanup_stale() {
     }
 }
 
-fn cleanup_run(ipc: &shoal_channel::transport::RunIpc) {
+fn cleanup_run(ipc: &shoal_runtime::transport::RunIpc) {
     if let Ok(dir) = std::fs::read_dir(SHM_DIR) {
         for e in dir.flatten() {
             if e.file_name().to_string_lossy().starts_with(&ipc.prefix) {
@@ -267,10 +267,10 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     if let Some(port) = opts.view {
         let node = ipc.create_node("shoal-viewer")?;
         let odo = (0..s.node_count())
-            .map(|i| shoal_channel::transport::odometry_subscriber(&node, i))
+            .map(|i| shoal_runtime::transport::odometry_subscriber(&node, i))
             .collect::<Result<Vec<_>, _>>()?;
-        let status = shoal_channel::transport::status_subscriber(&node)?;
-        let control = shoal_channel::transport::control_publisher(&node)?;
+        let status = shoal_runtime::transport::status_subscriber(&node)?;
+        let control = shoal_runtime::transport::control_publisher(&node)?;
         let state = Arc::new(Mutex::new(crate::view::ViewState {
             names: s.node_names(),
             kinds: (0..s.node_count())
@@ -327,12 +327,12 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         if let Some((_, odo, status, control, state, _)) = &viewer {
             let mut st = state.lock().unwrap();
             for (i, sub) in odo.iter().enumerate() {
-                if let Some(o) = shoal_channel::transport::latest(sub) {
+                if let Some(o) = shoal_runtime::transport::latest(sub) {
                     st.odometry[i] = Some(o);
                 }
                 st.dead[i] = !procs[i + 1].running() && procs[i + 1].exit_code() != Some(0);
             }
-            if let Some(x) = shoal_channel::transport::latest(status) {
+            if let Some(x) = shoal_runtime::transport::latest(status) {
                 st.status = Some(x);
             }
             if let Some(f) = st.pending_factor.take() {

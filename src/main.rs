@@ -346,8 +346,8 @@ fn main() {
         Cmd::Emulator(c) => {
             let s = child_scenario(&c.out);
             let core = fleet::emulator_core(&s);
-            let shell = shoal_channel::emulator::EmulatorShell {
-                ipc: shoal_channel::transport::RunIpc {
+            let shell = shoal_runtime::emulator::EmulatorShell {
+                ipc: shoal_runtime::transport::RunIpc {
                     prefix: c.prefix,
                     root: c.root,
                 },
@@ -356,7 +356,7 @@ fn main() {
                 startup_timeout: std::time::Duration::from_secs(30),
                 view: c.view,
             };
-            shoal_channel::emulator::run_emulator_process(core, shell)
+            shoal_runtime::emulator::run_emulator_process(core, shell)
         }
         Cmd::Node { index, child: c } => {
             let s = child_scenario(&c.out);
@@ -367,8 +367,8 @@ fn main() {
             let name = &s.node_names()[index];
             let (trace_path, part_path) = launcher::node_paths(&c.out, name);
             let runner = fleet::node_runner(&s, index);
-            let shell = shoal_agents::process::NodeShell {
-                ipc: shoal_channel::transport::RunIpc {
+            let shell = shoal_runtime::node_process::NodeShell {
+                ipc: shoal_runtime::transport::RunIpc {
                     prefix: c.prefix,
                     root: c.root,
                 },
@@ -378,7 +378,7 @@ fn main() {
                 view: c.view,
                 tick_s: s.sim.tick_s,
             };
-            shoal_agents::process::run_node_process(runner, shell)
+            shoal_runtime::node_process::run_node_process(runner, shell)
         }
     };
     std::process::exit(code);

@@ -134,9 +134,12 @@ fn band(s: &Scenario) -> Result<(f64, f64), String> {
     let nodes = crate::inprocess::simulate(s)?;
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
-    for n in nodes.iter().filter(|n| n.kind == "vehicle") {
-        let e = &n.mission["cross_track_error_m"];
-        let (Some(a), Some(b)) = (e["min"].as_f64(), e["max"].as_f64()) else {
+    for n in &nodes {
+        let shoal_agents::Mission::Vehicle(m) = &n.mission else {
+            continue;
+        };
+        let e = &m.cross_track_error_m;
+        let (Some(a), Some(b)) = (e.min, e.max) else {
             return Err(format!("{}: no steady-state window", n.name));
         };
         lo = lo.min(a);

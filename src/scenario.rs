@@ -96,7 +96,7 @@ impl Scenario {
         let mut e = Vec::new();
         let s = &self.sim;
         let mut range = |path: &str, v: f64, lo: f64, hi: f64| {
-            shoal_channel::config::check_range(&mut e, path, v, lo, hi, true)
+            shoal_base::check_range(&mut e, path, v, lo, hi, true)
         };
         range("sim.tick_s", s.tick_s, 0.0, 10.0);
         range("sim.duration_s", s.duration_s, 0.0, 30.0 * 86_400.0);
@@ -268,7 +268,7 @@ impl Scenario {
 fn validate_coordination(c: &shoal_agents::coordination::CoordinationConfig) -> Vec<FieldError> {
     let mut e = Vec::new();
     let mut range = |k: &str, v: f64, lo: f64, hi: f64| {
-        shoal_channel::config::check_range(&mut e, &format!("coordination.{k}"), v, lo, hi, false)
+        shoal_base::check_range(&mut e, &format!("coordination.{k}"), v, lo, hi, false)
     };
     range("v_r", c.v_r, 0.0, 100.0);
     range("k_e", c.k_e, 0.0, 100.0);

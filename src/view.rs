@@ -3,7 +3,7 @@
 //! counters. A small HTTP server on its own thread; the launcher feeds it the latest samples.
 
 use serde_json::json;
-use shoal_channel::wire::{Odometry, ViewStatus};
+use shoal_runtime::frames::{Odometry, ViewStatus};
 use std::io::{Read, Write};
 use std::net::TcpListener;
 use std::sync::atomic::{AtomicBool, Ordering};

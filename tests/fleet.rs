@@ -498,8 +498,9 @@ fn garbage_packets_are_counted_as_decode_errors() {
     let o = run(&f, &out, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&out);
-    // 20 garbage packets reach 3 receivers each: none is delivered; those not lost to the
-    // half-duplex modems are counted as decode errors.
+    // 20 garbage packets reach 3 receivers each. The channel sees well-framed bytes and
+    // delivers those that survive the half-duplex modems; the receivers cannot decode them
+    // and count each as a decode error (the channel never looks inside a packet).
     let csv = std::fs::read_to_string(out.join("packets.csv")).unwrap();
     let garbage: Vec<Vec<&str>> = csv
         .lines()
@@ -508,16 +509,16 @@ fn garbage_packets_are_counted_as_decode_errors() {
         .filter(|c| c[2] == "v0" && c[3] != "-" && c[5] != "41")
         .collect();
     assert_eq!(garbage.len(), 60);
-    assert!(garbage.iter().all(|r| r[7] == "dropped"));
-    let decode = garbage.iter().filter(|r| r[8] == "decode_error").count();
-    assert!(decode >= 30, "{decode} decode errors");
+    let delivered = garbage.iter().filter(|r| r[7] == "delivered").count();
+    assert!(delivered >= 30, "{delivered} garbage receptions delivered");
+    assert!(s["totals"]["dropped"].get("decode_error").is_none());
+    let decode_errors: u64 = ["v1", "v2", "target"]
+        .iter()
+        .map(|n| s["nodes"][n]["decode_errors"].as_u64().unwrap())
+        .sum();
     assert_eq!(
-        s["totals"]["dropped"]["decode_error"].as_u64().unwrap() as usize,
-        decode
-    );
-    assert_eq!(
-        s["nodes"]["v1"]["decode_errors"], 0,
-        "the channel drops them before the node"
+        decode_errors as usize, delivered,
+        "every garbage delivery fails to decode"
     );
 }
 

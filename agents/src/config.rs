@@ -2,7 +2,7 @@
 //! Units are in every field's name: SI and radians unless the name says `_deg`.
 
 use serde::{Deserialize, Serialize};
-use shoal_channel::config::FieldError;
+use shoal_base::FieldError;
 
 /// Which motion model a vehicle integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -426,7 +426,7 @@ fn default_fault_period() -> f64 {
 }
 
 fn range(e: &mut Vec<FieldError>, path: String, v: f64, lo: f64, hi: f64, lo_open: bool) {
-    shoal_channel::config::check_range(e, &path, v, lo, hi, lo_open);
+    shoal_base::check_range(e, &path, v, lo, hi, lo_open);
 }
 
 fn finite2(e: &mut Vec<FieldError>, path: String, v: [f64; 2]) {

@@ -5,7 +5,7 @@
 //! alternative (5.19)–(5.20) replaces the exosystem. Pure: no IPC, no clock.
 
 use serde::{Deserialize, Serialize};
-use shoal_channel::config::{check_range, FieldError};
+use shoal_base::{check_range, FieldError};
 use std::f64::consts::PI;
 
 /// Which reference generator a tracker runs.

@@ -1,10 +1,12 @@
-//! Shoal's node logic: the vehicles and the target as pure state machines driven one tick at a
-//! time ([`node::NodeLogic`]), the window runner shared by the multi-process and in-process
-//! modes ([`node::NodeRunner`]), and the iceoryx2 shell of a node process ([`process`]).
+//! Shoal's agents, pure: vehicles and targets as state machines driven one tick at a time
+//! ([`node::NodeLogic`]), the messages they say to each other ([`message`]) and what they
+//! report of themselves ([`record`]). No IPC, no clock, no I/O: the runtime crate wires them
+//! to iceoryx2.
 //!
-//! Models and control laws are plain functions and structs: [`unicycle`] (thesis (5.1)),
-//! [`guidance`] (LOS, (3.15)), [`tracking`] (moving-path following, ch. 6), [`encircle`]
-//! (trajectory-tracking target encircling, ch. 5).
+//! Models and control laws are plain functions and structs: [`medusa`] (2.13)–(2.15),
+//! [`unicycle`] (5.1), [`lqr`] (3.7)–(3.13), [`guidance`] (LOS (3.15), P. Maurya (3.22)),
+//! [`estimator`] (3.25), [`path`], [`coordination`] (ch. 4), [`tracking`] (moving-path
+//! following, ch. 6), [`encircle`] (target encircling, ch. 5).
 
 pub mod config;
 pub mod coordination;
@@ -13,9 +15,10 @@ pub mod estimator;
 pub mod guidance;
 pub mod lqr;
 pub mod medusa;
+pub mod message;
 pub mod node;
 pub mod path;
-pub mod process;
+pub mod record;
 pub mod target;
 pub mod tracker;
 pub mod tracking;
@@ -23,4 +26,6 @@ pub mod unicycle;
 pub mod vehicle;
 
 pub use config::{FaultConfig, TargetConfig, VehicleConfig, WorldConfig};
-pub use node::{NodeLogic, NodeRunner, NodeSummary, Received};
+pub use message::Message;
+pub use node::{NodeLogic, OracleState, Received, Truth};
+pub use record::{Mission, Record};

@@ -4,10 +4,11 @@
 //! lowers its speed on the formation error reports it receives.
 
 use crate::config::TargetConfig;
-use crate::node::{push_csv_row, NodeLogic, Periodic, Received, Truth};
+use crate::message::{Message, STATE_MESSAGE_BYTES};
+use crate::node::{NodeLogic, Periodic, Received, Truth};
 use crate::path::Path;
+use crate::record::{Algorithm1Mission, Mission, Record, TargetMission, TargetRecord};
 use crate::tracking::SpeedAdjust;
-use shoal_channel::wire::{self, Message, STATE_MESSAGE_BYTES};
 
 /// Gain pulling a path-following target back onto its path, 1/s (keeps the kinematic point
 /// on arcs, where moving along the tangent drifts outwards).
@@ -99,9 +100,8 @@ impl NodeLogic for Target {
         tick: u64,
         t_s: f64,
         inbox: &[Received],
-        outbox: &mut Vec<Vec<u8>>,
-        trace: &mut String,
-    ) {
+        outbox: &mut Vec<Message>,
+    ) -> Record {
         for r in inbox {
             if let (Some(a), Message::FormationError { error_m, .. }) =
                 (&mut self.adjust, &r.message)
@@ -114,30 +114,28 @@ impl NodeLogic for Target {
             }
         }
         self.velocity_mps = self.velocity_now();
-        push_csv_row(
-            trace,
-            &[
-                t_s,
-                self.position_m[0],
-                self.position_m[1],
-                self.heading(),
-                self.speed(),
-                self.frame_heading0_rad + self.frame_rate_rad_s * t_s,
-                self.last_formation_error_m,
-            ],
-        );
+        let record = TargetRecord {
+            t_s,
+            x_m: self.position_m[0],
+            y_m: self.position_m[1],
+            heading_rad: self.heading(),
+            speed_mps: self.speed(),
+            frame_heading_rad: self.frame_heading0_rad + self.frame_rate_rad_s * t_s,
+            formation_error_m: self.last_formation_error_m,
+        };
         if self.broadcast.fires(tick) {
-            outbox.push(wire::encode(&Message::State {
+            outbox.push(Message::State {
                 stamp_s: t_s,
                 x_m: self.position_m[0],
                 y_m: self.position_m[1],
                 heading_rad: self.heading(),
                 speed_mps: self.speed(),
-            }));
+            });
         }
         for i in 0..2 {
             self.position_m[i] += self.velocity_mps[i] * self.tick_s;
         }
+        Record::Target(record)
     }
     fn truth(&self) -> Truth {
         Truth {
@@ -145,8 +143,8 @@ impl NodeLogic for Target {
             velocity_mps: self.velocity_mps,
         }
     }
-    fn trace_header(&self) -> &'static str {
-        "t_s,x_m,y_m,heading_rad,speed_mps,frame_heading_rad,formation_error_m"
+    fn trace_columns(&self) -> &'static [&'static str] {
+        TargetRecord::COLUMNS
     }
     fn min_packet_bytes(&self) -> usize {
         // Its only message has a fixed size (fixed-width floats).
@@ -155,15 +153,15 @@ impl NodeLogic for Target {
     fn quiet_until(&self, next_tick: u64) -> u64 {
         self.broadcast.next_fire(next_tick)
     }
-    fn mission_summary(&self) -> serde_json::Value {
-        serde_json::json!({
-            "final_position_m": self.position_m,
-            "nominal_speed_mps": self.nominal_speed_mps,
-            "final_speed_mps": self.speed_mps,
-            "algorithm1": self.adjust.map(|_| serde_json::json!({
-                "formation_error_reports": self.reports_received,
-                "lowest_speed_mps": self.lowest_speed_mps,
-            })),
+    fn mission_summary(&self) -> Mission {
+        Mission::Target(TargetMission {
+            final_position_m: self.position_m,
+            nominal_speed_mps: self.nominal_speed_mps,
+            final_speed_mps: self.speed_mps,
+            algorithm1: self.adjust.map(|_| Algorithm1Mission {
+                formation_error_reports: self.reports_received,
+                lowest_speed_mps: self.lowest_speed_mps,
+            }),
         })
     }
 }
@@ -203,10 +201,10 @@ mod tests {
         };
         let shape = path.build(0.5);
         let mut t = target(Some(path), None);
-        let (mut out, mut trace) = (Vec::new(), String::new());
+        let mut out = Vec::new();
         let mut worst: f64 = 0.0;
         for k in 0..2000 {
-            t.step(k, k as f64 * 0.1, &[], &mut out, &mut trace);
+            t.step(k, k as f64 * 0.1, &[], &mut out);
             let pr = shape.project(t.position_m, 0);
             worst = worst.max(pr.cross_track_error_m.abs());
             assert!((t.speed() - 0.5).abs() < 0.02, "speed {}", t.speed());
@@ -236,13 +234,13 @@ mod tests {
                 error_m: e,
             },
         };
-        let (mut out, mut trace) = (Vec::new(), String::new());
+        let mut out = Vec::new();
         let v0 = t.speed();
-        t.step(0, 0.0, &[report(1.5)], &mut out, &mut trace);
+        t.step(0, 0.0, &[report(1.5)], &mut out);
         assert!((t.speed() - 0.9 * v0).abs() < 1e-12);
         // Along its constant course.
         assert!((t.velocity_mps[0] - t.velocity_mps[1]).abs() < 1e-15);
-        t.step(1, 0.1, &[report(0.5)], &mut out, &mut trace);
+        t.step(1, 0.1, &[report(0.5)], &mut out);
         assert!((t.speed() - v0).abs() < 1e-12);
     }
 }

@@ -4,9 +4,10 @@
 //! Algorithm 1, and the exosystem of chapter 5. Pure: it sees messages, never IPC.
 
 use crate::encircle::{self, Exosystem, ReferenceKind};
+use crate::message::Message;
+use crate::node::OracleState;
 use crate::node::Periodic;
 use crate::tracking::{self, Frame, TargetTrack, TrackingConfig};
-use shoal_channel::wire::{Message, OracleState};
 
 /// Where a tracker is in its mission, and therefore what it steers by.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -4,7 +4,7 @@
 //! Pure: no IPC, no clock.
 
 use serde::{Deserialize, Serialize};
-use shoal_channel::config::{check_range, FieldError};
+use shoal_base::{check_range, FieldError};
 
 /// Rotation of a 2-D vector by `angle` (R(angle)·v).
 pub fn rotate(angle_rad: f64, v: [f64; 2]) -> [f64; 2] {

@@ -14,18 +14,21 @@ use crate::estimator::CurrentFilter;
 use crate::guidance::{compensate_current, wrap_angle, Maurya};
 use crate::lqr::{BrysonLimits, HeadingServo};
 use crate::medusa::{self, MedusaParams, MedusaState, Thrust};
-use crate::node::{push_csv_row, NodeLogic, Periodic, Received, Truth};
+use crate::message::{
+    Message, COORDINATION_MESSAGE_BYTES, SHORT_MESSAGE_BYTES, STATE_MESSAGE_BYTES,
+};
+use crate::node::{NodeLogic, OracleState, Periodic, Received, Truth};
 use crate::path::{Path, Projection};
+use crate::record::{
+    ControlEffort, CrossTrackBand, Mission, Record, ServoGains, TrackerMission, VehicleMission,
+    VehicleRecord,
+};
 use crate::tracker::{Guide, Tracker, TrackingSetup};
 use crate::tracking::{self, Frame};
 use crate::unicycle::{self, UnicycleInput, UnicycleLimits, UnicycleState};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use shoal_channel::wire::{
-    self, Message, OracleState, COORDINATION_MESSAGE_BYTES, SHORT_MESSAGE_BYTES,
-    STATE_MESSAGE_BYTES,
-};
 
 /// Running statistics of the cross-track error over the final window of the mission.
 #[derive(Debug, Clone, Default)]
@@ -496,9 +499,8 @@ impl NodeLogic for Vehicle {
         tick: u64,
         t_s: f64,
         inbox: &[Received],
-        outbox: &mut Vec<Vec<u8>>,
-        trace: &mut String,
-    ) {
+        outbox: &mut Vec<Message>,
+    ) -> Record {
         if let Some(tr) = &mut self.tracker {
             for r in inbox {
                 tr.on_message(r.src, &r.message);
@@ -638,53 +640,46 @@ impl NodeLogic for Vehicle {
             Body::Medusa { state, .. } => (state.surge_mps, state.sway_mps, state.yaw_rate_rad_s),
             Body::Unicycle { input, .. } => (input.speed_mps, 0.0, input.yaw_rate_rad_s),
         };
-        push_csv_row(
-            trace,
-            &[
-                t_s,
-                p[0],
-                p[1],
-                psi,
-                u,
-                v,
-                r,
-                heading_ref,
-                speed_ref,
-                e_true.unwrap_or(f64::NAN),
-                truth.map_or(f64::NAN, |p| p.along_m),
-                tau_u,
-                tau_r,
-                self.filter.current_mps[0],
-                self.filter.current_mps[1],
-                current[0],
-                current[1],
-                self.coop.as_ref().map_or(f64::NAN, |c| c.gamma),
-                self.coop.as_ref().map_or(f64::NAN, |c| c.own.gamma),
-                self.coop.as_ref().map_or(f64::NAN, |c| c.zeta_hat),
-                self.coop.as_ref().map_or(f64::NAN, |c| c.v_c),
-                tracked.map_or(f64::NAN, |t| t[0]),
-                tracked.map_or(f64::NAN, |t| t[1]),
-                frame.map_or(f64::NAN, |f| f.origin_m[0]),
-                frame.map_or(f64::NAN, |f| f.origin_m[1]),
-            ],
-        );
+        let record = VehicleRecord {
+            t_s,
+            x_m: p[0],
+            y_m: p[1],
+            heading_rad: psi,
+            surge_mps: u,
+            sway_mps: v,
+            yaw_rate_rad_s: r,
+            heading_ref_rad: heading_ref,
+            speed_ref_mps: speed_ref,
+            cross_track_error_m: e_true.unwrap_or(f64::NAN),
+            along_track_m: truth.map_or(f64::NAN, |p| p.along_m),
+            tau_u_n: tau_u,
+            tau_r_nm: tau_r,
+            current_est_x_mps: self.filter.current_mps[0],
+            current_est_y_mps: self.filter.current_mps[1],
+            current_x_mps: current[0],
+            current_y_mps: current[1],
+            gamma: self.coop.as_ref().map_or(f64::NAN, |c| c.gamma),
+            gamma_hat_self: self.coop.as_ref().map_or(f64::NAN, |c| c.own.gamma),
+            zeta_hat: self.coop.as_ref().map_or(f64::NAN, |c| c.zeta_hat),
+            v_c: self.coop.as_ref().map_or(f64::NAN, |c| c.v_c),
+            target_est_x_m: tracked.map_or(f64::NAN, |t| t[0]),
+            target_est_y_m: tracked.map_or(f64::NAN, |t| t[1]),
+            frame_x_m: frame.map_or(f64::NAN, |f| f.origin_m[0]),
+            frame_y_m: frame.map_or(f64::NAN, |f| f.origin_m[1]),
+        };
 
         if self.broadcast.fires(tick) {
-            outbox.push(wire::encode(&Message::State {
+            outbox.push(Message::State {
                 stamp_s: t_s,
                 x_m: p_m[0],
                 y_m: p_m[1],
                 heading_rad: psi,
                 speed_mps: u,
-            }));
+            });
         }
 
-        if let Some(m) = coordination_packet {
-            outbox.push(wire::encode(&m));
-        }
-        for m in tracker_packets {
-            outbox.push(wire::encode(&m));
-        }
+        outbox.extend(coordination_packet);
+        outbox.extend(tracker_packets);
         if let Some(tr) = &mut self.tracker {
             tr.advance(dt);
         }
@@ -711,6 +706,7 @@ impl NodeLogic for Vehicle {
                 }
             }
         }
+        Record::Vehicle(record)
     }
 
     fn truth(&self) -> Truth {
@@ -722,8 +718,8 @@ impl NodeLogic for Vehicle {
         }
     }
 
-    fn trace_header(&self) -> &'static str {
-        "t_s,x_m,y_m,heading_rad,surge_mps,sway_mps,yaw_rate_rad_s,heading_ref_rad,speed_ref_mps,cross_track_error_m,along_track_m,tau_u_n,tau_r_nm,current_est_x_mps,current_est_y_mps,current_x_mps,current_y_mps,gamma,gamma_hat_self,zeta_hat,v_c,target_est_x_m,target_est_y_m,frame_x_m,frame_y_m"
+    fn trace_columns(&self) -> &'static [&'static str] {
+        VehicleRecord::COLUMNS
     }
 
     fn oracle(&mut self, states: &[OracleState]) {
@@ -756,33 +752,39 @@ impl NodeLogic for Vehicle {
         }
     }
 
-    fn mission_summary(&self) -> serde_json::Value {
-        let servo = match &self.body {
-            Body::Medusa { servo, .. } => {
-                serde_json::json!({ "kp": servo.kp, "kd": servo.kd, "k_sway": servo.k_sway })
-            }
-            Body::Unicycle { .. } => serde_json::Value::Null,
+    fn mission_summary(&self) -> Mission {
+        let heading_servo = match &self.body {
+            Body::Medusa { servo, .. } => Some(ServoGains {
+                kp: servo.kp,
+                kd: servo.kd,
+                k_sway: servo.k_sway,
+            }),
+            Body::Unicycle { .. } => None,
         };
-        serde_json::json!({
-            "cross_track_error_m": {
-                "final_window_from_s": self.final_window_from_s,
-                "min": (self.band.n > 0).then_some(self.band.min),
-                "max": (self.band.n > 0).then_some(self.band.max),
-                "rms": self.band.rms(),
-                "max_abs_whole_run": self.max_abs_cross_track_m,
+        let band = (self.band.n > 0).then_some(&self.band);
+        Mission::Vehicle(VehicleMission {
+            cross_track_error_m: CrossTrackBand {
+                final_window_from_s: self.final_window_from_s,
+                min: band.map(|b| b.min),
+                max: band.map(|b| b.max),
+                rms: self.band.rms(),
+                max_abs_whole_run: self.max_abs_cross_track_m,
             },
-            "current_estimate_mps": self.filter.current_mps,
-            "control_effort": { "tau_u_abs_integral_n_s": self.effort_surge_n_s, "tau_r_abs_integral_nm_s": self.effort_yaw_nm_s },
-            "heading_servo": servo,
-            "final_position_m": self.position(),
-            "final_heading_rad": self.heading(),
-            "final_surge_mps": self.surge(),
-            "tracking": self.tracker.as_ref().map(|t| serde_json::json!({
-                "moving_path_from_s": t.started_s,
-                "target_reports_used": t.target.reports,
-                "algorithm1_reports_sent": t.reports_sent,
-                "last_formation_error_m": t.formation_error_m,
-            })),
+            current_estimate_mps: self.filter.current_mps,
+            control_effort: ControlEffort {
+                tau_u_abs_integral_n_s: self.effort_surge_n_s,
+                tau_r_abs_integral_nm_s: self.effort_yaw_nm_s,
+            },
+            heading_servo,
+            final_position_m: self.position(),
+            final_heading_rad: self.heading(),
+            final_surge_mps: self.surge(),
+            tracking: self.tracker.as_ref().map(|t| TrackerMission {
+                moving_path_from_s: t.started_s,
+                target_reports_used: t.target.reports,
+                algorithm1_reports_sent: t.reports_sent,
+                last_formation_error_m: t.formation_error_m,
+            }),
         })
     }
 }
@@ -824,9 +826,9 @@ mod tests {
             tracking: None,
         };
         let mut v = Vehicle::new(&cfg, &world, vec![], run);
-        let (mut out, mut trace) = (Vec::new(), String::new());
+        let mut out = Vec::new();
         for k in 0..6000 {
-            v.step(k, k as f64 * 0.1, &[], &mut out, &mut trace);
+            v.step(k, k as f64 * 0.1, &[], &mut out);
         }
         (v.band.min, v.band.max)
     }

@@ -242,42 +242,7 @@ impl Default for ChannelConfig {
     }
 }
 
-/// A value out of its allowed range, located by its dotted key path (e.g. `channel.loss`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct FieldError {
-    pub path: String,
-    pub message: String,
-}
-
-impl FieldError {
-    pub fn new(path: impl Into<String>, message: impl Into<String>) -> Self {
-        Self {
-            path: path.into(),
-            message: message.into(),
-        }
-    }
-}
-
-/// Push an error unless `lo <(=) value <= hi` (finite, or +inf when `hi` is +inf): the one
-/// range check of every scenario field.
-pub fn check_range(
-    errors: &mut Vec<FieldError>,
-    path: &str,
-    value: f64,
-    lo: f64,
-    hi: f64,
-    lo_open: bool,
-) {
-    let ok = value.is_finite() || (hi.is_infinite() && value == f64::INFINITY);
-    let ok = ok && if lo_open { value > lo } else { value >= lo } && value <= hi;
-    if !ok {
-        let lb = if lo_open { "(" } else { "[" };
-        errors.push(FieldError::new(
-            path,
-            format!("{value} is out of range: allowed {lb}{lo}, {hi}]"),
-        ));
-    }
-}
+pub use shoal_base::{check_range, FieldError};
 
 impl ChannelConfig {
     /// Check every value and every node name; `names` are the scenario's nodes in order.

@@ -1,15 +1,12 @@
-//! Shoal's acoustic channel: the pure link model ([`model`]), its configuration ([`config`]),
-//! the wire types every process shares ([`wire`]), and the iceoryx2 shell of the emulator
-//! process ([`transport`], [`emulator`]).
+//! Shoal's acoustic channel, pure: the link model ([`model`]), its configuration ([`config`]),
+//! the physics of sound in water ([`acoustics`]) and modem presets ([`modems`]). No IPC, no
+//! clock, no I/O: the runtime crate's emulator drives it. Packets are opaque bytes with a size.
 
 pub mod acoustics;
 pub mod config;
-pub mod emulator;
 pub mod model;
 pub mod modems;
-pub mod records;
-pub mod transport;
-pub mod wire;
 
-pub use config::{ChannelConfig, FieldError};
-pub use model::{DropReason, LinkModel, NodeSpec, PacketRecord};
+pub use config::ChannelConfig;
+pub use model::{Delivery, DropReason, LinkModel, NodeSpec, PacketRecord, TickReport};
+pub use shoal_base::FieldError;

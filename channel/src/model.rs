@@ -20,9 +20,10 @@
 //! With a window of one tick this is exact; see ARCHITECTURE.md.
 
 use crate::config::ChannelConfig;
-use crate::wire::{self, Delivery, Message, Uplink};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use shoal_base::codec::MAX_PACKET_BYTES;
 use std::collections::VecDeque;
 
 /// Why a packet or a reception attempt did not make it. The list is open for later issues.
@@ -42,7 +43,8 @@ pub enum DropReason {
     Range,
     /// Receiver: a scheduled node or link outage.
     Outage,
-    /// Receiver: the payload does not decode.
+    /// Receiver: the frame is malformed (empty, or longer than the 1024 bytes of a packet).
+    /// What is inside a well-framed packet is the receiving node's to judge.
     DecodeError,
     /// Receiver: the receiving node's process had died.
     NodeDead,
@@ -108,6 +110,34 @@ pub struct PacketRecord {
     /// Delivery time (last bit in, plus extra delay and jitter), s; None when dropped at sender.
     pub t_rx: Option<f64>,
     pub reason: Option<DropReason>,
+}
+
+/// What one node did in one tick, as the channel sees it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct TickReport {
+    /// Packets handed to the modem at the start of the tick, in order: bytes with a size.
+    pub packets: Vec<Vec<u8>>,
+    /// True position at the end of the tick, m (ground truth for the channel, never forwarded).
+    pub position_m: [f64; 2],
+    /// True velocity over ground at the end of the tick, m/s (to extrapolate within a window).
+    pub velocity_mps: [f64; 2],
+}
+
+/// One packet delivered to a node at a given tick.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Delivery {
+    /// Tick at whose start the node sees the packet (first tick with t >= t_rx).
+    pub tick: u64,
+    /// Sender's node index.
+    pub src: u32,
+    /// Sender's packet sequence number (counts every packet the sender handed its modem).
+    pub seq: u32,
+    /// Start of the transmission, s.
+    pub t_tx: f64,
+    /// Arrival of the last bit, s.
+    pub t_rx: f64,
+    /// The packet as the sender handed it.
+    pub bytes: Vec<u8>,
 }
 
 /// A node as the channel knows it.
@@ -275,7 +305,7 @@ pub struct ChannelStats {
     pub as_receiver: Vec<Counters>,
     /// Per directed link, `links[src][dst]`, receiver-side counters.
     pub links: Vec<Vec<Counters>>,
-    /// Transmissions whose payload did not decode.
+    /// Transmissions whose frame was malformed (empty or over 1024 bytes).
     pub malformed_transmissions: u64,
 }
 
@@ -432,15 +462,21 @@ impl LinkModel {
         (t, d)
     }
 
-    /// Ingest one window `[window_start, window_start + ticks)`: `uplinks[i]` is node i's report
-    /// (None for a dead node). Packets are handed in tick order, then node order, then the
-    /// node's own order, so the outcome does not depend on process scheduling.
-    pub fn ingest_window(&mut self, window_start: u64, ticks: u32, uplinks: &[Option<Uplink>]) {
+    /// Ingest one window `[window_start, window_start + ticks)`: `reports[i]` is node i's
+    /// report of each tick (None for a dead node). Packets are handed in tick order, then node
+    /// order, then the node's own order, so the outcome does not depend on process scheduling.
+    pub fn ingest_window(
+        &mut self,
+        window_start: u64,
+        ticks: u32,
+        reports: &[Option<&[TickReport]>],
+    ) {
+        let uplinks = reports;
         assert_eq!(uplinks.len(), self.n);
         for k in 0..ticks as usize {
             let t = (window_start + k as u64) as f64 * self.tick_s;
             for (i, up) in uplinks.iter().enumerate() {
-                if let Some(tr) = up.as_ref().and_then(|u| u.ticks.get(k)) {
+                if let Some(tr) = up.and_then(|u| u.get(k)) {
                     for p in &tr.packets {
                         self.hand_to_modem(i, t, p);
                     }
@@ -449,7 +485,7 @@ impl LinkModel {
             // Record the positions at the end of tick k, after the packets handed at its start.
             for (i, up) in uplinks.iter().enumerate() {
                 let track = &mut self.tracks[i];
-                let s = match up.as_ref().and_then(|u| u.ticks.get(k)) {
+                let s = match up.and_then(|u| u.get(k)) {
                     Some(tr) => Sample {
                         position: tr.position_m,
                         velocity: tr.velocity_mps,
@@ -496,7 +532,7 @@ impl LinkModel {
         let end = start + airtime;
         self.own_tx[src].push_back((start, end));
         self.stats.as_sender[src].transmitted += 1;
-        let malformed = len > wire::MAX_PACKET_BYTES || wire::decode::<Message>(bytes).is_err();
+        let malformed = len == 0 || len > MAX_PACKET_BYTES;
         if malformed {
             self.stats.malformed_transmissions += 1;
         }
@@ -796,7 +832,7 @@ impl LinkModel {
         let horizon = self.pending.iter().map(|a| a.arrival_start).fold(
             until_tick as f64 * self.tick_s - self.cfg.extra_delay_s - self.cfg.jitter_s,
             f64::min,
-        ) - self.cfg.airtime_s(wire::MAX_PACKET_BYTES);
+        ) - self.cfg.airtime_s(MAX_PACKET_BYTES);
         for q in &mut self.own_tx {
             while q.len() > 1 && q.front().is_some_and(|&(_, e)| e < horizon) {
                 q.pop_front();

@@ -1,17 +1,13 @@
 use super::*;
 use crate::config::{BurstConfig, OutageConfig};
-use crate::wire::TickReport;
 
 const DT: f64 = 0.1;
 
+/// A 41-byte packet (the size of a vehicle's State message); the channel sees only its size.
 fn state_packet(x: f64) -> Vec<u8> {
-    wire::encode(&Message::State {
-        stamp_s: 0.0,
-        x_m: x,
-        y_m: 0.0,
-        heading_rad: 0.0,
-        speed_mps: 0.0,
-    })
+    let mut p = vec![0u8; 41];
+    p[1..9].copy_from_slice(&x.to_le_bytes());
+    p
 }
 
 fn specs(positions: &[[f64; 2]]) -> Vec<NodeSpec> {
@@ -50,25 +46,18 @@ fn run_static(
                 let _ = i;
             }
         }
-        let mut ups: Vec<Option<Uplink>> = (0..positions.len())
-            .map(|_| {
-                Some(Uplink {
-                    window_start: k0,
-                    ticks: vec![TickReport::default(); len as usize],
-                    quiet_until: 0,
-                    min_packet_bytes: 1,
-                })
-            })
-            .collect();
+        let mut ups: Vec<Vec<TickReport>> =
+            vec![vec![TickReport::default(); len as usize]; positions.len()];
         for k in 0..len {
             for (i, up) in ups.iter_mut().enumerate() {
-                up.as_mut().unwrap().ticks[k as usize].position_m = positions[i];
+                up[k as usize].position_m = positions[i];
             }
             for (i, p) in sends(k0 + k) {
-                ups[i].as_mut().unwrap().ticks[k as usize].packets.push(p);
+                ups[i][k as usize].packets.push(p);
             }
         }
-        m.ingest_window(k0, len as u32, &ups);
+        let reports: Vec<Option<&[TickReport]>> = ups.iter().map(|u| Some(u.as_slice())).collect();
+        m.ingest_window(k0, len as u32, &reports);
         records.extend(m.drain_records());
         k0 += len;
     }
@@ -314,7 +303,7 @@ fn range_and_outage_and_malformed_are_reasons() {
         &|k| match k {
             0 => vec![(0, state_packet(0.0))],
             60 => vec![(0, state_packet(0.0))],
-            120 => vec![(0, vec![0xff, 0x00, 0x13])],
+            120 => vec![(0, Vec::new())],
             _ => vec![],
         },
     );

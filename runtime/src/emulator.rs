@@ -7,14 +7,15 @@
 //! end-of-window marker; the core waits for every live node's marker, then ingests them all in
 //! node order.
 
-use crate::config::ChannelConfig;
-use crate::model::{latency_ticks, safe_window_ticks, LinkModel, NodeSpec};
+use crate::frames::{Downlink, FrameHeader, FrameKind, OracleState, Uplink};
 use crate::records::{packet_rows, stats_json, PACKETS_CSV_HEADER};
 use crate::transport::{self, RunIpc, Wake};
-use crate::wire::{self, Downlink, FrameHeader, FrameKind, OracleState, Uplink};
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use serde_json::{json, Value};
+use shoal_base::codec;
+use shoal_channel::config::ChannelConfig;
+use shoal_channel::model::{latency_ticks, safe_window_ticks, LinkModel, NodeSpec};
 use std::io::Write;
 use std::time::{Duration, Instant};
 
@@ -179,7 +180,11 @@ impl EmulatorCore {
     /// Every live node has reported the granted window (`None` for dead nodes).
     pub fn complete(&mut self, uplinks: &[Option<Uplink>]) {
         let (start, len) = self.current.take().expect("a window was granted");
-        self.model.ingest_window(start, len, uplinks);
+        let reports: Vec<Option<&[crate::frames::TickReport]>> = uplinks
+            .iter()
+            .map(|u| u.as_ref().map(|u| u.ticks.as_slice()))
+            .collect();
+        self.model.ingest_window(start, len, &reports);
         for (i, u) in uplinks.iter().enumerate() {
             // A node that did not report (dead) sends nothing more.
             self.quiet_until[i] = u.as_ref().map_or(u64::MAX, |u| u.quiet_until);
@@ -201,7 +206,11 @@ impl EmulatorCore {
     pub fn counters(&self) -> (u64, [u64; 16]) {
         let st = self.model.stats();
         let mut drops = [0u64; 16];
-        for (k, r) in crate::model::DropReason::ALL.iter().enumerate().take(16) {
+        for (k, r) in shoal_channel::model::DropReason::ALL
+            .iter()
+            .enumerate()
+            .take(16)
+        {
             let name = r.as_str();
             drops[k] = st
                 .as_receiver
@@ -267,10 +276,10 @@ pub const EXIT_SIGTERM: i32 = 143;
 fn take_report(
     sub: &transport::FrameSubscriber,
     window_start: u64,
-) -> Result<Option<Result<Uplink, wire::DecodeError>>, String> {
+) -> Result<Option<Result<Uplink, codec::DecodeError>>, String> {
     while let Some((h, body)) = transport::receive_frame(sub)? {
         if h.kind == FrameKind::Report && h.window_start == window_start {
-            return Ok(Some(wire::decode::<Uplink>(&body)));
+            return Ok(Some(codec::decode::<Uplink>(&body)));
         }
     }
     Ok(None)
@@ -407,7 +416,7 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
             let (delivered, drops) = core.counters();
             if let Ok(sample) = status.loan_uninit() {
                 let _ = sample
-                    .write_payload(crate::wire::ViewStatus {
+                    .write_payload(crate::frames::ViewStatus {
                         t_s: t_now,
                         delivered,
                         drops,
@@ -434,7 +443,7 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
                 window_start: grant.window_start,
                 window_len: grant.window_len,
             };
-            let body = wire::encode(&grant.downlinks[i]);
+            let body = codec::encode(&grant.downlinks[i]);
             if transport::send_frame(&pubs[i], header, &body)? == 0 {
                 core.node_died(i);
                 continue;

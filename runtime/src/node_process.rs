@@ -1,10 +1,11 @@
 //! The iceoryx2 shell of a node process: it only moves frames between the emulator and a
 //! [`NodeRunner`], and writes the node's trace and summary part.
 
-use crate::node::NodeRunner;
+use crate::frames::{Downlink, FrameHeader, FrameKind};
+use crate::node_runner::NodeRunner;
+use crate::transport::{self, RunIpc, Wake};
 use iceoryx2::port::update_connections::UpdateConnections;
-use shoal_channel::transport::{self, RunIpc, Wake};
-use shoal_channel::wire::{self, Downlink, FrameHeader, FrameKind};
+use shoal_base::codec;
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -99,7 +100,7 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
             match h.kind {
                 FrameKind::Grant => {
                     let down: Downlink =
-                        wire::decode(&body).map_err(|e| format!("bad grant: {e}"))?;
+                        codec::decode(&body).map_err(|e| format!("bad grant: {e}"))?;
                     let report = runner.run_window(&down);
                     let header = FrameHeader {
                         kind: FrameKind::Report,
@@ -107,7 +108,7 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
                         window_start: down.window_start,
                         window_len: down.window_len,
                     };
-                    transport::send_frame(&publisher, header, &wire::encode(&report))?;
+                    transport::send_frame(&publisher, header, &codec::encode(&report))?;
                     notifier.notify().map_err(|e| format!("notify: {e:?}"))?;
                     if let Some(p) = &odometry {
                         let t = (down.window_start + down.window_len as u64) as f64 * shell.tick_s;

@@ -7,7 +7,7 @@
 //! * `shoal/node/<i>/rx_ev` event: emulator wakes node i;
 //! * `shoal/uplink_ev`    event: any node wakes the emulator.
 
-use crate::wire::FrameHeader;
+use crate::frames::FrameHeader;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -226,10 +226,10 @@ pub fn wait_on(
     Ok(if fired { Wake::Ready } else { Wake::Timeout })
 }
 
-pub type OdometryPublisher = Publisher<ipc::Service, crate::wire::Odometry, ()>;
-pub type OdometrySubscriber = Subscriber<ipc::Service, crate::wire::Odometry, ()>;
-pub type StatusPublisher = Publisher<ipc::Service, crate::wire::ViewStatus, ()>;
-pub type StatusSubscriber = Subscriber<ipc::Service, crate::wire::ViewStatus, ()>;
+pub type OdometryPublisher = Publisher<ipc::Service, crate::frames::Odometry, ()>;
+pub type OdometrySubscriber = Subscriber<ipc::Service, crate::frames::Odometry, ()>;
+pub type StatusPublisher = Publisher<ipc::Service, crate::frames::ViewStatus, ()>;
+pub type StatusSubscriber = Subscriber<ipc::Service, crate::frames::ViewStatus, ()>;
 pub type ControlPublisher = Publisher<ipc::Service, f64, ()>;
 pub type ControlSubscriber = Subscriber<ipc::Service, f64, ()>;
 
@@ -260,7 +260,7 @@ pub fn odometry_publisher(
     node: &Node<ipc::Service>,
     i: usize,
 ) -> Result<OdometryPublisher, TransportError> {
-    view_service::<crate::wire::Odometry>(node, &odometry_name(i))?
+    view_service::<crate::frames::Odometry>(node, &odometry_name(i))?
         .publisher_builder()
         .create()
         .map_err(err("odometry publisher"))
@@ -269,19 +269,19 @@ pub fn odometry_subscriber(
     node: &Node<ipc::Service>,
     i: usize,
 ) -> Result<OdometrySubscriber, TransportError> {
-    view_service::<crate::wire::Odometry>(node, &odometry_name(i))?
+    view_service::<crate::frames::Odometry>(node, &odometry_name(i))?
         .subscriber_builder()
         .create()
         .map_err(err("odometry subscriber"))
 }
 pub fn status_publisher(node: &Node<ipc::Service>) -> Result<StatusPublisher, TransportError> {
-    view_service::<crate::wire::ViewStatus>(node, VIEW_STATUS)?
+    view_service::<crate::frames::ViewStatus>(node, VIEW_STATUS)?
         .publisher_builder()
         .create()
         .map_err(err("status publisher"))
 }
 pub fn status_subscriber(node: &Node<ipc::Service>) -> Result<StatusSubscriber, TransportError> {
-    view_service::<crate::wire::ViewStatus>(node, VIEW_STATUS)?
+    view_service::<crate::frames::ViewStatus>(node, VIEW_STATUS)?
         .subscriber_builder()
         .create()
         .map_err(err("status subscriber"))

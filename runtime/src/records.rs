@@ -1,8 +1,8 @@
 //! Text forms of what the channel counted: `packets.csv` rows and the channel's part of
 //! `summary.json`. Pure formatting; the shells write the strings.
 
-use crate::model::{ChannelStats, Counters, PacketRecord};
 use serde_json::{json, Value};
+use shoal_channel::model::{ChannelStats, Counters, PacketRecord};
 use std::fmt::Write;
 
 pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s,outcome,reason\n";

@@ -1,0 +1,111 @@
+//! The messages vehicles and targets say to each other through the water, and their encoding.
+//!
+//! The channel never looks inside a packet: it charges airtime for its encoded size (Shoal's
+//! one codec, [`shoal_base::codec`]) and delivers its bytes. A receiving node decodes them;
+//! bytes that do not decode are counted as its `decode_errors`.
+
+use serde::{Deserialize, Serialize};
+pub use shoal_base::codec::{decode, encode, DecodeError};
+
+/// What a node says to another node through the water.
+///
+/// Later issues add variants (coordination state, target reports); the channel never looks
+/// inside beyond checking that a packet decodes (the modem's CRC, in effect).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Message {
+    /// A node's navigation state as the node itself believes it (position in m, heading in rad,
+    /// speed in m/s), stamped with the sender's time of measurement in s.
+    State {
+        stamp_s: f64,
+        x_m: f64,
+        y_m: f64,
+        heading_rad: f64,
+        speed_mps: f64,
+    },
+    /// A vehicle's coordination state (thesis ch. 4): its path parameter gamma and the rate
+    /// gamma' = v_r + v_c it is applying, stamped with the sender's time, s.
+    Coordination {
+        stamp_s: f64,
+        gamma: f64,
+        gamma_rate: f64,
+    },
+    /// The heading phi of a tracker's virtual vehicle, the exosystem (5.3)–(5.4), or of the
+    /// vehicle itself in the heading-feedback variant (section 5.5), rad.
+    Exosystem { stamp_s: f64, phi_rad: f64 },
+    /// A tracker's cross-track error to the moving path, m, for the formation error (6.13).
+    CrossTrack { stamp_s: f64, error_m: f64 },
+    /// The formation cross-track error (6.13), m, relayed by the leading tracker to the target
+    /// (Algorithm 1).
+    FormationError { stamp_s: f64, error_m: f64 },
+}
+
+/// Encoded size of [`Message::State`] (fixed: a tag byte and five f64), bytes.
+pub const STATE_MESSAGE_BYTES: usize = 41;
+/// Encoded size of [`Message::Coordination`] (a tag byte and three f64), bytes.
+pub const COORDINATION_MESSAGE_BYTES: usize = 25;
+
+/// Encoded size of [`Message::Exosystem`], [`Message::CrossTrack`] and
+/// [`Message::FormationError`] (a tag byte and two f64), bytes.
+pub const SHORT_MESSAGE_BYTES: usize = 17;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn message_round_trips_and_size_is_stable() {
+        let m = Message::State {
+            stamp_s: 1.5,
+            x_m: 10.0,
+            y_m: -3.0,
+            heading_rad: 0.25,
+            speed_mps: 0.5,
+        };
+        let bytes = encode(&m);
+        // 1-byte variant tag + 5 fixed 8-byte floats: the size the channel charges airtime for.
+        assert_eq!(bytes.len(), STATE_MESSAGE_BYTES);
+        assert_eq!(decode::<Message>(&bytes).unwrap(), m);
+        let c = Message::Coordination {
+            stamp_s: 1.0,
+            gamma: 2.0,
+            gamma_rate: 0.5,
+        };
+        assert_eq!(encode(&c).len(), COORDINATION_MESSAGE_BYTES);
+        for m in [
+            Message::Exosystem {
+                stamp_s: 1.0,
+                phi_rad: -2.0,
+            },
+            Message::CrossTrack {
+                stamp_s: 1.0,
+                error_m: 0.3,
+            },
+            Message::FormationError {
+                stamp_s: 1.0,
+                error_m: 1.3,
+            },
+        ] {
+            assert_eq!(encode(&m).len(), SHORT_MESSAGE_BYTES);
+        }
+    }
+
+    #[test]
+    fn malformed_bytes_are_errors_not_panics() {
+        assert!(decode::<Message>(&[]).is_err());
+        assert!(decode::<Message>(&[7, 1, 2]).is_err());
+        let mut bytes = encode(&Message::State {
+            stamp_s: 0.0,
+            x_m: 0.0,
+            y_m: 0.0,
+            heading_rad: 0.0,
+            speed_mps: 0.0,
+        });
+        bytes.push(0);
+        assert!(
+            decode::<Message>(&bytes).is_err(),
+            "trailing bytes are rejected"
+        );
+        bytes.truncate(10);
+        assert!(decode::<Message>(&bytes).is_err(), "truncation is rejected");
+    }
+}

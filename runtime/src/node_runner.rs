@@ -1,0 +1,298 @@
+//! The node runner: drives one [`NodeLogic`] through synchronisation windows, turning a
+//! [`Downlink`] into an [`Uplink`]. Shared by both execution modes (the iceoryx2 shell and the
+//! in-process driver only move the frames). It decodes what arrives (bytes that do not decode
+//! are the node's `decode_errors`), encodes what the node says, injects the stack faults of
+//! the scenario, keeps the age of information, and records the node's trace once.
+
+use crate::frames::{Downlink, Odometry, TickReport, Uplink};
+use crate::trace::Trace;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use shoal_agents::config::{FaultConfig, FaultKind};
+use shoal_agents::message::{self, Message};
+use shoal_agents::node::{NodeLogic, Periodic, Received};
+use shoal_agents::Mission;
+use std::collections::BTreeMap;
+
+/// Age of information of one neighbour: how old the newest news from it is, sampled per tick.
+#[derive(Debug, Clone, Default)]
+struct NewsAge {
+    newest_t_tx: Option<f64>,
+    sum_s: f64,
+    max_s: f64,
+    samples: u64,
+    received: u64,
+}
+
+/// What `summary.json` says of one node.
+#[derive(Debug, Clone, Serialize)]
+pub struct NodeSummary {
+    pub name: String,
+    pub kind: &'static str,
+    /// Packets the node handed its modem (including faulty ones).
+    pub broadcasts: u64,
+    /// Times of the broadcasts, s.
+    pub broadcast_times_s: Vec<f64>,
+    /// Packets delivered to the node that decoded.
+    pub received: u64,
+    /// Packets delivered to the node that did not decode (should be 0: the channel drops them).
+    pub decode_errors: u64,
+    /// Per neighbour (by name): packets received and age of information, s.
+    pub news: BTreeMap<String, NewsSummary>,
+    pub mission: Mission,
+    /// Ticks the node ran.
+    pub ticks: u64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct NewsSummary {
+    pub received: u64,
+    /// Mean and max over the ticks after the first reception of how old the newest news was.
+    pub age_mean_s: Option<f64>,
+    pub age_max_s: Option<f64>,
+}
+
+/// Seed stream of node i's generator: 100 + i (the channel uses stream 1).
+pub fn node_rng_stream(index: usize) -> u64 {
+    100 + index as u64
+}
+
+/// Drives one node through synchronisation windows.
+pub struct NodeRunner {
+    pub index: usize,
+    names: Vec<String>,
+    kind: &'static str,
+    logic: Box<dyn NodeLogic>,
+    tick_s: f64,
+    faults: Vec<(FaultConfig, Periodic)>,
+    rng: ChaCha8Rng,
+    news: Vec<NewsAge>,
+    broadcast_times: Vec<f64>,
+    received: u64,
+    decode_errors: u64,
+    ticks_run: u64,
+    trace: Trace,
+    /// Rows of `trace` already handed out by [`NodeRunner::take_trace`] (with `keep_trace`).
+    trace_taken: usize,
+    header_taken: bool,
+    /// Keep every row in memory (in-process runs read them for the summary and figures);
+    /// otherwise rows are forgotten once taken.
+    keep_trace: bool,
+    inbox: Vec<Received>,
+    outbox: Vec<Message>,
+}
+
+impl NodeRunner {
+    /// `names` are all nodes' names in index order; `faults` are this node's.
+    pub fn new(
+        index: usize,
+        names: Vec<String>,
+        kind: &'static str,
+        logic: Box<dyn NodeLogic>,
+        tick_s: f64,
+        seed: u64,
+        faults: Vec<FaultConfig>,
+    ) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(node_rng_stream(index));
+        let trace = Trace::new(logic.trace_columns());
+        let faults = faults
+            .into_iter()
+            .map(|f| {
+                let p = Periodic::from_seconds(f.period_s, f.from_s, tick_s);
+                (f, p)
+            })
+            .collect();
+        Self {
+            index,
+            news: vec![NewsAge::default(); names.len()],
+            names,
+            kind,
+            logic,
+            tick_s,
+            faults,
+            rng,
+            broadcast_times: Vec::new(),
+            received: 0,
+            decode_errors: 0,
+            ticks_run: 0,
+            trace,
+            trace_taken: 0,
+            header_taken: false,
+            keep_trace: false,
+            inbox: Vec::new(),
+            outbox: Vec::new(),
+        }
+    }
+
+    /// Run the window the downlink grants and report it.
+    pub fn run_window(&mut self, down: &Downlink) -> Uplink {
+        if !down.oracle.is_empty() {
+            self.logic.oracle(&down.oracle);
+        }
+        let mut ticks = Vec::with_capacity(down.window_len as usize);
+        let mut next = 0;
+        for k in 0..down.window_len as u64 {
+            let tick = down.window_start + k;
+            let t = tick as f64 * self.tick_s;
+            self.inbox.clear();
+            while next < down.deliveries.len() && down.deliveries[next].tick <= tick {
+                let d = &down.deliveries[next];
+                next += 1;
+                match message::decode::<Message>(&d.bytes) {
+                    Ok(message) => {
+                        self.received += 1;
+                        let n = &mut self.news[d.src as usize];
+                        n.received += 1;
+                        n.newest_t_tx = Some(n.newest_t_tx.map_or(d.t_tx, |x: f64| x.max(d.t_tx)));
+                        self.inbox.push(Received {
+                            src: d.src,
+                            seq: d.seq,
+                            t_tx: d.t_tx,
+                            t_rx: d.t_rx,
+                            message,
+                        });
+                    }
+                    Err(_) => self.decode_errors += 1,
+                }
+            }
+            for n in &mut self.news {
+                if let Some(tx) = n.newest_t_tx {
+                    let age = t - tx;
+                    n.sum_s += age;
+                    n.max_s = n.max_s.max(age);
+                    n.samples += 1;
+                }
+            }
+            self.outbox.clear();
+            let record = self.logic.step(tick, t, &self.inbox, &mut self.outbox);
+            record.push_values(self.trace.values_mut());
+            let mut packets: Vec<Vec<u8>> = self.outbox.iter().map(message::encode).collect();
+            for (f, p) in &self.faults {
+                if f.kind == FaultKind::GarbagePackets
+                    && t >= f.from_s
+                    && t < f.to_s
+                    && p.fires(tick)
+                {
+                    let len = self.rng.random_range(1..=40);
+                    packets.push((0..len).map(|_| self.rng.random::<u8>()).collect());
+                }
+            }
+            self.broadcast_times
+                .extend(std::iter::repeat_n(t, packets.len()));
+            let truth = self.logic.truth();
+            ticks.push(TickReport {
+                packets,
+                position_m: truth.position_m,
+                velocity_mps: truth.velocity_mps,
+            });
+            self.ticks_run += 1;
+        }
+        let next = down.window_start + down.window_len as u64;
+        let mut quiet_until = self.logic.quiet_until(next);
+        let mut min_packet_bytes = self.logic.min_packet_bytes();
+        for (f, p) in &self.faults {
+            let fire = p.next_fire(next);
+            if fire != u64::MAX && (fire as f64 * self.tick_s) < f.to_s {
+                quiet_until = quiet_until.min(fire);
+                min_packet_bytes = 1;
+            }
+        }
+        Uplink {
+            window_start: down.window_start,
+            ticks,
+            quiet_until,
+            min_packet_bytes: min_packet_bytes as u32,
+        }
+    }
+
+    /// What the viewer shows of this node now: its odometry.
+    pub fn odometry(&self, t_s: f64) -> Odometry {
+        let tr = self.logic.truth();
+        let news_age_s = self
+            .news
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != self.index)
+            .filter_map(|(_, n)| n.newest_t_tx.map(|tx| t_s - tx))
+            .fold(f64::INFINITY, f64::min);
+        Odometry {
+            t_s,
+            x_m: tr.position_m[0],
+            y_m: tr.position_m[1],
+            heading_rad: tr.velocity_mps[1].atan2(tr.velocity_mps[0]),
+            speed_mps: tr.velocity_mps[0].hypot(tr.velocity_mps[1]),
+            broadcasts: self.broadcast_times.len() as u64,
+            news_age_s: if news_age_s.is_finite() {
+                news_age_s
+            } else {
+                -1.0
+            },
+        }
+    }
+
+    /// Keep every trace row in memory (see [`NodeRunner::trace`]).
+    pub fn keep_trace(mut self) -> Self {
+        self.keep_trace = true;
+        self
+    }
+
+    /// CSV text of the trace rows recorded since the last call (the header first), for the
+    /// shell to write out.
+    pub fn take_trace(&mut self) -> String {
+        let mut out = if self.header_taken {
+            String::new()
+        } else {
+            self.trace.csv_header()
+        };
+        self.header_taken = true;
+        self.trace.csv_rows(self.trace_taken, &mut out);
+        if self.keep_trace {
+            self.trace_taken = self.trace.len();
+        } else {
+            self.trace.clear_rows();
+        }
+        out
+    }
+
+    /// The trace recorded so far (every row with [`NodeRunner::keep_trace`]).
+    pub fn trace(&self) -> &Trace {
+        &self.trace
+    }
+
+    pub fn summary(&self) -> NodeSummary {
+        let news = self
+            .news
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != self.index)
+            .map(|(j, n)| {
+                let (mean, max) = if n.samples > 0 {
+                    (Some(n.sum_s / n.samples as f64), Some(n.max_s))
+                } else {
+                    (None, None)
+                };
+                (
+                    self.names[j].clone(),
+                    NewsSummary {
+                        received: n.received,
+                        age_mean_s: mean,
+                        age_max_s: max,
+                    },
+                )
+            })
+            .collect();
+        NodeSummary {
+            name: self.names[self.index].clone(),
+            kind: self.kind,
+            broadcasts: self.broadcast_times.len() as u64,
+            broadcast_times_s: self.broadcast_times.clone(),
+            received: self.received,
+            decode_errors: self.decode_errors,
+            news,
+            mission: self.logic.mission_summary(),
+            ticks: self.ticks_run,
+        }
+    }
+}
