@@ -5,6 +5,7 @@
 use crate::fleet;
 use crate::launcher::{node_paths, RunOptions, EXIT_OK};
 use crate::report;
+use crate::rundata::{Parts, RunData};
 use crate::scenario::Loaded;
 use serde_json::json;
 use shoal_base::codec as wire;
@@ -72,8 +73,12 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         move |e: std::io::Error| format!("{what}: {e}")
     };
     let mut core = fleet::emulator_core(s);
+    core.keep_records();
     let names = s.node_names();
-    let mut runners: Vec<_> = (0..names.len()).map(|i| fleet::node_runner(s, i)).collect();
+    // Every series stays in memory: summary, figures and replay read it from there.
+    let mut runners: Vec<_> = (0..names.len())
+        .map(|i| fleet::node_runner(s, i).keep_trace())
+        .collect();
     let mut traces = names
         .iter()
         .map(|n| std::fs::File::create(node_paths(out, n).0).map(std::io::BufWriter::new))
@@ -101,24 +106,27 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     csv.write_all(core.take_csv().as_bytes())
         .map_err(io("packets.csv"))?;
     csv.flush().map_err(io("packets.csv"))?;
-    std::fs::write(
-        out.join("parts").join("channel.json"),
-        serde_json::to_string_pretty(&part).expect("json"),
-    )
-    .map_err(io("channel.json"))?;
-    for (i, r) in runners.iter_mut().enumerate() {
-        traces[i].flush().map_err(io("trace"))?;
-        let (_, part) = node_paths(out, &names[i]);
-        std::fs::write(
-            part,
-            serde_json::to_string_pretty(&r.summary()).expect("json"),
-        )
-        .map_err(io("node part"))?;
+    let nodes = runners.iter().map(|r| r.summary()).collect::<Vec<_>>();
+    for r in &mut traces {
+        r.flush().map_err(io("trace"))?;
     }
-    let summary = report::write_summary(out, s, &[]).map_err(io("summary.json"))?;
-    if opts.no_plots {
-    } else if let Err(e) = crate::plot::plot_run(out, s) {
-        eprintln!("shoal: figures not drawn: {e}");
+    let parts = Parts {
+        channel: Some(part),
+        nodes: nodes
+            .iter()
+            .map(|n| Some(serde_json::to_value(n).expect("a summary is JSON")))
+            .collect(),
+    };
+    let data = RunData {
+        broadcast_times_s: nodes.into_iter().map(|n| n.broadcast_times_s).collect(),
+        traces: runners.into_iter().map(|r| r.into_trace()).collect(),
+        packets: core.take_records(),
+    };
+    let summary = report::write_summary(out, s, &[], &parts, &data).map_err(io("summary.json"))?;
+    if !opts.no_plots {
+        if let Err(e) = crate::plot::plot_run(out, s, &data) {
+            eprintln!("shoal: figures not drawn: {e}");
+        }
     }
     let processes = json!({
         "mode": "in-process",

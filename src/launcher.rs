@@ -375,11 +375,15 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         })
         .map(|p| (p.name.clone(), p.how()))
         .collect();
-    let summary =
-        report::write_summary(out, s, &deaths).map_err(|e| format!("summary.json: {e}"))?;
-    if opts.no_plots {
-    } else if let Err(e) = crate::plot::plot_run(out, s) {
-        eprintln!("shoal: figures not drawn: {e}");
+    // What the processes wrote, read once for the summary and the figures.
+    let parts = crate::rundata::Parts::read(out, s);
+    let data = crate::rundata::RunData::read(out, s, &parts);
+    let summary = report::write_summary(out, s, &deaths, &parts, &data)
+        .map_err(|e| format!("summary.json: {e}"))?;
+    if !opts.no_plots {
+        if let Err(e) = crate::plot::plot_run(out, s, &data) {
+            eprintln!("shoal: figures not drawn: {e}");
+        }
     }
     let wall = wall0.elapsed().as_secs_f64();
     let processes = json!({

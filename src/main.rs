@@ -9,6 +9,7 @@ mod plot;
 mod replay;
 mod report;
 mod reproduce;
+mod rundata;
 mod scenario;
 mod sweep;
 mod view;
@@ -328,7 +329,11 @@ fn main() {
         Cmd::Link(args) => link::run(&args),
         Cmd::Plot { run_dir } => match scenario::load(&run_dir.join("scenario.resolved.toml"), &[])
         {
-            Ok(l) => match plot::plot_run(&run_dir, &l.scenario) {
+            Ok(l) => match plot::plot_run(
+                &run_dir,
+                &l.scenario,
+                &rundata::RunData::read_finished(&run_dir, &l.scenario),
+            ) {
                 Ok(files) => {
                     println!("{}: {}", run_dir.display(), files.join(", "));
                     0

@@ -3,6 +3,7 @@
 //! broadcast instants (as Fig. 6.16) and a channel timeline. Drawn from the run's own files, so
 //! they are as deterministic as the run.
 
+use crate::rundata::RunData;
 use crate::scenario::Scenario;
 use std::fmt::Write;
 use std::path::Path;
@@ -266,50 +267,9 @@ pub fn raster_chart(
     s + "</svg>\n"
 }
 
-pub(crate) fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap_or("")
-        .split(',')
-        .map(String::from)
-        .collect();
-    (
-        header,
-        lines
-            .map(|l| l.split(',').map(String::from).collect())
-            .collect(),
-    )
-}
-
-pub(crate) fn column(h: &[String], rows: &[Vec<String>], x: &str, y: &str) -> Vec<(f64, f64)> {
-    column_by_row(h, rows, x, y).into_iter().flatten().collect()
-}
-
-/// One entry per row (None where a value is missing), so that traces stay aligned by tick.
-pub(crate) fn column_by_row(
-    h: &[String],
-    rows: &[Vec<String>],
-    x: &str,
-    y: &str,
-) -> Vec<Option<(f64, f64)>> {
-    let (Some(ix), Some(iy)) = (h.iter().position(|c| c == x), h.iter().position(|c| c == y))
-    else {
-        return vec![];
-    };
-    rows.iter()
-        .map(|r| Some((r.get(ix)?.parse().ok()?, r.get(iy)?.parse().ok()?)))
-        .collect()
-}
-
 /// Draw every figure of the run in `out`; returns the files written.
-pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
+pub fn plot_run(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result<Vec<String>> {
     let names = s.node_names();
-    let traces: Vec<(Vec<String>, Vec<Vec<String>>)> = names
-        .iter()
-        .map(|n| read_csv(&out.join(crate::fleet::trace_file(n))))
-        .collect();
     let mut written = Vec::new();
     let mut put = |name: &str, svg: String| -> std::io::Result<()> {
         std::fs::write(out.join(name), svg)?;
@@ -320,7 +280,7 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
     let mut series = Vec::new();
     let mut dashed = Vec::new();
     for (i, n) in names.iter().enumerate() {
-        series.push((n.clone(), column(&traces[i].0, &traces[i].1, "x_m", "y_m")));
+        series.push((n.clone(), data.trace(i).pairs("x_m", "y_m")));
         dashed.push(false);
     }
     for (name, dp) in crate::fleet::drawn_paths(s) {
@@ -328,8 +288,8 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
         let pts = match dp.anchor {
             None => dp.points_m.clone(),
             Some(k) => {
-                let end = column(&traces[k].0, &traces[k].1, "x_m", "y_m");
-                let t_end = column(&traces[k].0, &traces[k].1, "t_s", "t_s");
+                let end = data.trace(k).pairs("x_m", "y_m");
+                let t_end = data.trace(k).pairs("t_s", "t_s");
                 match (end.last(), t_end.last()) {
                     (Some(p), Some(t)) => dp.placed([p.0, p.1], t.0),
                     _ => continue,
@@ -359,12 +319,7 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
     let per = |col: &str| -> Vec<(String, Vec<(f64, f64)>)> {
         vehicles
             .iter()
-            .map(|&i| {
-                (
-                    names[i].clone(),
-                    column(&traces[i].0, &traces[i].1, "t_s", col),
-                )
-            })
+            .map(|&i| (names[i].clone(), data.trace(i).pairs("t_s", col)))
             .collect()
     };
     if !vehicles.is_empty() {
@@ -393,14 +348,9 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
     }
     // Target speeds (Algorithm 1 lowers them, Fig. 6.15a).
     let targets: Vec<(String, Vec<(f64, f64)>)> = (s.vehicles.len()..names.len())
-        .map(|i| {
-            (
-                names[i].clone(),
-                column(&traces[i].0, &traces[i].1, "t_s", "speed_mps"),
-            )
-        })
+        .map(|i| (names[i].clone(), data.trace(i).pairs("t_s", "speed_mps")))
         .collect();
-    let distances = crate::report::distance_series(out, s);
+    let distances = crate::report::distance_series(data, s);
     if !distances.is_empty() {
         put(
             "fig-target-distance.svg",
@@ -428,7 +378,7 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
         )?;
     }
     if s.coordination.is_some() {
-        let zeta = crate::report::zeta_series(out, s);
+        let zeta = crate::report::zeta_series(data, s);
         put(
             "fig-coordination.svg",
             line_chart(
@@ -441,26 +391,13 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
             ),
         )?;
     }
-    // Broadcast instants, from the summary.
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("summary.json")).unwrap_or_default(),
-    )
-    .unwrap_or_default();
+    // Broadcast instants.
     let rows: Vec<(String, Vec<(f64, usize)>)> = names
         .iter()
-        .map(|n| {
-            (
-                n.clone(),
-                summary["nodes"][n]["broadcast_times_s"]
-                    .as_array()
-                    .map(|a| {
-                        a.iter()
-                            .filter_map(|t| t.as_f64())
-                            .map(|t| (t, 0))
-                            .collect()
-                    })
-                    .unwrap_or_default(),
-            )
+        .enumerate()
+        .map(|(i, n)| {
+            let times = data.broadcast_times_s.get(i).map_or(&[][..], |t| t);
+            (n.clone(), times.iter().map(|&t| (t, 0)).collect())
         })
         .collect();
     put(
@@ -473,40 +410,24 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
         ),
     )?;
     // Channel timeline: per receiver, deliveries and drops by reason, at t_rx (or t_handed).
-    let (h, pk) = read_csv(&out.join("packets.csv"));
-    let idx = |c: &str| h.iter().position(|x| x == c);
     let mut classes: Vec<String> = vec!["delivered".into()];
     let mut rows: Vec<(String, Vec<(f64, usize)>)> =
         names.iter().map(|n| (n.clone(), vec![])).collect();
-    if let (Some(it), Some(ih), Some(is), Some(id), Some(io), Some(ir)) = (
-        idx("t_rx_s"),
-        idx("t_handed_s"),
-        idx("src"),
-        idx("dst"),
-        idx("outcome"),
-        idx("reason"),
-    ) {
-        for r in &pk {
-            let class = if r[io] == "delivered" {
-                "delivered".to_string()
-            } else {
-                r[ir].clone()
-            };
-            let c = match classes.iter().position(|x| *x == class) {
-                Some(c) => c,
-                None => {
-                    classes.push(class);
-                    classes.len() - 1
-                }
-            };
-            let (who, t) = if r[id] == "-" {
-                (&r[is], r[ih].parse().unwrap_or(0.0))
-            } else {
-                (&r[id], r[it].parse().unwrap_or(0.0))
-            };
-            if let Some(row) = rows.iter_mut().find(|x| x.0 == *who) {
-                row.1.push((t, c));
+    for r in &data.packets {
+        let class = r.reason.map_or("delivered", |x| x.as_str());
+        let c = match classes.iter().position(|x| x == class) {
+            Some(c) => c,
+            None => {
+                classes.push(class.to_string());
+                classes.len() - 1
             }
+        };
+        let (who, t) = match r.dst {
+            None => (r.src, r.t_handed),
+            Some(d) => (d, r.t_rx.unwrap_or(0.0)),
+        };
+        if let Some(row) = rows.get_mut(who as usize) {
+            row.1.push((t, c));
         }
     }
     let class_refs: Vec<&str> = classes.iter().map(|c| c.as_str()).collect();
@@ -519,7 +440,7 @@ pub fn plot_run(out: &Path, s: &Scenario) -> std::io::Result<Vec<String>> {
             s.sim.duration_s,
         ),
     )?;
-    crate::replay::write_replay(out, s)?;
+    crate::replay::write_replay(out, s, data)?;
     written.push("replay.html".to_string());
     Ok(written)
 }

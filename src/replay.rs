@@ -2,43 +2,35 @@
 //! with their heading, fading trails, the paths, acoustic transmissions as spreading rings (the
 //! speed of sound, scaled in time), and counters; play/pause, speed and a time slider.
 
+use crate::rundata::RunData;
 use crate::scenario::Scenario;
 use serde_json::json;
+use shoal_runtime::trace::Trace;
 use std::path::Path;
 
 /// Samples per second of simulated time kept for the replay.
 const RATE_HZ: f64 = 2.0;
 
-fn trace(out: &Path, name: &str) -> Vec<[f64; 4]> {
-    let text =
-        std::fs::read_to_string(out.join(crate::fleet::trace_file(name))).unwrap_or_default();
-    let mut lines = text.lines();
-    let h: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |c: &str| h.iter().position(|x| *x == c);
-    let (Some(it), Some(ix), Some(iy), Some(ip)) =
-        (col("t_s"), col("x_m"), col("y_m"), col("heading_rad"))
-    else {
+/// One sample of (t, x, y, heading) per 1/RATE_HZ of simulated time.
+fn thinned(trace: &Trace) -> Vec<[f64; 4]> {
+    let cols = ["t_s", "x_m", "y_m", "heading_rad"].map(|c| trace.column_index(c));
+    let [Some(it), Some(ix), Some(iy), Some(ip)] = cols else {
         return vec![];
     };
     let mut next = 0.0;
     let mut v = Vec::new();
-    for l in lines {
-        let c: Vec<&str> = l.split(',').collect();
-        let p = |i: usize| {
-            c.get(i)
-                .and_then(|x| x.parse::<f64>().ok())
-                .unwrap_or(f64::NAN)
-        };
-        let t = p(it);
+    for k in 0..trace.len() {
+        let r = trace.row(k);
+        let t = r[it];
         if t + 1e-9 >= next {
-            v.push([t, p(ix), p(iy), p(ip)]);
+            v.push([t, r[ix], r[iy], r[ip]]);
             next += 1.0 / RATE_HZ;
         }
     }
     v
 }
 
-pub fn write_replay(out: &Path, s: &Scenario) -> std::io::Result<()> {
+pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result<()> {
     let names = s.node_names();
     let kinds: Vec<&str> = (0..names.len())
         .map(|i| {
@@ -49,27 +41,22 @@ pub fn write_replay(out: &Path, s: &Scenario) -> std::io::Result<()> {
             }
         })
         .collect();
-    let tracks: Vec<Vec<[f64; 4]>> = names.iter().map(|n| trace(out, n)).collect();
+    let tracks: Vec<Vec<[f64; 4]>> = (0..names.len()).map(|i| thinned(data.trace(i))).collect();
     let paths: Vec<serde_json::Value> = crate::fleet::drawn_paths(s)
         .iter()
         .map(|(_, p)| p.to_json())
         .collect();
     // Transmissions: (t_tx, src index, outcome counts) from packets.csv (first row per packet).
-    let text = std::fs::read_to_string(out.join("packets.csv")).unwrap_or_default();
     let mut tx: Vec<(f64, usize)> = Vec::new();
-    let mut drops: std::collections::BTreeMap<String, u64> = Default::default();
+    let mut drops: std::collections::BTreeMap<&str, u64> = Default::default();
     let mut seen = std::collections::BTreeSet::new();
-    for l in text.lines().skip(1) {
-        let c: Vec<&str> = l.split(',').collect();
-        if c.len() < 9 {
-            continue;
+    for r in &data.packets {
+        if let Some(reason) = r.reason {
+            *drops.entry(reason.as_str()).or_default() += 1;
         }
-        if c[7] == "dropped" {
-            *drops.entry(c[8].to_string()).or_default() += 1;
-        }
-        if let (Ok(t), Some(i)) = (c[1].parse::<f64>(), names.iter().position(|n| n == c[2])) {
-            if seen.insert((c[2].to_string(), c[4].to_string())) {
-                tx.push((t, i));
+        if let Some(t) = r.t_tx {
+            if seen.insert((r.src, r.seq)) {
+                tx.push((t, r.src as usize));
             }
         }
     }

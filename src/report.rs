@@ -1,24 +1,24 @@
-//! `summary.json` (from the parts the emulator and nodes wrote) and the table on stdout.
+//! `summary.json` (from the parts the emulator and nodes produced, and the series of the
+//! run, read once) and the table on stdout.
 
+use crate::rundata::{Parts, RunData};
 use crate::scenario::Scenario;
 use serde_json::{json, Map, Value};
 use std::path::Path;
 
 pub const SCHEMA_VERSION: u32 = 1;
 
-fn read_json(path: &Path) -> Option<Value> {
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
-}
-
-/// Merge `parts/` into `summary.json`, remove `parts/`, and return the summary.
-/// `process_deaths` are nodes the launcher saw die, with how (e.g. "killed by signal 9").
+/// Write `summary.json` from the parts and the run's series, remove `parts/` (if any), and
+/// return the summary. `process_deaths` are nodes the launcher saw die, with how (e.g.
+/// "killed by signal 9").
 pub fn write_summary(
     out: &Path,
     s: &Scenario,
     process_deaths: &[(String, String)],
+    parts: &Parts,
+    data: &RunData,
 ) -> std::io::Result<Value> {
-    let parts = out.join("parts");
-    let channel = read_json(&parts.join("channel.json"));
+    let channel = parts.channel.as_ref();
     let names = s.node_names();
     let mut nodes = Map::new();
     for (i, name) in names.iter().enumerate() {
@@ -37,7 +37,7 @@ pub fn write_summary(
                 n.insert(k.clone(), v.clone());
             }
         }
-        match read_json(&parts.join(crate::fleet::node_part_file(name))) {
+        match parts.nodes.get(i).and_then(|p| p.as_ref()) {
             Some(p) => {
                 for k in [
                     "broadcasts",
@@ -59,7 +59,6 @@ pub fn write_summary(
         nodes.insert(name.clone(), Value::Object(n));
     }
     let dead: Vec<Value> = channel
-        .as_ref()
         .and_then(|c| c["dead_nodes"].as_array().cloned())
         .unwrap_or_default()
         .into_iter()
@@ -74,7 +73,7 @@ pub fn write_summary(
     let coordination = s
         .coordination
         .as_ref()
-        .map(|c| coordination_summary(out, s, c.formation_threshold));
+        .map(|c| coordination_summary(data, s, c.formation_threshold));
     if let Some(Value::Object(c)) = &coordination {
         for (name, v) in c
             .get("vehicles")
@@ -90,7 +89,7 @@ pub fn write_summary(
     let tracking = s
         .tracking
         .as_ref()
-        .map(|t| tracking_summary(out, s, t))
+        .map(|t| tracking_summary(data, s, t))
         .unwrap_or(Value::Null);
     let summary = json!({
         "schema_version": SCHEMA_VERSION,
@@ -98,14 +97,14 @@ pub fn write_summary(
         "seed": s.seed,
         "duration_s": s.sim.duration_s,
         "tick_s": s.sim.tick_s,
-        "completed": channel.as_ref().map(|c| c["completed"].clone()).unwrap_or(json!(false)),
-        "ticks_run": channel.as_ref().map(|c| c["ticks_run"].clone()).unwrap_or(Value::Null),
-        "latency_bound_ticks": channel.as_ref().map(|c| c["latency_bound_ticks"].clone()).unwrap_or(Value::Null),
-        "sync_windows": channel.as_ref().map(|c| c["sync_windows"].clone()).unwrap_or(Value::Null),
+        "completed": channel.map(|c| c["completed"].clone()).unwrap_or(json!(false)),
+        "ticks_run": channel.map(|c| c["ticks_run"].clone()).unwrap_or(Value::Null),
+        "latency_bound_ticks": channel.map(|c| c["latency_bound_ticks"].clone()).unwrap_or(Value::Null),
+        "sync_windows": channel.map(|c| c["sync_windows"].clone()).unwrap_or(Value::Null),
         "dead_nodes": dead,
         "nodes": nodes,
-        "links": channel.as_ref().map(|c| c["channel"]["links"].clone()).unwrap_or(json!([])),
-        "totals": channel.as_ref().map(|c| c["channel"]["totals"].clone()).unwrap_or(Value::Null),
+        "links": channel.map(|c| c["channel"]["links"].clone()).unwrap_or(json!([])),
+        "totals": channel.map(|c| c["channel"]["totals"].clone()).unwrap_or(Value::Null),
         "coordination": coordination.map(|mut c| { if let Some(o) = c.as_object_mut() { o.remove("vehicles"); } c }).unwrap_or(Value::Null),
         "tracking": tracking,
     });
@@ -113,7 +112,7 @@ pub fn write_summary(
         out.join("summary.json"),
         serde_json::to_string_pretty(&summary).expect("json") + "\n",
     )?;
-    let _ = std::fs::remove_dir_all(&parts);
+    let _ = std::fs::remove_dir_all(out.join("parts"));
     Ok(summary)
 }
 
@@ -217,18 +216,14 @@ pub fn table(summary: &Value) -> String {
 /// neighbours' gamma_j (4.20), from every vehicle's trace (ground truth, which no vehicle has),
 /// over the ticks every trace has.
 /// The coordination error (4.20) of every coordinated vehicle over time, by name.
-pub fn zeta_series(out: &Path, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
+pub fn zeta_series(data: &RunData, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
     let adj = crate::fleet::vehicle_graph(s);
     let members: Vec<usize> = (0..s.vehicles.len())
         .filter(|&i| crate::fleet::coordinated(s, i))
         .collect();
     let gammas: Vec<Vec<(f64, f64)>> = members
         .iter()
-        .map(|&i| {
-            let file = out.join(crate::fleet::trace_file(&s.vehicles[i].name));
-            let (h, rows) = crate::plot::read_csv(&file);
-            crate::plot::column(&h, &rows, "t_s", "gamma")
-        })
+        .map(|&i| data.trace(i).pairs("t_s", "gamma"))
         .collect();
     let ticks = gammas.iter().map(|g| g.len()).min().unwrap_or(0);
     (0..members.len())
@@ -271,21 +266,18 @@ struct TrackerTrace {
 }
 
 impl TrackingTraces {
-    fn read(out: &Path, s: &Scenario) -> Option<Self> {
+    fn read(data: &RunData, s: &Scenario) -> Option<Self> {
         use shoal_agents::config::{GuidanceKind, PathKind};
         let t = s.tracking.as_ref()?;
-        let read = |name: &str| crate::plot::read_csv(&out.join(crate::fleet::trace_file(name)));
-        let (th, trows) = read(&t.target);
-        let times_s = crate::plot::column(&th, &trows, "t_s", "t_s")
-            .iter()
-            .map(|x| x.0)
-            .collect();
-        let target_m = crate::plot::column(&th, &trows, "x_m", "y_m");
+        let names = s.node_names();
+        let target = data.trace(names.iter().position(|n| *n == t.target)?);
+        let times_s = target.pairs("t_s", "t_s").iter().map(|x| x.0).collect();
+        let target_m = target.pairs("x_m", "y_m");
         let trackers = (0..s.vehicles.len())
             .filter(|&i| s.is_tracker(i))
             .map(|i| {
                 let v = &s.vehicles[i];
-                let (h, rows) = read(&v.name);
+                let trace = data.trace(i);
                 TrackerTrace {
                     name: v.name.clone(),
                     radius_m: match v.guidance {
@@ -293,13 +285,8 @@ impl TrackingTraces {
                         _ if v.path.kind == PathKind::Circle => v.path.radius_m,
                         _ => None,
                     },
-                    position_m: crate::plot::column(&h, &rows, "x_m", "y_m"),
-                    belief_m: crate::plot::column_by_row(
-                        &h,
-                        &rows,
-                        "target_est_x_m",
-                        "target_est_y_m",
-                    ),
+                    position_m: trace.pairs("x_m", "y_m"),
+                    belief_m: trace.pairs_by_row("target_est_x_m", "target_est_y_m"),
                 }
             })
             .collect();
@@ -331,12 +318,16 @@ impl TrackingTraces {
 
 /// Per tracker on a circle, its distance to the true target less the radius over time, m:
 /// the error in relation to {P} (Fig. 6.12), from the traces.
-pub fn distance_series(out: &Path, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
-    TrackingTraces::read(out, s).map_or_else(Vec::new, |t| t.distances())
+pub fn distance_series(data: &RunData, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
+    TrackingTraces::read(data, s).map_or_else(Vec::new, |t| t.distances())
 }
 
-fn tracking_summary(out: &Path, s: &Scenario, t: &shoal_agents::tracking::TrackingConfig) -> Value {
-    let Some(traces) = TrackingTraces::read(out, s) else {
+fn tracking_summary(
+    data: &RunData,
+    s: &Scenario,
+    t: &shoal_agents::tracking::TrackingConfig,
+) -> Value {
+    let Some(traces) = TrackingTraces::read(data, s) else {
         return Value::Null;
     };
     let distances = traces.distances();
@@ -413,9 +404,9 @@ fn tracking_summary(out: &Path, s: &Scenario, t: &shoal_agents::tracking::Tracki
 /// Summary figures of the coordination error over the run.
 // Indexing by tick across every vehicle's series reads better than zipped iterators here.
 #[allow(clippy::needless_range_loop)]
-fn coordination_summary(out: &Path, s: &Scenario, threshold: f64) -> Value {
+fn coordination_summary(data: &RunData, s: &Scenario, threshold: f64) -> Value {
     let (names, zetas): (Vec<String>, Vec<Vec<(f64, f64)>>) =
-        zeta_series(out, s).into_iter().unzip();
+        zeta_series(data, s).into_iter().unzip();
     let n = zetas.len();
     let ticks = zetas.iter().map(|g| g.len()).min().unwrap_or(0);
     let final_from = s.sim.duration_s - s.sim.final_window_s;

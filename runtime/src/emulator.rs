@@ -46,6 +46,9 @@ pub struct EmulatorCore {
     alive: Vec<bool>,
     deaths: Vec<(String, f64)>,
     csv: String,
+    /// With [`EmulatorCore::keep_records`]: every packet row, for an in-process run's summary
+    /// and figures.
+    kept_records: Option<Vec<shoal_channel::model::PacketRecord>>,
     /// The `ideal` option: nodes whose true state every grant carries, and the newest truths.
     oracle_sources: Vec<u32>,
     truths: Vec<OracleState>,
@@ -82,6 +85,7 @@ impl EmulatorCore {
             alive: vec![true; nodes.len()],
             deaths: Vec::new(),
             csv: PACKETS_CSV_HEADER.to_string(),
+            kept_records: None,
             oracle_sources: Vec::new(),
             truths: nodes
                 .iter()
@@ -198,8 +202,28 @@ impl EmulatorCore {
             }
         }
         self.next_tick = start + len as u64;
+        self.record_rows();
+    }
+
+    fn record_rows(&mut self) {
         let recs = self.model.drain_records();
         packet_rows(&recs, &self.names, &mut self.csv);
+        if let Some(kept) = &mut self.kept_records {
+            kept.extend(recs);
+        }
+    }
+
+    /// Keep every packet row in memory as well (see [`EmulatorCore::take_records`]).
+    pub fn keep_records(&mut self) {
+        self.kept_records = Some(Vec::new());
+    }
+
+    /// Every packet row kept so far.
+    pub fn take_records(&mut self) -> Vec<shoal_channel::model::PacketRecord> {
+        self.kept_records
+            .as_mut()
+            .map(std::mem::take)
+            .unwrap_or_default()
     }
 
     /// Deliveries and drops so far (drops in the order of `DropReason::ALL`), for the viewer.
@@ -237,8 +261,7 @@ impl EmulatorCore {
     /// channel's part of `summary.json`.
     pub fn finish(&mut self, completed: bool) -> Value {
         self.model.finish(self.next_tick);
-        let recs = self.model.drain_records();
-        packet_rows(&recs, &self.names, &mut self.csv);
+        self.record_rows();
         json!({
             "completed": completed,
             "ticks_run": self.next_tick,

@@ -261,6 +261,11 @@ impl NodeRunner {
         &self.trace
     }
 
+    /// The trace, for the run's summary and figures once the run is over.
+    pub fn into_trace(self) -> Trace {
+        self.trace
+    }
+
     pub fn summary(&self) -> NodeSummary {
         let news = self
             .news

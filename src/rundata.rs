@@ -1,0 +1,172 @@
+//! What a run produced, read once. Summary, figures and replay are computed from a
+//! [`RunData`]: an in-process run hands over what it holds in memory; a multi-process run's
+//! launcher, and `shoal plot`, parse the files once.
+
+use crate::scenario::Scenario;
+use serde_json::Value;
+use shoal_channel::model::{DropReason, PacketRecord};
+use shoal_runtime::trace::Trace;
+use std::path::Path;
+
+/// The series a run produced: every node's trace (in node order), every packet row, and
+/// every node's broadcast instants.
+#[derive(Debug, Clone, Default)]
+pub struct RunData {
+    pub traces: Vec<Trace>,
+    pub packets: Vec<PacketRecord>,
+    /// Per node, the times it handed its modem a packet, s.
+    pub broadcast_times_s: Vec<Vec<f64>>,
+}
+
+/// The parts the processes wrote for the summary: the channel's, and each node's (None where
+/// the node's process died before writing it).
+#[derive(Debug, Clone, Default)]
+pub struct Parts {
+    pub channel: Option<Value>,
+    pub nodes: Vec<Option<Value>>,
+}
+
+impl Parts {
+    /// Read `parts/` as the processes of a multi-process run left it.
+    pub fn read(out: &Path, s: &Scenario) -> Self {
+        let read = |p: &Path| -> Option<Value> {
+            serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()
+        };
+        let parts = out.join("parts");
+        Self {
+            channel: read(&parts.join("channel.json")),
+            nodes: s
+                .node_names()
+                .iter()
+                .map(|n| read(&parts.join(crate::fleet::node_part_file(n))))
+                .collect(),
+        }
+    }
+}
+
+impl RunData {
+    /// Parse the traces and `packets.csv` of `out`; broadcast instants from the node parts.
+    pub fn read(out: &Path, s: &Scenario, parts: &Parts) -> Self {
+        let times = parts
+            .nodes
+            .iter()
+            .map(|p| broadcast_times(p.as_ref().map(|p| &p["broadcast_times_s"])))
+            .collect();
+        Self::read_files(out, s, times)
+    }
+
+    /// Parse a finished run folder (`shoal plot`): broadcast instants from `summary.json`.
+    pub fn read_finished(out: &Path, s: &Scenario) -> Self {
+        let summary: Value = std::fs::read_to_string(out.join("summary.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default();
+        let times = s
+            .node_names()
+            .iter()
+            .map(|n| broadcast_times(Some(&summary["nodes"][n]["broadcast_times_s"])))
+            .collect();
+        Self::read_files(out, s, times)
+    }
+
+    fn read_files(out: &Path, s: &Scenario, broadcast_times_s: Vec<Vec<f64>>) -> Self {
+        let names = s.node_names();
+        let traces = names
+            .iter()
+            .map(|n| {
+                let text = std::fs::read_to_string(out.join(crate::fleet::trace_file(n)));
+                Trace::parse_csv(&text.unwrap_or_default())
+            })
+            .collect();
+        let packets = std::fs::read_to_string(out.join("packets.csv"))
+            .map(|t| parse_packets(&t, &names))
+            .unwrap_or_default();
+        Self {
+            traces,
+            packets,
+            broadcast_times_s,
+        }
+    }
+
+    /// Node `i`'s trace (empty if it has none).
+    pub fn trace(&self, i: usize) -> &Trace {
+        static EMPTY: std::sync::OnceLock<Trace> = std::sync::OnceLock::new();
+        self.traces
+            .get(i)
+            .unwrap_or_else(|| EMPTY.get_or_init(Trace::default))
+    }
+}
+
+fn broadcast_times(v: Option<&Value>) -> Vec<f64> {
+    v.and_then(|a| a.as_array())
+        .map(|a| a.iter().filter_map(|t| t.as_f64()).collect())
+        .unwrap_or_default()
+}
+
+/// Read `packets.csv` rows back into records (rows that do not parse are skipped).
+pub fn parse_packets(text: &str, names: &[String]) -> Vec<PacketRecord> {
+    let index = |n: &str| names.iter().position(|m| m == n).map(|i| i as u32);
+    let opt = |x: &str| x.parse::<f64>().ok();
+    text.lines()
+        .skip(1)
+        .filter_map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            if c.len() < 9 {
+                return None;
+            }
+            let reason = match c[7] {
+                "delivered" => None,
+                _ => Some(DropReason::ALL.into_iter().find(|r| r.as_str() == c[8])?),
+            };
+            Some(PacketRecord {
+                t_handed: c[0].parse().ok()?,
+                t_tx: opt(c[1]),
+                src: index(c[2])?,
+                dst: if c[3] == "-" {
+                    None
+                } else {
+                    Some(index(c[3])?)
+                },
+                seq: c[4].parse().ok()?,
+                bytes: c[5].parse().ok()?,
+                t_rx: opt(c[6]),
+                reason,
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn packet_rows_read_back_as_written() {
+        let names = vec!["a".to_string(), "b".to_string()];
+        let recs = vec![
+            PacketRecord {
+                t_handed: 0.1,
+                t_tx: Some(0.1),
+                src: 0,
+                dst: Some(1),
+                seq: 3,
+                bytes: 41,
+                t_rx: Some(0.9671),
+                reason: None,
+            },
+            PacketRecord {
+                t_handed: 2.0,
+                t_tx: None,
+                src: 1,
+                dst: None,
+                seq: 0,
+                bytes: 25,
+                t_rx: None,
+                reason: Some(DropReason::QueueFull),
+            },
+        ];
+        let mut text = shoal_runtime::records::PACKETS_CSV_HEADER.to_string();
+        shoal_runtime::records::packet_rows(&recs, &names, &mut text);
+        assert_eq!(parse_packets(&text, &names), recs);
+    }
+}
