@@ -100,7 +100,7 @@ pub fn run(a: &BenchArgs) -> i32 {
         Ok(e) => e,
         Err(e) => {
             eprintln!("shoal bench: {e}");
-            return 1;
+            return shoal_runtime::exit::FAILURE;
         }
     };
     let dir = std::env::temp_dir().join(format!("shoal-bench-{}", std::process::id()));
@@ -132,7 +132,7 @@ pub fn run(a: &BenchArgs) -> i32 {
             .and_then(|_| std::fs::write(&short, scenario(n, short_ticks * a.tick, a.tick)))
         {
             eprintln!("shoal bench: {e}");
-            return 1;
+            return shoal_runtime::exit::FAILURE;
         }
         let best = |file: &Path, in_process: bool| -> Result<Measured, String> {
             let mut best: Option<Measured> = None;
@@ -159,7 +159,7 @@ pub fn run(a: &BenchArgs) -> i32 {
             (Ok(m), Ok(i), Ok(ms), Ok(is)) => (m, i, ms, is),
             (Err(e), ..) | (_, Err(e), ..) | (_, _, Err(e), _) | (.., Err(e)) => {
                 eprintln!("shoal bench: {n} nodes: {e}");
-                return 1;
+                return shoal_runtime::exit::FAILURE;
             }
         };
         // Marginal cost per tick, s (None when the difference drowns in noise).

@@ -3,8 +3,8 @@
 //! the same code paths; its outputs are byte-identical to the multi-process run's.
 
 use crate::fleet;
-use crate::launcher::{node_paths, RunOptions, EXIT_OK};
 use crate::report;
+use crate::run::{node_paths, RunOptions};
 use crate::rundata::{Parts, RunData};
 use crate::scenario::Loaded;
 use serde_json::json;
@@ -122,12 +122,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         traces: runners.into_iter().map(|r| r.into_trace()).collect(),
         packets: core.take_records(),
     };
-    let summary = report::write_summary(out, s, &[], &parts, &data).map_err(io("summary.json"))?;
-    if !opts.no_plots {
-        if let Err(e) = crate::plot::plot_run(out, s, &data) {
-            eprintln!("shoal: figures not drawn: {e}");
-        }
-    }
+    let summary = crate::run::write_outputs(out, s, &[], &parts, &data, opts)?;
     let processes = json!({
         "mode": "in-process",
         "launcher_pid": std::process::id(),
@@ -145,5 +140,5 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         print!("{}", report::table(&summary));
         println!("outputs in {}", out.display());
     }
-    Ok(EXIT_OK)
+    Ok(shoal_runtime::exit::OK)
 }

@@ -1,7 +1,6 @@
 //! `shoal run`: start one emulator process and one process per node, watch them, reap them,
 //! clean up after them, and write the run's outputs.
 
-use crate::fleet;
 use crate::report;
 use crate::scenario::Loaded;
 use serde_json::json;
@@ -12,27 +11,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// Exit codes of `shoal run`.
-pub const EXIT_OK: i32 = 0;
-pub const EXIT_FAILURE: i32 = 1;
-pub const EXIT_BAD_INPUT: i32 = 2;
-pub const EXIT_NODE_DIED: i32 = 3;
-pub const EXIT_EMULATOR_DIED: i32 = 4;
-pub const EXIT_SIGINT: i32 = 130;
-pub const EXIT_SIGTERM: i32 = 143;
-
-/// Execution options: they change how a run executes, never what it computes.
-#[derive(Debug, Clone)]
-pub struct RunOptions {
-    pub out: PathBuf,
-    pub realtime: Option<f64>,
-    pub in_process: bool,
-    pub quiet: bool,
-    /// Skip the SVG figures (benchmarks).
-    pub no_plots: bool,
-    /// Serve the live view on this port (0: any free port).
-    pub view: Option<u16>,
-}
+use crate::run::RunOptions;
+use shoal_runtime::exit;
 
 const SHM_DIR: &str = "/dev/shm";
 const SHM_TAG: &str = "iox2_shoal_";
@@ -150,25 +130,10 @@ impl Proc {
     }
 }
 
-/// Run a validated scenario with `opts`. Returns the exit code.
-pub fn run(loaded: &Loaded, opts: &RunOptions) -> i32 {
-    match run_inner(loaded, opts) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("shoal: {e}");
-            EXIT_FAILURE
-        }
-    }
-}
-
-fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
+/// Run a validated scenario as a fleet of processes (the output folder is prepared).
+/// Returns the exit code.
+pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let out = &opts.out;
-    std::fs::create_dir_all(out.join("parts")).map_err(|e| format!("{}: {e}", out.display()))?;
-    std::fs::write(out.join("scenario.resolved.toml"), &loaded.resolved_toml)
-        .map_err(|e| format!("scenario.resolved.toml: {e}"))?;
-    if opts.in_process {
-        return crate::inprocess::run(loaded, opts);
-    }
     cleanup_stale();
     let s = &loaded.scenario;
     let ipc = run_ipc();
@@ -315,9 +280,9 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         }
         if sigint.load(Ordering::Relaxed) || sigterm.load(Ordering::Relaxed) {
             signal_exit = Some(if sigterm.load(Ordering::Relaxed) {
-                EXIT_SIGTERM
+                exit::SIGTERM
             } else {
-                EXIT_SIGINT
+                exit::SIGINT
             });
             for p in &procs {
                 p.signal_it(libc::SIGTERM);
@@ -378,13 +343,7 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     // What the processes wrote, read once for the summary and the figures.
     let parts = crate::rundata::Parts::read(out, s);
     let data = crate::rundata::RunData::read(out, s, &parts);
-    let summary = report::write_summary(out, s, &deaths, &parts, &data)
-        .map_err(|e| format!("summary.json: {e}"))?;
-    if !opts.no_plots {
-        if let Err(e) = crate::plot::plot_run(out, s, &data) {
-            eprintln!("shoal: figures not drawn: {e}");
-        }
-    }
+    let summary = crate::run::write_outputs(out, s, &deaths, &parts, &data, opts)?;
     let wall = wall0.elapsed().as_secs_f64();
     let processes = json!({
         "mode": "multi-process",
@@ -423,15 +382,15 @@ fn run_inner(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
             "shoal: the channel emulator {}; the fleet was stopped",
             procs[0].how()
         );
-        return Ok(EXIT_EMULATOR_DIED);
+        return Ok(exit::EMULATOR_DIED);
     }
     if !deaths.is_empty() {
         for (n, how) in &deaths {
             eprintln!("shoal: node {n} {how}");
         }
-        return Ok(EXIT_NODE_DIED);
+        return Ok(exit::NODE_DIED);
     }
-    Ok(EXIT_OK)
+    Ok(exit::OK)
 }
 
 fn wait_all(procs: &mut [Proc], limit: Duration) {
@@ -446,12 +405,4 @@ fn wait_all(procs: &mut [Proc], limit: Duration) {
     {
         std::thread::sleep(Duration::from_millis(5));
     }
-}
-
-/// Paths a node process writes.
-pub fn node_paths(out: &Path, name: &str) -> (PathBuf, PathBuf) {
-    (
-        out.join(fleet::trace_file(name)),
-        out.join("parts").join(fleet::node_part_file(name)),
-    )
 }

@@ -55,7 +55,7 @@ pub fn run(a: &LinkArgs) -> i32 {
         Ok(c) => c,
         Err(e) => {
             eprintln!("error: {e}");
-            return 2;
+            return shoal_runtime::exit::BAD_INPUT;
         }
     };
     let ranges: Vec<f64> = match crate::sweep::parse_values(&a.range).and_then(|v| {
@@ -69,11 +69,11 @@ pub fn run(a: &LinkArgs) -> i32 {
         Ok(r) if r.iter().all(|x| *x > 0.0 && x.is_finite()) => r,
         Ok(_) => {
             eprintln!("error: --range: ranges are positive, m");
-            return 2;
+            return shoal_runtime::exit::BAD_INPUT;
         }
         Err(e) => {
             eprintln!("error: --range {e}");
-            return 2;
+            return shoal_runtime::exit::BAD_INPUT;
         }
     };
     if a.bytes == 0 || a.bytes > c.max_payload_bytes as usize {
@@ -81,7 +81,7 @@ pub fn run(a: &LinkArgs) -> i32 {
             "error: --bytes {}: allowed [1, {}] for modem {}",
             a.bytes, c.max_payload_bytes, c.modem
         );
-        return 2;
+        return shoal_runtime::exit::BAD_INPUT;
     }
     let noise = c.band_noise_db();
     let alpha = c.absorption_db_per_km();

@@ -9,6 +9,7 @@ mod plot;
 mod replay;
 mod report;
 mod reproduce;
+mod run;
 mod rundata;
 mod scenario;
 mod sweep;
@@ -204,11 +205,11 @@ fn utc_stamp() -> String {
 fn load_or_exit(path: &std::path::Path, o: &Overrides) -> scenario::Loaded {
     let list = o.list().unwrap_or_else(|e| {
         eprintln!("error: {e}");
-        std::process::exit(launcher::EXIT_BAD_INPUT)
+        std::process::exit(shoal_runtime::exit::BAD_INPUT)
     });
     let l = scenario::load(path, &list).unwrap_or_else(|e| {
         eprintln!("error: {e}");
-        std::process::exit(launcher::EXIT_BAD_INPUT)
+        std::process::exit(shoal_runtime::exit::BAD_INPUT)
     });
     if l.scenario.coordination.is_some()
         && !shoal_agents::coordination::connected(&fleet::vehicle_graph(&l.scenario))
@@ -228,7 +229,7 @@ fn die_with_parent() {
     unsafe {
         libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
         if libc::getppid() == 1 {
-            std::process::exit(launcher::EXIT_FAILURE);
+            std::process::exit(shoal_runtime::exit::FAILURE);
         }
     }
 }
@@ -240,7 +241,7 @@ fn child_scenario(out: &std::path::Path) -> scenario::Scenario {
         Ok(l) => l.scenario,
         Err(e) => {
             eprintln!("shoal child: {e}");
-            std::process::exit(launcher::EXIT_FAILURE)
+            std::process::exit(shoal_runtime::exit::FAILURE)
         }
     }
 }
@@ -264,20 +265,20 @@ fn main() {
             let loaded = load_or_exit(&scenario, &overrides);
             if view && in_process {
                 eprintln!("error: command line --view: the live view needs the multi-process run (drop --in-process)");
-                std::process::exit(launcher::EXIT_BAD_INPUT);
+                std::process::exit(shoal_runtime::exit::BAD_INPUT);
             }
             if let Some(f) = realtime {
                 if !(f.is_finite() && f > 0.0) {
                     eprintln!("error: command line --realtime={f}: allowed (0, inf)");
-                    std::process::exit(launcher::EXIT_BAD_INPUT);
+                    std::process::exit(shoal_runtime::exit::BAD_INPUT);
                 }
             }
             let out = out.unwrap_or_else(|| {
                 PathBuf::from("runs").join(format!("{}-{}", loaded.scenario.name, utc_stamp()))
             });
-            launcher::run(
+            run::run(
                 &loaded,
-                &launcher::RunOptions {
+                &run::RunOptions {
                     out,
                     realtime,
                     in_process,
@@ -318,7 +319,7 @@ fn main() {
                 Ok(o) => o,
                 Err(e) => {
                     eprintln!("shoal: {e}");
-                    std::process::exit(2);
+                    std::process::exit(shoal_runtime::exit::BAD_INPUT);
                 }
             },
             jobs: jobs.unwrap_or_else(|| {
@@ -340,12 +341,12 @@ fn main() {
                 }
                 Err(e) => {
                     eprintln!("error: {}: {e}", run_dir.display());
-                    1
+                    shoal_runtime::exit::FAILURE
                 }
             },
             Err(e) => {
                 eprintln!("error: {e}");
-                2
+                shoal_runtime::exit::BAD_INPUT
             }
         },
         Cmd::Emulator(c) => {
@@ -367,10 +368,10 @@ fn main() {
             let s = child_scenario(&c.out);
             if index >= s.node_count() {
                 eprintln!("shoal node: index {index} out of range");
-                std::process::exit(launcher::EXIT_FAILURE);
+                std::process::exit(shoal_runtime::exit::FAILURE);
             }
             let name = &s.node_names()[index];
-            let (trace_path, part_path) = launcher::node_paths(&c.out, name);
+            let (trace_path, part_path) = run::node_paths(&c.out, name);
             let runner = fleet::node_runner(&s, index);
             let shell = shoal_runtime::node_process::NodeShell {
                 ipc: shoal_runtime::transport::RunIpc {

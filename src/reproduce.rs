@@ -162,12 +162,12 @@ pub fn run(a: &ReproduceArgs) -> i32 {
     if let Some(t) = &a.table {
         if !["6.1", "6.2", "6.3"].contains(&t.as_str()) {
             eprintln!("shoal reproduce: --table {t:?}: allowed 6.1, 6.2, 6.3");
-            return 2;
+            return shoal_runtime::exit::BAD_INPUT;
         }
     }
     if let Err(e) = scenario::load_str(BASE_FILE, BASE, &a.overrides) {
         eprintln!("{e}");
-        return 2;
+        return shoal_runtime::exit::BAD_INPUT;
     }
     let cases = cases(a.table.as_deref());
     let t0 = std::time::Instant::now();
@@ -218,9 +218,9 @@ pub fn run(a: &ReproduceArgs) -> i32 {
         );
     }
     if failed {
-        1
+        shoal_runtime::exit::FAILURE
     } else {
-        0
+        shoal_runtime::exit::OK
     }
 }
 

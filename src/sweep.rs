@@ -160,7 +160,7 @@ pub fn run(a: &SweepArgs) -> i32 {
 }
 
 fn sweep(a: &SweepArgs) -> Result<(), (i32, String)> {
-    let bad = |e: String| (2, e);
+    let bad = |e: String| (shoal_runtime::exit::BAD_INPUT, e);
     // Validate the scenario once, with the first grid point, before starting anything.
     let loaded = crate::scenario::load(&a.scenario, &[]).map_err(|e| bad(e.0))?;
     if loaded.scenario.coordination.is_none() {
@@ -229,9 +229,13 @@ fn sweep(a: &SweepArgs) -> Result<(), (i32, String)> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("sweep-{}", loaded.scenario.name)));
-    std::fs::create_dir_all(out.join("runs"))
-        .map_err(|e| (1, format!("{}: {e}", out.display())))?;
-    let exe = std::env::current_exe().map_err(|e| (1, e.to_string()))?;
+    std::fs::create_dir_all(out.join("runs")).map_err(|e| {
+        (
+            shoal_runtime::exit::FAILURE,
+            format!("{}: {e}", out.display()),
+        )
+    })?;
+    let exe = std::env::current_exe().map_err(|e| (shoal_runtime::exit::FAILURE, e.to_string()))?;
     let jobs: Vec<(usize, u64)> = (0..points.len())
         .flat_map(|i| (1..=a.seeds).map(move |s| (i, s)))
         .collect();
@@ -290,10 +294,11 @@ fn sweep(a: &SweepArgs) -> Result<(), (i32, String)> {
     });
     bar.finish_and_clear();
     if let Some(e) = failure.lock().unwrap().take() {
-        return Err((1, e));
+        return Err((shoal_runtime::exit::FAILURE, e));
     }
     let results = results.lock().unwrap().clone();
-    write_outputs(a, &axes, &points, &results, &out).map_err(|e| (1, e))?;
+    write_outputs(a, &axes, &points, &results, &out)
+        .map_err(|e| (shoal_runtime::exit::FAILURE, e))?;
     println!(
         "sweep of {} points x {} seeds: {}",
         points.len(),

@@ -7,6 +7,7 @@
 //! end-of-window marker; the core waits for every live node's marker, then ingests them all in
 //! node order.
 
+use crate::exit;
 use crate::frames::{Downlink, FrameHeader, FrameKind, OracleState, Uplink};
 use crate::records::{packet_rows, stats_json, PACKETS_CSV_HEADER};
 use crate::transport::{self, RunIpc, Wake};
@@ -288,12 +289,6 @@ pub struct EmulatorShell {
 /// How long a wait blocks before the emulator checks that the nodes it waits for are alive.
 const LIVENESS_CHECK: Duration = Duration::from_millis(100);
 
-/// Exit codes of the emulator process.
-pub const EXIT_OK: i32 = 0;
-pub const EXIT_ERROR: i32 = 1;
-pub const EXIT_SIGINT: i32 = 130;
-pub const EXIT_SIGTERM: i32 = 143;
-
 /// Node's report for the window starting at `window_start`, if it has arrived (decoded, or the
 /// decoding error of a broken one).
 fn take_report(
@@ -315,7 +310,7 @@ pub fn run_emulator_process(mut core: EmulatorCore, shell: EmulatorShell) -> i32
         Ok(code) => code,
         Err(e) => {
             eprintln!("shoal emulator: {e}");
-            EXIT_ERROR
+            exit::FAILURE
         }
     }
 }
@@ -370,8 +365,8 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
     let started = Instant::now();
     while hello.iter().any(|h| !h) {
         match transport::wait_on(&node, &listener, LIVENESS_CHECK)? {
-            Wake::Terminate => return Ok(EXIT_SIGTERM),
-            Wake::Interrupt => return Ok(EXIT_SIGINT),
+            Wake::Terminate => return Ok(exit::SIGTERM),
+            Wake::Interrupt => return Ok(exit::SIGINT),
             Wake::Ready | Wake::Timeout => {}
         }
         for i in 0..n {
@@ -413,14 +408,14 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
     // Pacing: simulated time `sim_anchor` was due at wall time `wall_anchor`, at `factor`×.
     let (mut wall_anchor, mut sim_anchor, mut factor) = (Instant::now(), 0.0f64, shell.realtime);
     let mut uplinks: Vec<Option<Uplink>> = vec![None; n];
-    let mut exit = EXIT_OK;
+    let mut exit = exit::OK;
     'run: loop {
         // Signals are also seen in every wait; check here too, for windows without one.
         if let Some(w) = transport::signalled(&node) {
             exit = if w == Wake::Terminate {
-                EXIT_SIGTERM
+                exit::SIGTERM
             } else {
-                EXIT_SIGINT
+                exit::SIGINT
             };
             break;
         }
@@ -496,11 +491,11 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
             let wake = transport::wait_on(&node, &listener, LIVENESS_CHECK)?;
             match wake {
                 Wake::Terminate => {
-                    exit = EXIT_SIGTERM;
+                    exit = exit::SIGTERM;
                     break 'run;
                 }
                 Wake::Interrupt => {
-                    exit = EXIT_SIGINT;
+                    exit = exit::SIGINT;
                     break 'run;
                 }
                 Wake::Ready | Wake::Timeout => {}
@@ -532,7 +527,7 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
         csv.write_all(core.take_csv().as_bytes())
             .map_err(|e| format!("packets.csv: {e}"))?;
     }
-    let completed = exit == EXIT_OK && core.next_tick == core.total_ticks;
+    let completed = exit == exit::OK && core.next_tick == core.total_ticks;
     let part = core.finish(completed);
     csv.write_all(core.take_csv().as_bytes())
         .map_err(|e| format!("packets.csv: {e}"))?;

@@ -5,6 +5,7 @@
 //! [`node_process`]), and the text forms of what a run produced ([`records`], [`trace`]).
 
 pub mod emulator;
+pub mod exit;
 pub mod frames;
 pub mod node_process;
 pub mod node_runner;

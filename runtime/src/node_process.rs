@@ -1,6 +1,7 @@
 //! The iceoryx2 shell of a node process: it only moves frames between the emulator and a
 //! [`NodeRunner`], and writes the node's trace and summary part.
 
+use crate::exit;
 use crate::frames::{Downlink, FrameHeader, FrameKind};
 use crate::node_runner::NodeRunner;
 use crate::transport::{self, RunIpc, Wake};
@@ -9,14 +10,6 @@ use shoal_base::codec;
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
-
-/// Exit codes of a node process.
-pub const EXIT_OK: i32 = 0;
-pub const EXIT_ERROR: i32 = 1;
-/// The emulator vanished: the node ends on its own.
-pub const EXIT_EMULATOR_GONE: i32 = 4;
-pub const EXIT_SIGINT: i32 = 130;
-pub const EXIT_SIGTERM: i32 = 143;
 
 /// How long a node blocks before it checks that the emulator is still alive.
 const LIVENESS_CHECK: Duration = Duration::from_millis(200);
@@ -36,7 +29,7 @@ pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
         Ok(code) => code,
         Err(e) => {
             eprintln!("shoal node {}: {e}", runner.index);
-            EXIT_ERROR
+            exit::FAILURE
         }
     }
 }
@@ -122,7 +115,7 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
                 }
                 FrameKind::Stop => {
                     finish(runner, &mut trace)?;
-                    return Ok(EXIT_OK);
+                    return Ok(exit::OK);
                 }
                 _ => {}
             }
@@ -130,11 +123,11 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
         match transport::wait_on(&node, &listener, LIVENESS_CHECK)? {
             Wake::Terminate => {
                 finish(runner, &mut trace)?;
-                return Ok(EXIT_SIGTERM);
+                return Ok(exit::SIGTERM);
             }
             Wake::Interrupt => {
                 finish(runner, &mut trace)?;
-                return Ok(EXIT_SIGINT);
+                return Ok(exit::SIGINT);
             }
             Wake::Ready => continue,
             Wake::Timeout => {}
@@ -150,7 +143,7 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
         {
             eprintln!("shoal node {i}: the channel emulator is gone; ending");
             finish(runner, &mut trace)?;
-            return Ok(EXIT_EMULATOR_GONE);
+            return Ok(exit::EMULATOR_DIED);
         }
     }
 }

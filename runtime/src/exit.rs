@@ -1,0 +1,17 @@
+//! Exit codes of every Shoal process, in one place (README lists those of `shoal run`).
+
+/// Done.
+pub const OK: i32 = 0;
+/// A failure (I/O, transport, a bug).
+pub const FAILURE: i32 = 1;
+/// Bad input: a scenario or option that does not validate. Nothing was started.
+pub const BAD_INPUT: i32 = 2;
+/// `shoal run`: a node process died; the others finished the mission.
+pub const NODE_DIED: i32 = 3;
+/// `shoal run`: the channel emulator died and every node was stopped. A node process exits
+/// with it too when it finds the emulator gone.
+pub const EMULATOR_DIED: i32 = 4;
+/// Ended by SIGINT (128 + 2).
+pub const SIGINT: i32 = 130;
+/// Ended by SIGTERM (128 + 15).
+pub const SIGTERM: i32 = 143;

@@ -1,0 +1,75 @@
+//! `shoal run`, both execution modes: the options, the output folder's layout, and what is
+//! written once the fleet is done (summary and figures, from what the run produced).
+
+use crate::rundata::{Parts, RunData};
+use crate::scenario::{Loaded, Scenario};
+use serde_json::Value;
+use shoal_runtime::exit;
+use std::path::{Path, PathBuf};
+
+/// Execution options: they change how a run executes, never what it computes.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub realtime: Option<f64>,
+    pub in_process: bool,
+    pub quiet: bool,
+    /// Skip the SVG figures (benchmarks).
+    pub no_plots: bool,
+    /// Serve the live view on this port (0: any free port).
+    pub view: Option<u16>,
+}
+
+/// Run a validated scenario with `opts`, in one process or as a fleet of processes.
+/// Returns the exit code.
+pub fn run(loaded: &Loaded, opts: &RunOptions) -> i32 {
+    let result = prepare(loaded, &opts.out).and_then(|()| {
+        if opts.in_process {
+            crate::inprocess::run(loaded, opts)
+        } else {
+            crate::launcher::launch(loaded, opts)
+        }
+    });
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("shoal: {e}");
+            exit::FAILURE
+        }
+    }
+}
+
+/// The output folder, with `parts/` for the processes and the resolved scenario.
+fn prepare(loaded: &Loaded, out: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(out.join("parts")).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::write(out.join("scenario.resolved.toml"), &loaded.resolved_toml)
+        .map_err(|e| format!("scenario.resolved.toml: {e}"))
+}
+
+/// A node's trace file and its summary part.
+pub fn node_paths(out: &Path, name: &str) -> (PathBuf, PathBuf) {
+    (
+        out.join(crate::fleet::trace_file(name)),
+        out.join("parts").join(crate::fleet::node_part_file(name)),
+    )
+}
+
+/// Write `summary.json` and (unless `no_plots`) the figures and the replay page; returns the
+/// summary. The same for both modes.
+pub fn write_outputs(
+    out: &Path,
+    s: &Scenario,
+    process_deaths: &[(String, String)],
+    parts: &Parts,
+    data: &RunData,
+    opts: &RunOptions,
+) -> Result<Value, String> {
+    let summary = crate::report::write_summary(out, s, process_deaths, parts, data)
+        .map_err(|e| format!("summary.json: {e}"))?;
+    if !opts.no_plots {
+        if let Err(e) = crate::plot::plot_run(out, s, data) {
+            eprintln!("shoal: figures not drawn: {e}");
+        }
+    }
+    Ok(summary)
+}
