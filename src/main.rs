@@ -1,6 +1,7 @@
 //! `shoal`: cooperative marine-vehicle control over an emulated underwater acoustic channel.
 
 mod bench;
+mod figure;
 mod fleet;
 mod inprocess;
 mod launcher;

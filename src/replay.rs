@@ -66,7 +66,9 @@ pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result
         "names": names, "kinds": kinds, "tracks": tracks, "paths": paths,
         "tx": tx.iter().map(|(t, i)| json!([t, i])).collect::<Vec<_>>(), "drops": drops,
     });
-    let page = TEMPLATE.replace("/*DATA*/null", &serde_json::to_string(&data).expect("json"));
+    let page = TEMPLATE
+        .replace("/*PALETTE*/null", &crate::figure::palette_js())
+        .replace("/*DATA*/null", &serde_json::to_string(&data).expect("json"));
     std::fs::write(out.join("replay.html"), page)
 }
 
@@ -82,7 +84,7 @@ const TEMPLATE: &str = r##"<!doctype html>
 "use strict";
 const D = /*DATA*/null;
 const cv = document.getElementById("c"), g = cv.getContext("2d");
-const colors = ["#1f77b4","#d62728","#2ca02c","#9467bd","#ff7f0e","#8c564b","#e377c2","#7f7f7f","#bcbd22","#17becf"];
+const colors = /*PALETTE*/null;
 document.getElementById("title").textContent = "Shoal replay: " + D.scenario;
 let xs = [], ys = [];
 for (const tr of D.tracks) for (const p of tr) { if (isFinite(p[1])) { xs.push(p[1]); ys.push(p[2]); } }

@@ -406,82 +406,49 @@ fn write_outputs(
     Ok(())
 }
 
-/// Broadcasts (x) against the coordination-error bound (y), one curve per loss level.
+/// Broadcasts (x) against the coordination-error bound (y): one curve per channel condition
+/// (every swept setting but the first, k_c, which labels the points).
 fn plot(rows: &[(&Point, f64, f64, f64)]) -> String {
-    let loss_of = |p: &Point| {
-        p.settings
-            .iter()
-            .find(|(k, _)| k == "channel.loss")
-            .map(|(_, v)| v.clone())
-            .unwrap_or_default()
+    // Name a condition by the settings that vary across the sweep (the legend stays short).
+    let varies = |i: usize| {
+        rows.iter()
+            .any(|r| r.0.settings[i] != rows[0].0.settings[i])
     };
-    let mut levels: Vec<String> = Vec::new();
-    for (p, ..) in rows {
-        let l = loss_of(p);
-        if !levels.contains(&l) {
-            levels.push(l);
-        }
-    }
-    let finite: Vec<(f64, f64)> = rows
-        .iter()
-        .map(|r| (r.1, r.2))
-        .filter(|(x, y)| x.is_finite() && y.is_finite())
+    let varying: Vec<usize> = (1..rows.first().map_or(1, |r| r.0.settings.len()))
+        .filter(|&i| varies(i))
         .collect();
-    let xmax = finite.iter().map(|p| p.0).fold(1.0, f64::max) * 1.05;
-    let ymax = finite.iter().map(|p| p.1).fold(1e-9, f64::max) * 1.1;
-    let (w, h, l, r, t, b) = (720.0, 480.0, 80.0, 160.0, 30.0, 60.0);
-    let sx = |x: f64| l + x / xmax * (w - l - r);
-    let sy = |y: f64| h - b - y / ymax * (h - t - b);
-    let colors = [
-        "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b",
-    ];
-    let mut s = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
-    s += &format!("<line x1=\"{l}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/><line x1=\"{l}\" y1=\"{t}\" x2=\"{l}\" y2=\"{}\" stroke=\"black\"/>\n", h - b, w - r, h - b, h - b);
-    for k in 0..=5 {
-        let (xv, yv) = (xmax * k as f64 / 5.0, ymax * k as f64 / 5.0);
-        s += &format!(
-            "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{:.0}</text>\n",
-            sx(xv),
-            h - b + 18.0,
-            xv
-        );
-        s += &format!(
-            "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{:.3}</text>\n",
-            l - 6.0,
-            sy(yv) + 4.0,
-            yv
-        );
-    }
-    s += &format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">broadcasts (all vehicles, mean over seeds); points labelled with k_c</text>\n", (l + w - r) / 2.0, h - 15.0);
-    s += &format!("<text transform=\"translate(20,{}) rotate(-90)\" text-anchor=\"middle\">coordination-error bound |zeta| (gamma units)</text>\n", (t + h - b) / 2.0);
-    for (i, lv) in levels.iter().enumerate() {
-        let c = colors[i % colors.len()];
-        let mut pts: Vec<(f64, f64, String)> = rows
+    let condition = |p: &Point| {
+        let rest: Vec<String> = varying
             .iter()
-            .filter(|r| loss_of(r.0) == *lv)
-            .map(|r| (r.1, r.2, r.0.settings[0].1.clone()))
-            .filter(|(x, y, _)| x.is_finite() && y.is_finite())
+            .map(|&i| format!("{}={}", p.settings[i].0, p.settings[i].1))
             .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let path: Vec<String> = pts
-            .iter()
-            .map(|(x, y, _)| format!("{:.1},{:.1}", sx(*x), sy(*y)))
-            .collect();
-        s += &format!(
-            "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"2\" points=\"{}\"/>\n",
-            path.join(" ")
-        );
-        for (x, y, kc) in &pts {
-            s += &format!("<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"3\" fill=\"{c}\"><title>k_c {kc}</title></circle>\n", sx(*x), sy(*y));
-            s += &format!(
-                "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"{c}\">{kc}</text>\n",
-                sx(*x) + 4.0,
-                sy(*y) - 4.0
-            );
+        if rest.is_empty() {
+            "all".to_string()
+        } else {
+            rest.join(" ")
         }
-        s += &format!("<rect x=\"{}\" y=\"{}\" width=\"14\" height=\"3\" fill=\"{c}\"/><text x=\"{}\" y=\"{}\">loss {lv}</text>\n", w - r + 15.0, t + 10.0 + 18.0 * i as f64, w - r + 34.0, t + 14.0 + 18.0 * i as f64);
+    };
+    let mut groups: Vec<(String, Vec<(f64, f64, String)>)> = Vec::new();
+    for (p, broadcasts, bound, _) in rows {
+        let name = condition(p);
+        let point = (*broadcasts, *bound, p.settings[0].1.clone());
+        match groups.iter_mut().find(|g| g.0 == name) {
+            Some(g) => g.1.push(point),
+            None => groups.push((name, vec![point])),
+        }
     }
-    s + "</svg>\n"
+    for g in &mut groups {
+        g.1.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    crate::figure::point_chart(
+        &format!(
+            "Broadcasts against the coordination-error bound (points: {})",
+            rows.first().map_or("k_c", |r| r.0.settings[0].0.as_str())
+        ),
+        "broadcasts (all vehicles, mean over seeds)",
+        "coordination-error bound |zeta| (rad on circles, m on lines)",
+        &groups,
+    )
 }
 
 #[cfg(test)]

@@ -96,7 +96,10 @@ pub fn serve(
                         }
                         ("application/json", "{}".into())
                     } else {
-                        ("text/html; charset=utf-8", PAGE.to_string())
+                        (
+                            "text/html; charset=utf-8",
+                            PAGE.replace("/*PALETTE*/null", &crate::figure::palette_js()),
+                        )
                     };
                     let _ = write!(conn, "HTTP/1.1 200 OK\r\nContent-Type: {ctype}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n{body}", body.len());
                 }
@@ -121,7 +124,7 @@ const PAGE: &str = r##"<!doctype html>
 <canvas id="c" width="900" height="540"></canvas><div id="info"></div>
 <script>
 "use strict";
-const colors = ["#1f77b4","#d62728","#2ca02c","#9467bd","#ff7f0e","#8c564b","#e377c2","#7f7f7f","#bcbd22","#17becf"];
+const colors = /*PALETTE*/null;
 const cv = document.getElementById("c"), g = cv.getContext("2d");
 let trails = {}, rings = [], lastB = {}, box = null, S = null;
 function speed(f) { fetch("/speed?f=" + f); }
