@@ -270,13 +270,11 @@ pub fn palette_js() -> String {
     format!("[{}]", quoted.join(","))
 }
 
-/// Labelled points joined by a line per named group: (group, [(x, y, label)]).
-pub fn point_chart(
-    title: &str,
-    xl: &str,
-    yl: &str,
-    groups: &[(String, Vec<(f64, f64, String)>)],
-) -> String {
+/// A named group of labelled points: (name, [(x, y, label)]).
+pub type PointGroup = (String, Vec<(f64, f64, String)>);
+
+/// Labelled points joined by a line per named group.
+pub fn point_chart(title: &str, xl: &str, yl: &str, groups: &[PointGroup]) -> String {
     let finite = |p: &&(f64, f64, String)| p.0.is_finite() && p.1.is_finite();
     let mut f = Frame::new(
         groups

@@ -428,7 +428,7 @@ fn plot(rows: &[(&Point, f64, f64, f64)]) -> String {
             rest.join(" ")
         }
     };
-    let mut groups: Vec<(String, Vec<(f64, f64, String)>)> = Vec::new();
+    let mut groups: Vec<crate::figure::PointGroup> = Vec::new();
     for (p, broadcasts, bound, _) in rows {
         let name = condition(p);
         let point = (*broadcasts, *bound, p.settings[0].1.clone());
