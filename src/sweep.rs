@@ -420,7 +420,11 @@ fn plot(rows: &[(&Point, f64, f64, f64)]) -> String {
     let condition = |p: &Point| {
         let rest: Vec<String> = varying
             .iter()
-            .map(|&i| format!("{}={}", p.settings[i].0, p.settings[i].1))
+            .map(|&i| {
+                let key = &p.settings[i].0;
+                let short = key.rsplit('.').next().unwrap_or(key);
+                format!("{short}={}", p.settings[i].1)
+            })
             .collect();
         if rest.is_empty() {
             "all".to_string()
