@@ -41,6 +41,7 @@ pub fn write_summary(
             Some(p) => {
                 for k in [
                     "broadcasts",
+                    "broadcasts_by_kind",
                     "broadcast_times_s",
                     "received",
                     "decode_errors",
@@ -133,8 +134,16 @@ fn num(v: &Value) -> String {
 /// The short table printed at the end of a run.
 pub fn table(summary: &Value) -> String {
     let mut out = format!(
-        "{:<12} {:<8} {:>6} {:>6} {:>8} {:>8} {:>9}  {}\n",
-        "node", "kind", "sent", "bcasts", "rx_ok", "rx_drop", "xtrack_rms", "drops by reason"
+        "{:<12} {:<8} {:>6} {:>6} {:>6} {:>8} {:>8} {:>9}  {}\n",
+        "node",
+        "kind",
+        "sent",
+        "bcasts",
+        "coord",
+        "rx_ok",
+        "rx_drop",
+        "xtrack_rms",
+        "drops by reason"
     );
     if let Some(nodes) = summary["nodes"].as_object() {
         for (name, n) in nodes {
@@ -152,11 +161,12 @@ pub fn table(summary: &Value) -> String {
                 .map(|m| m.values().filter_map(|v| v.as_u64()).sum())
                 .unwrap_or(0);
             out.push_str(&format!(
-                "{:<12} {:<8} {:>6} {:>6} {:>8} {:>8} {:>9}  {}{}\n",
+                "{:<12} {:<8} {:>6} {:>6} {:>6} {:>8} {:>8} {:>9}  {}{}\n",
                 name,
                 n["kind"].as_str().unwrap_or(""),
                 num(&n["sent"]),
                 num(&n["broadcasts"]),
+                num(&n["broadcasts_by_kind"]["coordination"]),
                 num(&n["delivered"]),
                 rx_drop,
                 num(&n["mission"]["cross_track_error_m"]["rms"]),

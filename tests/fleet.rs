@@ -520,6 +520,12 @@ fn garbage_packets_are_counted_as_decode_errors() {
         decode_errors as usize, delivered,
         "every garbage delivery fails to decode"
     );
+    // Broadcasts by kind keep the garbage apart from what the vehicle meant to say.
+    let kinds = &s["nodes"]["v0"]["broadcasts_by_kind"];
+    assert_eq!(kinds["fault"], 20);
+    assert_eq!(kinds["state"], 30, "a State broadcast every 4 s for 120 s");
+    assert!(kinds.get("coordination").is_none());
+    assert_eq!(s["nodes"]["v0"]["broadcasts"], 50);
 }
 
 #[test]

@@ -385,7 +385,7 @@ fn default_target_period() -> f64 {
 #[serde(rename_all = "snake_case")]
 pub enum FaultKind {
     /// The node hands its modem 1 to 40 random bytes once per `period_s` (a corrupted stack):
-    /// the channel counts every reception of them as `decode_error`.
+    /// the channel delivers them like any packet and each receiver counts a decode error.
     GarbagePackets,
     /// The vehicle's speed reference is forced to `speed_mps` (Fig. 4.7's malfunction).
     ForcedSpeed,

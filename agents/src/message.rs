@@ -39,6 +39,21 @@ pub enum Message {
     FormationError { stamp_s: f64, error_m: f64 },
 }
 
+impl Message {
+    /// What the message is for, as `summary.json` counts a node's broadcasts by kind:
+    /// `state` (navigation state), `coordination` (the path parameter of ch. 4: what an
+    /// event-triggered policy and its threshold k_c decide), `exosystem` (ch. 5) and
+    /// `tracking` (Algorithm 1's cross-track and formation-error reports, ch. 6).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Message::State { .. } => "state",
+            Message::Coordination { .. } => "coordination",
+            Message::Exosystem { .. } => "exosystem",
+            Message::CrossTrack { .. } | Message::FormationError { .. } => "tracking",
+        }
+    }
+}
+
 /// Encoded size of [`Message::State`] (fixed: a tag byte and five f64), bytes.
 pub const STATE_MESSAGE_BYTES: usize = 41;
 /// Encoded size of [`Message::Coordination`] (a tag byte and three f64), bytes.

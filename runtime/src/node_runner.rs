@@ -32,6 +32,10 @@ pub struct NodeSummary {
     pub kind: &'static str,
     /// Packets the node handed its modem (including faulty ones).
     pub broadcasts: u64,
+    /// The same by what they carry: `state`, `coordination` (the count threshold tuning
+    /// uses), `exosystem`, `tracking`, and `fault` (the random bytes of `garbage_packets`);
+    /// kinds the node never sent are left out.
+    pub broadcasts_by_kind: BTreeMap<&'static str, u64>,
     /// Times of the broadcasts, s.
     pub broadcast_times_s: Vec<f64>,
     /// Packets delivered to the node that decoded.
@@ -69,6 +73,7 @@ pub struct NodeRunner {
     rng: ChaCha8Rng,
     news: Vec<NewsAge>,
     broadcast_times: Vec<f64>,
+    broadcasts_by_kind: BTreeMap<&'static str, u64>,
     received: u64,
     decode_errors: u64,
     ticks_run: u64,
@@ -114,6 +119,7 @@ impl NodeRunner {
             faults,
             rng,
             broadcast_times: Vec::new(),
+            broadcasts_by_kind: BTreeMap::new(),
             received: 0,
             decode_errors: 0,
             ticks_run: 0,
@@ -168,6 +174,9 @@ impl NodeRunner {
             self.outbox.clear();
             let record = self.logic.step(tick, t, &self.inbox, &mut self.outbox);
             record.push_values(self.trace.values_mut());
+            for m in &self.outbox {
+                *self.broadcasts_by_kind.entry(m.kind()).or_default() += 1;
+            }
             let mut packets: Vec<Vec<u8>> = self.outbox.iter().map(message::encode).collect();
             for (f, p) in &self.faults {
                 if f.kind == FaultKind::GarbagePackets
@@ -177,6 +186,7 @@ impl NodeRunner {
                 {
                     let len = self.rng.random_range(1..=40);
                     packets.push((0..len).map(|_| self.rng.random::<u8>()).collect());
+                    *self.broadcasts_by_kind.entry("fault").or_default() += 1;
                 }
             }
             self.broadcast_times
@@ -293,6 +303,7 @@ impl NodeRunner {
             kind: self.kind,
             broadcasts: self.broadcast_times.len() as u64,
             broadcast_times_s: self.broadcast_times.clone(),
+            broadcasts_by_kind: self.broadcasts_by_kind.clone(),
             received: self.received,
             decode_errors: self.decode_errors,
             news,
