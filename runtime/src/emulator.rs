@@ -15,7 +15,9 @@ use iceoryx2::prelude::*;
 use serde_json::{json, Value};
 use shoal_base::codec;
 use shoal_channel::config::ChannelConfig;
-use shoal_channel::model::{latency_ticks, safe_window_ticks, LinkModel, NodeSpec};
+use shoal_channel::model::{
+    latency_ticks, safe_window_ticks, DropCounts, DropReason, LinkModel, NodeSpec,
+};
 use std::io::Write;
 use std::time::{Duration, Instant};
 
@@ -203,26 +205,17 @@ impl EmulatorCore {
     }
 
     /// Deliveries and drops so far (drops in the order of `DropReason::ALL`), for the viewer.
-    pub fn counters(&self) -> (u64, [u64; 16]) {
+    pub fn counters(&self) -> (u64, [u64; DropReason::COUNT]) {
         let st = self.model.stats();
-        let mut drops = [0u64; 16];
-        for (k, r) in shoal_channel::model::DropReason::ALL
-            .iter()
-            .enumerate()
-            .take(16)
-        {
-            let name = r.as_str();
-            drops[k] = st
-                .as_receiver
-                .iter()
-                .chain(&st.as_sender)
-                .map(|c| {
-                    c.drops.get(name).copied().unwrap_or(0)
-                        + c.sender_drops.get(name).copied().unwrap_or(0)
-                })
-                .sum();
+        let mut drops = DropCounts::default();
+        for c in st.as_receiver.iter().chain(&st.as_sender) {
+            drops += &c.drops;
+            drops += &c.sender_drops;
         }
-        (st.as_receiver.iter().map(|c| c.delivered).sum(), drops)
+        (
+            st.as_receiver.iter().map(|c| c.delivered).sum(),
+            *drops.as_array(),
+        )
     }
     pub fn tick_s(&self) -> f64 {
         self.tick_s

@@ -63,7 +63,7 @@ pub struct ViewStatus {
     pub t_s: f64,
     pub delivered: u64,
     /// Reception and sender drops, in the order of `DropReason::ALL`.
-    pub drops: [u64; 16],
+    pub drops: [u64; shoal_channel::DropReason::COUNT],
     pub realtime_factor: f64,
 }
 

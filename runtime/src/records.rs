@@ -2,7 +2,7 @@
 //! `summary.json`. Pure formatting; the shells write the strings.
 
 use serde_json::{json, Value};
-use shoal_channel::model::{ChannelStats, Counters, PacketRecord};
+use shoal_channel::model::{ChannelStats, Counters, DropCounts, PacketRecord};
 use std::fmt::Write;
 
 pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s,outcome,reason\n";
@@ -39,6 +39,15 @@ fn latency(c: &Counters) -> Value {
     }
 }
 
+/// Drop counts as a JSON object: the reasons that happened, by name in alphabetical order.
+fn by_name(d: &DropCounts) -> Value {
+    Value::Object(
+        d.nonzero_by_name()
+            .map(|(name, n)| (name.to_string(), json!(n)))
+            .collect(),
+    )
+}
+
 fn ratio(a: u64, b: u64) -> Value {
     if b == 0 {
         Value::Null
@@ -60,10 +69,10 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
                 json!({
                     "sent": s.handed,
                     "transmitted": s.transmitted,
-                    "dropped_at_sender": s.sender_drops,
+                    "dropped_at_sender": by_name(&s.sender_drops),
                     "reception_attempts": r.attempts,
                     "delivered": r.delivered,
-                    "dropped": r.drops,
+                    "dropped": by_name(&r.drops),
                     "delivered_ratio": ratio(r.delivered, r.attempts),
                 }),
             )
@@ -80,7 +89,7 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
                 "src": a, "dst": b,
                 "attempts": l.attempts,
                 "delivered": l.delivered,
-                "dropped": l.drops,
+                "dropped": by_name(&l.drops),
                 "delivered_ratio": ratio(l.delivered, l.attempts),
                 "latency_s": latency(l),
             }));
@@ -88,17 +97,13 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
     }
     let attempts: u64 = stats.as_receiver.iter().map(|c| c.attempts).sum();
     let delivered: u64 = stats.as_receiver.iter().map(|c| c.delivered).sum();
-    let mut dropped = std::collections::BTreeMap::<&str, u64>::new();
+    let mut dropped = DropCounts::default();
     for c in &stats.as_receiver {
-        for (k, v) in &c.drops {
-            *dropped.entry(k).or_default() += v;
-        }
+        dropped += &c.drops;
     }
-    let mut sender_drops = std::collections::BTreeMap::<&str, u64>::new();
+    let mut sender_drops = DropCounts::default();
     for c in &stats.as_sender {
-        for (k, v) in &c.sender_drops {
-            *sender_drops.entry(k).or_default() += v;
-        }
+        sender_drops += &c.sender_drops;
     }
     json!({
         "nodes": nodes,
@@ -106,10 +111,10 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
         "totals": {
             "sent": stats.as_sender.iter().map(|c| c.handed).sum::<u64>(),
             "transmitted": stats.as_sender.iter().map(|c| c.transmitted).sum::<u64>(),
-            "dropped_at_sender": sender_drops,
+            "dropped_at_sender": by_name(&sender_drops),
             "reception_attempts": attempts,
             "delivered": delivered,
-            "dropped": dropped,
+            "dropped": by_name(&dropped),
             "delivered_ratio": ratio(delivered, attempts),
         }
     })

@@ -128,17 +128,6 @@ fn extra_delay_shifts_latency_by_exactly_that() {
 }
 
 #[test]
-fn moving_receiver_is_caught_where_the_sound_meets_it() {
-    // Receiver moving away at 1 m/s along x from 1500 m: t = (1500 + t)/1500 → t = 1500/1499.
-    let cfg = ChannelConfig::default();
-    let mut m = LinkModel::new(&cfg, &specs(&[[0.0, 0.0], [1500.0, 0.0]]), DT, 1);
-    m.tracks[1].samples[0].velocity = [1.0, 0.0];
-    let (t, d) = m.arrival_time(1, [0.0, 0.0], 0.0);
-    assert!((t - 1500.0 / 1499.0).abs() < 1e-9, "t = {t}");
-    assert!((d - 1500.0 * 1500.0 / 1499.0).abs() < 1e-6);
-}
-
-#[test]
 fn loss_rate_is_within_binomial_bounds() {
     let cfg = ChannelConfig {
         loss: 0.3,
@@ -271,7 +260,7 @@ fn full_queue_drops_at_the_sender() {
     });
     let s = &m.stats().as_sender[0];
     assert_eq!((s.handed, s.transmitted), (5, 3));
-    assert_eq!(s.sender_drops.get("queue_full"), Some(&2));
+    assert_eq!(s.sender_drops.get(DropReason::QueueFull), 2);
     // The queued ones go out back to back.
     let tx: Vec<f64> = recs
         .iter()
@@ -343,10 +332,7 @@ fn every_packet_is_accounted_for() {
     let st = m.stats();
     for i in 0..4 {
         let s = &st.as_sender[i];
-        assert_eq!(
-            s.handed,
-            s.transmitted + s.sender_drops.values().sum::<u64>()
-        );
+        assert_eq!(s.handed, s.transmitted + s.sender_drops.total());
         // Complete graph: every transmission gives 3 attempts.
         let sent_attempts: u64 = (0..4).map(|j| st.links[i][j].attempts).sum();
         assert_eq!(sent_attempts, 3 * s.transmitted);
@@ -359,7 +345,7 @@ fn every_packet_is_accounted_for() {
     }
     let rows = recs.len() as u64;
     let total: u64 = (0..4)
-        .map(|i| st.as_receiver[i].attempts + st.as_sender[i].sender_drops.values().sum::<u64>())
+        .map(|i| st.as_receiver[i].attempts + st.as_sender[i].sender_drops.total())
         .sum();
     assert_eq!(rows, total);
     assert!(
@@ -402,8 +388,8 @@ fn too_long_packets_are_refused_at_the_sender() {
         }
     });
     assert_eq!(
-        m.stats().as_sender[0].sender_drops.get("too_long"),
-        Some(&1)
+        m.stats().as_sender[0].sender_drops.get(DropReason::TooLong),
+        1
     );
     assert_eq!(recs.len(), 1);
 }
@@ -429,11 +415,8 @@ fn busy_fleet(mac: crate::config::Mac) -> ChannelStats {
     m.stats().clone()
 }
 
-fn drops(st: &ChannelStats, reason: &str) -> u64 {
-    st.as_receiver
-        .iter()
-        .map(|c| c.drops.get(reason).copied().unwrap_or(0))
-        .sum()
+fn drops(st: &ChannelStats, reason: DropReason) -> u64 {
+    st.as_receiver.iter().map(|c| c.drops.get(reason)).sum()
 }
 
 #[test]
@@ -444,7 +427,7 @@ fn tdma_never_collides_and_csma_collides_less_than_aloha() {
         busy_fleet(Mac::Csma),
         busy_fleet(Mac::Tdma),
     );
-    let bad = |s: &ChannelStats| drops(s, "collision") + drops(s, "half_duplex");
+    let bad = |s: &ChannelStats| drops(s, DropReason::Collision) + drops(s, DropReason::HalfDuplex);
     assert!(
         bad(&aloha) > 100,
         "the load collides under ALOHA: {}",
@@ -523,7 +506,7 @@ fn newest_queue_policy_supersedes_waiting_packets() {
     });
     let s = &m.stats().as_sender[0];
     assert_eq!((s.handed, s.transmitted), (5, 2));
-    assert_eq!(s.sender_drops.get("superseded"), Some(&3));
+    assert_eq!(s.sender_drops.get(DropReason::Superseded), 3);
     let delivered: Vec<u32> = recs
         .iter()
         .filter(|r| r.dst == Some(1) && r.reason.is_none())

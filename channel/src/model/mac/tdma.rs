@@ -1,0 +1,126 @@
+//! TDMA: a frame of one slot per node (in `tdma_order`, else node order); a node transmits
+//! only inside its own slot, whose last `tdma_guard_s` absorb propagation.
+
+use super::{Mac, MacContext, MacDecision};
+use crate::config::ChannelConfig;
+use crate::model::stats::DropReason;
+
+#[derive(Debug, Clone)]
+pub struct Tdma {
+    slot_s: f64,
+    guard_s: f64,
+    /// Slots in a frame: the fleet's size, or the length of `tdma_order` if longer.
+    slots: usize,
+    /// Slot index of each node; nodes missing from `tdma_order` come after it.
+    slot_of: Vec<usize>,
+}
+
+impl Tdma {
+    pub fn new(cfg: &ChannelConfig, names: &[String]) -> Self {
+        let order = &cfg.tdma_order;
+        let slot_of = (0..names.len())
+            .map(|i| {
+                if order.is_empty() {
+                    i
+                } else {
+                    order
+                        .iter()
+                        .position(|m| *m == names[i])
+                        .unwrap_or(order.len() + i)
+                }
+            })
+            .collect();
+        Self {
+            slot_s: cfg.tdma_slot_s,
+            guard_s: cfg.tdma_guard_s,
+            slots: names.len().max(order.len()),
+            slot_of,
+        }
+    }
+}
+
+impl Mac for Tdma {
+    fn decide(&mut self, ctx: &MacContext<'_>) -> MacDecision {
+        let (free, airtime) = (ctx.free, ctx.airtime);
+        let slot = self.slot_s;
+        let usable = slot - self.guard_s;
+        if airtime > usable + 1e-12 {
+            return MacDecision::Drop(DropReason::TooLong);
+        }
+        let slots = self.slots as f64;
+        let frame = slots * slot;
+        let offset = self.slot_of[ctx.src] as f64 * slot;
+        // The first own slot whose usable part still fits the packet from `free` on.
+        let k = ((free - offset) / frame).floor().max(0.0);
+        for kk in [k, k + 1.0, k + 2.0] {
+            let s0 = kk * frame + offset;
+            let start = free.max(s0);
+            if start + airtime <= s0 + usable + 1e-12 {
+                return MacDecision::Start(start);
+            }
+        }
+        MacDecision::Start((k + 1.0) * frame + offset)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_context;
+    use super::*;
+    use crate::model::queue::Modem;
+    use std::collections::VecDeque;
+
+    fn tdma(order: &[&str]) -> Tdma {
+        let cfg = ChannelConfig {
+            tdma_slot_s: 2.0,
+            tdma_guard_s: 1.0,
+            tdma_order: order.iter().map(|s| s.to_string()).collect(),
+            ..ChannelConfig::default()
+        };
+        let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
+        Tdma::new(&cfg, &names)
+    }
+
+    fn start(m: &mut Tdma, src: usize, free: f64, airtime: f64) -> MacDecision {
+        let (heard, modem) = (VecDeque::new(), Modem::default());
+        m.decide(&test_context(src, free, airtime, &heard, &modem))
+    }
+
+    #[test]
+    fn start_times_land_in_the_nodes_slot() {
+        let mut m = tdma(&[]);
+        // Frame of 3 slots of 2 s; node 1 owns [2, 4) of each 6 s frame, usable [2, 3).
+        assert_eq!(start(&mut m, 1, 0.0, 0.5), MacDecision::Start(2.0));
+        assert_eq!(start(&mut m, 1, 2.4, 0.5), MacDecision::Start(2.4));
+        assert_eq!(
+            start(&mut m, 1, 2.6, 0.5),
+            MacDecision::Start(8.0),
+            "next frame"
+        );
+        for free in [0.0, 1.3, 4.9, 7.7, 100.1] {
+            for src in 0..3 {
+                let MacDecision::Start(t) = start(&mut m, src, free, 0.8) else {
+                    panic!("fits a slot");
+                };
+                let into = t - 6.0 * (t / 6.0).floor() - 2.0 * src as f64;
+                assert!(
+                    t >= free && (0.0..=0.2 + 1e-9).contains(&into),
+                    "{src} {free} {t}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn order_sets_the_slots_and_a_packet_longer_than_a_slot_is_refused() {
+        let mut m = tdma(&["c", "a"]);
+        assert_eq!(start(&mut m, 2, 0.0, 0.5), MacDecision::Start(0.0));
+        assert_eq!(start(&mut m, 0, 0.0, 0.5), MacDecision::Start(2.0));
+        // "b" is not in the order: after it, at slot 2 + 1 of a 3-slot frame.
+        assert_eq!(start(&mut m, 1, 0.0, 0.5), MacDecision::Start(6.0));
+        assert_eq!(
+            start(&mut m, 0, 0.0, 1.5),
+            MacDecision::Drop(DropReason::TooLong)
+        );
+    }
+}
