@@ -8,5 +8,5 @@ pub mod model;
 pub mod modems;
 
 pub use config::ChannelConfig;
-pub use model::{Delivery, DropReason, LinkModel, NodeSpec, PacketRecord, TickReport};
+pub use model::{Delivery, DropCounts, DropReason, LinkModel, NodeSpec, PacketRecord, TickReport};
 pub use shoal_base::FieldError;

@@ -7,7 +7,7 @@
 //! [`ChannelConfig::min_latency_s`] (see [`safe_window_ticks`]).
 //!
 //! Parts, in the spirit of ns-3's UAN module (PropModel, NoiseModel, Phy, Mac):
-//! * [`propagation`]: delay from the distance to the receiver where it is when the sound
+//! * `propagation`: delay from the distance to the receiver where it is when the sound
 //!   arrives ([`LinkModel::arrival_time`]), range;
 //! * `phy`: half-duplex, collisions of overlapping arrivals, SINR and bit errors (airtime,
 //!   levels and noise come from the configuration and [`crate::acoustics`]);
@@ -30,7 +30,7 @@ mod losses;
 pub mod mac;
 mod outages;
 mod phy;
-pub mod propagation;
+mod propagation;
 mod queue;
 pub mod stats;
 
@@ -121,7 +121,7 @@ impl LinkModel {
     }
 
     /// Time the first sound of a transmission from `src_pos` at `t_start` reaches node `dst`,
-    /// and the distance then (see [`propagation`]).
+    /// and the distance then: the receiver is caught where it is when the sound meets it.
     pub fn arrival_time(&self, dst: usize, src_pos: [f64; 2], t_start: f64) -> (f64, f64) {
         self.prop.arrival_time(dst, src_pos, t_start)
     }

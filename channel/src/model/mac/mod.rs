@@ -95,7 +95,7 @@ pub fn from_config(cfg: &ChannelConfig, names: &[String], seed: u64) -> Box<dyn 
     }
 }
 
-/// A context with nothing sensed, for the MACs' unit tests.
+/// A context for the MACs' unit tests: the packet is handed when the modem is free.
 #[cfg(test)]
 pub(super) fn test_context<'a>(
     src: usize,
