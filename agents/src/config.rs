@@ -24,6 +24,10 @@ pub enum GuidanceKind {
     Los,
     /// P. Maurya's law (3.22) with its integral term.
     Maurya,
+    /// Integral LOS (Børhaug, Pettersen and Fossen, 2008): LOS with `lookahead_m` and an
+    /// integral of the cross-track error (gain `ilos_sigma`) that removes the steady offset a
+    /// constant current leaves to LOS.
+    Ilos,
     /// No path: follow `heading_schedule_deg` and `speed_schedule_mps` (Figs. 3.2, 3.3).
     Reference,
     /// Cooperative moving-path following (ch. 6): `path` is drawn in the target's frame {P}
@@ -151,6 +155,11 @@ pub struct VehicleConfig {
     /// Damping factor of P. Maurya's law (3.21).
     #[serde(default = "default_zeta")]
     pub maurya_zeta: f64,
+    /// Integral gain sigma of ILOS (`guidance = "ilos"`), in (0, 10]; absent: 0.1. The
+    /// integral moves the look-ahead point by sigma·y_int (y_int in s, so sigma is in fact
+    /// m/s); keep it well below the surge speed. See `guidance/ilos.rs`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ilos_sigma: Option<f64>,
     /// Steer so that the total velocity (with the estimated current) follows the guidance
     /// course: the compensation derived from (3.26)–(3.29).
     #[serde(default)]
@@ -216,6 +225,11 @@ pub struct VehicleConfig {
 }
 
 impl VehicleConfig {
+    /// The ILOS integral gain sigma (default 0.1).
+    pub fn ilos_sigma(&self) -> f64 {
+        self.ilos_sigma.unwrap_or(DEFAULT_ILOS_SIGMA)
+    }
+
     /// Metres of path per unit of gamma.
     pub fn gamma_scale_m(&self) -> f64 {
         self.gamma_scale.unwrap_or(match self.path.kind {
@@ -238,6 +252,7 @@ fn default_max_yaw_rate() -> f64 {
 fn default_heading_gain() -> f64 {
     1.0
 }
+const DEFAULT_ILOS_SIGMA: f64 = 0.1;
 fn default_lookahead() -> f64 {
     8.0
 }
@@ -522,6 +537,9 @@ impl VehicleConfig {
             10.0,
             true,
         );
+        if let Some(v) = self.ilos_sigma {
+            range(&mut e, format!("{p}.ilos_sigma"), v, 0.0, 10.0, true);
+        }
         range(
             &mut e,
             format!("{p}.filter_k3"),

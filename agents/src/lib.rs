@@ -3,18 +3,20 @@
 //! report of themselves ([`record`]). No IPC, no clock, no I/O: the runtime crate wires them
 //! to iceoryx2.
 //!
-//! Models and control laws are plain functions and structs: [`medusa`] (2.13)–(2.15),
-//! [`unicycle`] (5.1), [`lqr`] (3.7)–(3.13), [`guidance`] (LOS (3.15), P. Maurya (3.22)),
-//! [`estimator`] (3.25), [`path`], [`coordination`] (ch. 4), [`tracking`] (moving-path
-//! following, ch. 6), [`encircle`] (target encircling, ch. 5).
+//! A [`vehicle`] is composed of parts behind traits: a model of [`dynamics`]
+//! ([`dynamics::medusa`] (2.13)–(2.15), [`dynamics::unicycle`] (5.1)), a law of
+//! [`guidance`] (LOS (3.15), P. Maurya (3.22), integral LOS), a [`coordination`]
+//! coordinator (ch. 4) and a [`tracker`] (ch. 5, 6). The other models and laws are plain
+//! functions and structs: [`lqr`] (3.7)–(3.13), [`estimator`] (3.25), [`path`], [`tracking`]
+//! (moving-path following, ch. 6), [`encircle`] (target encircling, ch. 5).
 
 pub mod config;
 pub mod coordination;
+pub mod dynamics;
 pub mod encircle;
 pub mod estimator;
 pub mod guidance;
 pub mod lqr;
-pub mod medusa;
 pub mod message;
 pub mod node;
 pub mod path;
@@ -22,7 +24,6 @@ pub mod record;
 pub mod target;
 pub mod tracker;
 pub mod tracking;
-pub mod unicycle;
 pub mod vehicle;
 
 pub use config::{FaultConfig, TargetConfig, VehicleConfig, WorldConfig};

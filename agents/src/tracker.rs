@@ -6,7 +6,8 @@
 use crate::encircle::{self, Exosystem, ReferenceKind};
 use crate::message::Message;
 use crate::node::OracleState;
-use crate::node::Periodic;
+use crate::node::{Periodic, Received};
+use crate::record::TrackerMission;
 use crate::tracking::{self, Frame, TargetTrack, TrackingConfig};
 
 /// Where a tracker is in its mission, and therefore what it steers by.
@@ -126,6 +127,62 @@ impl Tracker {
             formation_error_m: None,
             setup,
         }
+    }
+
+    /// The tick's packets.
+    pub fn hear(&mut self, inbox: &[Received]) {
+        for r in inbox {
+            self.on_message(r.src, &r.message);
+        }
+    }
+
+    /// Did moving-path following start at `t_s`?
+    pub fn started_at(&self, t_s: f64) -> bool {
+        self.started_s == Some(t_s)
+    }
+
+    /// Speed along the approach line of section 6.5, m/s.
+    pub fn approach_speed_mps(&self) -> f64 {
+        self.setup.config.approach_speed_mps
+    }
+
+    /// Where it believes the target is at `t_s`, once heard of.
+    pub fn target_estimate(&self, t_s: f64) -> Option<[f64; 2]> {
+        self.target
+            .heard
+            .then(|| self.target.at(t_s, self.setup.config.propagate_target).0)
+    }
+
+    /// Its part of the mission figures.
+    pub fn mission(&self) -> TrackerMission {
+        TrackerMission {
+            moving_path_from_s: self.started_s,
+            target_reports_used: self.target.reports,
+            algorithm1_reports_sent: self.reports_sent,
+            last_formation_error_m: self.formation_error_m,
+        }
+    }
+
+    /// The tick's tracker traffic and command after guidance, for a vehicle at `own_m` with
+    /// heading `heading_rad`: chapter 5's command (5.8) if it encircles (standing still until
+    /// it has heard of the target) with its exosystem broadcast, then Algorithm 1's report of
+    /// `own_error_m`. The exosystem advances by `dt`.
+    pub fn after_guidance(
+        &mut self,
+        (tick, t_s, dt): (u64, f64, f64),
+        own_m: [f64; 2],
+        heading_rad: f64,
+        own_error_m: Option<f64>,
+    ) -> (Option<(f64, f64)>, Vec<Message>) {
+        let mut packets = Vec::new();
+        let mut command = None;
+        if self.setup.encircles {
+            let (cmd, packet) = self.encircle(tick, t_s, own_m, heading_rad, dt);
+            command = Some(cmd.unwrap_or((0.0, 0.0)));
+            packets.extend(packet);
+        }
+        packets.extend(self.reports(tick, t_s, own_error_m));
+        (command, packets)
     }
 
     /// A packet from node `src`.

@@ -1,10 +1,14 @@
 //! Cooperative path following, thesis chapter 4 and section 6.6.6: the communication graph's
 //! normalised Laplacian (4.14)–(4.18), coordination laws ((4.10) saturated, (4.22) tanh), the
 //! discrete-time estimators of the neighbours' path parameters (4.26)–(4.28), and the
-//! communication (trigger) policies. All pure.
+//! communication (trigger) policies, and a vehicle's [`Coordinator`] that runs them. All pure.
 //!
 //! To add a policy: implement [`TriggerPolicy`] in one file, add a variant to
 //! [`PolicyKind`] and one arm to [`make_policy`]; select it with `policy = "name"`.
+
+pub mod coordinator;
+
+pub use coordinator::{CoordinationSetup, Coordinator, GammaMap};
 
 use serde::{Deserialize, Serialize};
 

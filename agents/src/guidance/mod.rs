@@ -1,4 +1,63 @@
-//! Guidance laws as small pure functions.
+//! Guidance: the laws that turn the tick's projection on the path into a course reference,
+//! behind one trait, [`GuidanceLaw`], and the geometry they share.
+//!
+//! To add a law: one new file implementing [`GuidanceLaw`], one variant of
+//! [`crate::config::GuidanceKind`] and one arm of [`make_law`].
+
+pub mod ilos;
+pub mod los;
+pub mod maurya;
+
+pub use ilos::Ilos;
+pub use los::Los;
+pub use maurya::{Maurya, SpeedSource};
+
+use crate::config::{GuidanceKind, VehicleConfig};
+use crate::path::Projection;
+
+/// The tangent line at the tick's projection on the path, as a guidance law sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tangent {
+    /// Path angle chi_p of the tangent, rad (3.15a).
+    pub course_rad: f64,
+    /// Signed cross-track error e, m, positive to the left (3.15b).
+    pub cross_track_error_m: f64,
+    /// The path's speed there, m/s.
+    pub speed_mps: f64,
+}
+
+impl From<&Projection> for Tangent {
+    fn from(p: &Projection) -> Self {
+        Self {
+            course_rad: p.course_rad,
+            cross_track_error_m: p.cross_track_error_m,
+            speed_mps: p.speed_mps,
+        }
+    }
+}
+
+/// A path-following guidance law.
+pub trait GuidanceLaw {
+    /// The course reference chi_d, rad, on `tangent` for a vehicle at `speed_mps` (its
+    /// surge); advances the law's own state (an integral) by `dt` s.
+    fn course(&mut self, tangent: &Tangent, speed_mps: f64, dt: f64) -> f64;
+    /// Forget the law's own state, when the path followed changes (default: no state).
+    fn reset(&mut self) {}
+}
+
+/// The law a vehicle configuration asks for (`None`: it follows no path).
+pub fn make_law(cfg: &VehicleConfig) -> Option<Box<dyn GuidanceLaw>> {
+    let maurya = Maurya::new(cfg.maurya_omega_n_rad_s, cfg.maurya_zeta);
+    match cfg.guidance {
+        GuidanceKind::Los => Some(Box::new(Los {
+            lookahead_m: cfg.lookahead_m,
+        })),
+        GuidanceKind::Ilos => Some(Box::new(Ilos::new(cfg.lookahead_m, cfg.ilos_sigma()))),
+        GuidanceKind::Maurya => Some(Box::new(maurya)),
+        GuidanceKind::Cmpf => Some(Box::new(maurya.with_speed(SpeedSource::Path))),
+        GuidanceKind::Reference | GuidanceKind::Encircle => None,
+    }
+}
 
 /// Wrap an angle to (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {
@@ -38,11 +97,6 @@ impl Line {
     }
 }
 
-/// LOS heading reference, (3.15c): psi_d = atan(−e / d_LOS) + chi_p.
-pub fn los_heading(line: &Line, p: [f64; 2], lookahead_m: f64) -> f64 {
-    (-line.cross_track_error(p) / lookahead_m).atan() + line.course_rad()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -55,8 +109,6 @@ mod tests {
         };
         assert_eq!(l.cross_track_error([3.0, 2.0]), 2.0);
         assert_eq!(l.along_track([3.0, 2.0]), 3.0);
-        // Left of the line: steer right (negative), by atan(2/8).
-        assert!((los_heading(&l, [3.0, 2.0], 8.0) + (0.25f64).atan()).abs() < 1e-12);
         let diag = Line {
             start_m: [0.0, 0.0],
             end_m: [1.0, 1.0],
@@ -75,39 +127,6 @@ mod tests {
                     || ((a - w) / (2.0 * std::f64::consts::PI)).fract().abs() > 1.0 - 1e-9
             );
         }
-    }
-}
-
-/// P. Maurya's guidance law (3.22) on the tangent line at the projection (section 3.5):
-/// psi_d = chi_p + asin(sat(−(k1·e + k2·∫e)/u)), k1 = 2·zeta·omega_n, k2 = omega_n² (3.21).
-/// The integral stops growing while the law is saturated (anti-windup).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Maurya {
-    pub k1: f64,
-    pub k2: f64,
-    pub integral_m_s: f64,
-}
-
-impl Maurya {
-    pub fn new(omega_n_rad_s: f64, zeta: f64) -> Self {
-        Self {
-            k1: 2.0 * omega_n_rad_s * zeta,
-            k2: omega_n_rad_s * omega_n_rad_s,
-            integral_m_s: 0.0,
-        }
-    }
-
-    /// Heading reference for cross-track error `e` (m) on a tangent of angle `course_rad`, at
-    /// surge `u` (m/s); advances the integral by `dt` s.
-    pub fn heading(&mut self, course_rad: f64, e: f64, u: f64, dt: f64) -> f64 {
-        let u = u.max(0.05);
-        let unsat = -(self.k1 * e + self.k2 * (self.integral_m_s + e * dt)) / u;
-        // Conditional integration: integrate unless that would push deeper into saturation.
-        if unsat.abs() < 1.0 || unsat.signum() == e.signum() {
-            self.integral_m_s += e * dt;
-        }
-        let x = (-(self.k1 * e + self.k2 * self.integral_m_s) / u).clamp(-1.0, 1.0);
-        course_rad + x.asin()
     }
 }
 
@@ -138,27 +157,5 @@ mod law_tests {
                 "and it moves forward"
             );
         }
-    }
-
-    #[test]
-    fn maurya_integral_holds_under_saturation_and_cancels_a_bias() {
-        let mut m = Maurya::new(0.1, 0.7);
-        // Far off the path the law saturates and the integral does not wind up.
-        for _ in 0..1000 {
-            m.heading(0.0, 50.0, 0.5, 0.1);
-        }
-        assert!(
-            m.k2 * m.integral_m_s.abs() < 0.5,
-            "integral {}",
-            m.integral_m_s
-        );
-        // Kinematic closed loop e' = u·sin(psi − chi) + v_cy with a cross current: e → 0.
-        let mut m = Maurya::new(0.1, 0.7);
-        let (mut e, u, vcy) = (3.0, 0.5, 0.1);
-        for _ in 0..20_000 {
-            let psi = m.heading(0.0, e, u, 0.05);
-            e += 0.05 * (u * psi.sin() + vcy);
-        }
-        assert!(e.abs() < 1e-3, "e = {e}");
     }
 }

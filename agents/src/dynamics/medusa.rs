@@ -1,5 +1,13 @@
 //! The MEDUSA 3-DOF model: kinematics (2.13) with the ocean current of (3.23), dynamics
-//! (2.14)–(2.15) with the parameters of Table 2.2, integrated with fixed-step RK4.
+//! (2.14)–(2.15) with the parameters of Table 2.2, integrated with the fixed-step
+//! [`rk4`]; its inner loops are the speed law (3.14) and the LQR heading servo (3.13), with
+//! the thrusters' clamps.
+
+use super::{rk4, BodyVelocity, Dynamics, InnerLoopCommand};
+use crate::config::VehicleConfig;
+use crate::guidance::wrap_angle;
+use crate::lqr::{BrysonLimits, HeadingServo};
+use crate::record::ServoGains;
 
 /// Hydrodynamic parameters, Table 2.2, with m = 17 kg and I_z = 1 kg·m².
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,14 +109,27 @@ pub fn dynamics(
     ]
 }
 
-fn add(s: &MedusaState, d: &[f64; 6], h: f64) -> MedusaState {
-    MedusaState {
-        x_m: s.x_m + h * d[0],
-        y_m: s.y_m + h * d[1],
-        heading_rad: s.heading_rad + h * d[2],
-        surge_mps: s.surge_mps + h * d[3],
-        sway_mps: s.sway_mps + h * d[4],
-        yaw_rate_rad_s: s.yaw_rate_rad_s + h * d[5],
+impl MedusaState {
+    /// As the state vector [x, y, psi, u, v, r] the derivative of [`dynamics`] is ordered by.
+    pub fn to_array(&self) -> [f64; 6] {
+        [
+            self.x_m,
+            self.y_m,
+            self.heading_rad,
+            self.surge_mps,
+            self.sway_mps,
+            self.yaw_rate_rad_s,
+        ]
+    }
+    pub fn from_array(x: &[f64; 6]) -> Self {
+        Self {
+            x_m: x[0],
+            y_m: x[1],
+            heading_rad: x[2],
+            surge_mps: x[3],
+            sway_mps: x[4],
+            yaw_rate_rad_s: x[5],
+        }
     }
 }
 
@@ -120,12 +141,10 @@ pub fn step_rk4(
     current_mps: [f64; 2],
     dt: f64,
 ) -> MedusaState {
-    let k1 = dynamics(p, s, tau, current_mps);
-    let k2 = dynamics(p, &add(s, &k1, dt / 2.0), tau, current_mps);
-    let k3 = dynamics(p, &add(s, &k2, dt / 2.0), tau, current_mps);
-    let k4 = dynamics(p, &add(s, &k3, dt), tau, current_mps);
-    let d: [f64; 6] = std::array::from_fn(|i| (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0);
-    add(s, &d, dt)
+    let x = rk4(&s.to_array(), dt, |x| {
+        dynamics(p, &MedusaState::from_array(x), tau, current_mps)
+    });
+    MedusaState::from_array(&x)
 }
 
 /// Velocity over ground, m/s.
@@ -140,6 +159,91 @@ pub fn ground_velocity(s: &MedusaState, current_mps: [f64; 2]) -> [f64; 2] {
 /// Speed law (3.14): the surge force that holds u* in steady state, tau_u = u*·d_u(u*).
 pub fn speed_law(p: &MedusaParams, desired_surge_mps: f64) -> f64 {
     desired_surge_mps * p.d_u(desired_surge_mps)
+}
+
+/// A MEDUSA with its inner loops, at its state.
+pub struct Medusa {
+    pub params: MedusaParams,
+    pub state: MedusaState,
+    pub servo: HeadingServo,
+    /// The actuator command held over the tick.
+    pub thrust: Thrust,
+    max_surge_force_n: f64,
+    max_yaw_moment_nm: f64,
+}
+
+impl Medusa {
+    /// At the configuration's initial pose and surge, with the heading LQR designed for its
+    /// normalisation (3.7)–(3.9) about its linearisation speed.
+    pub fn new(cfg: &VehicleConfig) -> Self {
+        let params = MedusaParams::default();
+        let (psi_max, r_max, v_max, tau_max) = cfg.heading_loop.limits();
+        let limits = BrysonLimits {
+            psi_max_rad: cfg.psi_max_deg.unwrap_or(psi_max).to_radians(),
+            r_max_rad_s: cfg.r_max_rad_s.unwrap_or(r_max),
+            v_max_mps: cfg.v_max_mps.unwrap_or(v_max),
+            tau_max_nm: cfg.tau_max_nm.unwrap_or(tau_max),
+        };
+        // Validation keeps the limits positive, so (A, B) stabilisable and Q > 0.
+        let servo = HeadingServo::design(&params, &limits, cfg.linearization_surge_mps)
+            .expect("the heading LQR has a stabilising solution for positive limits");
+        Self {
+            params,
+            state: MedusaState {
+                x_m: cfg.position_m[0],
+                y_m: cfg.position_m[1],
+                heading_rad: cfg.heading_deg.to_radians(),
+                surge_mps: cfg.initial_speed_mps,
+                ..Default::default()
+            },
+            servo,
+            thrust: Thrust::default(),
+            max_surge_force_n: cfg.max_surge_force_n,
+            max_yaw_moment_nm: cfg.max_yaw_moment_nm,
+        }
+    }
+}
+
+impl Dynamics for Medusa {
+    fn position_m(&self) -> [f64; 2] {
+        [self.state.x_m, self.state.y_m]
+    }
+    fn heading_rad(&self) -> f64 {
+        self.state.heading_rad
+    }
+    fn water_velocity_mps(&self) -> [f64; 2] {
+        ground_velocity(&self.state, [0.0; 2])
+    }
+    fn body_velocity(&self) -> BodyVelocity {
+        BodyVelocity {
+            surge_mps: self.state.surge_mps,
+            sway_mps: self.state.sway_mps,
+            yaw_rate_rad_s: self.state.yaw_rate_rad_s,
+        }
+    }
+    /// Speed law (3.14) and heading servo (3.13), each clamped to its thruster mode.
+    fn command(&mut self, cmd: &InnerLoopCommand) -> (f64, f64) {
+        let (max_u, max_r) = (self.max_surge_force_n, self.max_yaw_moment_nm);
+        self.thrust.surge_n = speed_law(&self.params, cmd.speed_ref_mps).clamp(-max_u, max_u);
+        self.thrust.yaw_nm = self
+            .servo
+            .torque(
+                wrap_angle(self.state.heading_rad - cmd.heading_ref_rad),
+                self.state.yaw_rate_rad_s,
+            )
+            .clamp(-max_r, max_r);
+        (self.thrust.surge_n, self.thrust.yaw_nm)
+    }
+    fn integrate(&mut self, current_mps: [f64; 2], h: f64) {
+        self.state = step_rk4(&self.params, &self.state, &self.thrust, current_mps, h);
+    }
+    fn servo_gains(&self) -> Option<ServoGains> {
+        Some(ServoGains {
+            kp: self.servo.kp,
+            kd: self.servo.kd,
+            k_sway: self.servo.k_sway,
+        })
+    }
 }
 
 #[cfg(test)]

@@ -1,4 +1,10 @@
-//! Unicycle kinematics, thesis (5.1): p' = R(psi)·[u, 0]^T (+ current), psi' = r.
+//! Unicycle kinematics, thesis (5.1): p' = R(psi)·[u, 0]^T (+ current), psi' = r, integrated
+//! with the fixed-step [`rk4`]. Its inner loop is a saturated heading-error gain, or chapter
+//! 5's direct (surge, yaw rate) command (5.8).
+
+use super::{rk4, BodyVelocity, Dynamics, InnerLoopCommand};
+use crate::config::VehicleConfig;
+use crate::guidance::wrap_angle;
 
 /// Pose of a unicycle: position in m, heading in rad (from the x axis, counter-clockwise).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,6 +48,20 @@ pub fn dynamics(s: &UnicycleState, u: &UnicycleInput, current_mps: [f64; 2]) -> 
     ]
 }
 
+impl UnicycleState {
+    /// As the state vector [x, y, psi] the derivative of [`dynamics`] is ordered by.
+    pub fn to_array(&self) -> [f64; 3] {
+        [self.x_m, self.y_m, self.heading_rad]
+    }
+    pub fn from_array(x: &[f64; 3]) -> Self {
+        Self {
+            x_m: x[0],
+            y_m: x[1],
+            heading_rad: x[2],
+        }
+    }
+}
+
 /// One fixed RK4 step of `dt` s with the input held constant.
 pub fn step_rk4(
     s: &UnicycleState,
@@ -49,23 +69,81 @@ pub fn step_rk4(
     current_mps: [f64; 2],
     dt: f64,
 ) -> UnicycleState {
-    let add = |s: &UnicycleState, d: &[f64; 3], h: f64| UnicycleState {
-        x_m: s.x_m + h * d[0],
-        y_m: s.y_m + h * d[1],
-        heading_rad: s.heading_rad + h * d[2],
-    };
-    let k1 = dynamics(s, u, current_mps);
-    let k2 = dynamics(&add(s, &k1, dt / 2.0), u, current_mps);
-    let k3 = dynamics(&add(s, &k2, dt / 2.0), u, current_mps);
-    let k4 = dynamics(&add(s, &k3, dt), u, current_mps);
-    let d: [f64; 3] = std::array::from_fn(|i| (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0);
-    add(s, &d, dt)
+    let x = rk4(&s.to_array(), dt, |x| {
+        dynamics(&UnicycleState::from_array(x), u, current_mps)
+    });
+    UnicycleState::from_array(&x)
 }
 
 /// Velocity over ground, m/s.
 pub fn ground_velocity(s: &UnicycleState, u: &UnicycleInput, current_mps: [f64; 2]) -> [f64; 2] {
     let d = dynamics(s, u, current_mps);
     [d[0], d[1]]
+}
+
+/// The "simplified model" vehicle: pose, limits, and the input held over the tick.
+pub struct Unicycle {
+    pub state: UnicycleState,
+    pub limits: UnicycleLimits,
+    pub input: UnicycleInput,
+    /// Yaw rate per radian of heading error, 1/s.
+    heading_gain_per_s: f64,
+}
+
+impl Unicycle {
+    pub fn new(cfg: &VehicleConfig) -> Self {
+        Self {
+            state: UnicycleState {
+                x_m: cfg.position_m[0],
+                y_m: cfg.position_m[1],
+                heading_rad: cfg.heading_deg.to_radians(),
+            },
+            limits: UnicycleLimits {
+                max_speed_mps: cfg.max_speed_mps,
+                max_yaw_rate_rad_s: cfg.max_yaw_rate_rad_s,
+            },
+            input: UnicycleInput {
+                speed_mps: cfg.initial_speed_mps,
+                yaw_rate_rad_s: 0.0,
+            },
+            heading_gain_per_s: cfg.heading_gain_per_s,
+        }
+    }
+}
+
+impl Dynamics for Unicycle {
+    fn position_m(&self) -> [f64; 2] {
+        [self.state.x_m, self.state.y_m]
+    }
+    fn heading_rad(&self) -> f64 {
+        self.state.heading_rad
+    }
+    fn water_velocity_mps(&self) -> [f64; 2] {
+        ground_velocity(&self.state, &self.input, [0.0; 2])
+    }
+    fn body_velocity(&self) -> BodyVelocity {
+        BodyVelocity {
+            surge_mps: self.input.speed_mps,
+            sway_mps: 0.0,
+            yaw_rate_rad_s: self.input.yaw_rate_rad_s,
+        }
+    }
+    /// The direct command of (5.8) if there is one, else the surge reference and a yaw rate
+    /// proportional to the heading error; saturated either way.
+    fn command(&mut self, cmd: &InnerLoopCommand) -> (f64, f64) {
+        let (speed_mps, yaw_rate_rad_s) = cmd.direct.unwrap_or((
+            cmd.speed_ref_mps,
+            self.heading_gain_per_s * wrap_angle(cmd.heading_ref_rad - self.state.heading_rad),
+        ));
+        self.input = self.limits.saturate(UnicycleInput {
+            speed_mps,
+            yaw_rate_rad_s,
+        });
+        (0.0, 0.0)
+    }
+    fn integrate(&mut self, current_mps: [f64; 2], h: f64) {
+        self.state = step_rk4(&self.state, &self.input, current_mps, h);
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,165 @@
+//! The guidance stage of a vehicle's tick: what it steers by (a path, a tracker's moving
+//! frame, an approach line, a schedule), the tick's one projection on the path, the course
+//! and speed references from its guidance law, and how they are carried into the water
+//! (moving-path velocity (6.9), current compensation, a forced-speed fault).
+
+use super::Vehicle;
+use crate::config::{FaultKind, GuidanceKind};
+use crate::guidance::{compensate_current, Line, Tangent};
+use crate::path::Projection;
+use crate::tracker::Guide;
+use crate::tracking::{self, Frame};
+
+/// What the guidance stage hands the rest of a tick.
+pub(super) struct Guidance {
+    /// The frame a tracker follows ({VP}), if it is following one.
+    pub frame: Option<Frame>,
+    /// The measured position in that frame (in {U} otherwise), m.
+    pub local_p: [f64; 2],
+    /// The tick's projection on the path, if there is one to follow.
+    pub nav: Option<Projection>,
+    pub course_ref: f64,
+    pub speed_ref: f64,
+}
+
+impl Guidance {
+    /// The cross-track error a tracker reports (Algorithm 1): its own, in the frame followed.
+    pub fn tracker_error(&self) -> Option<f64> {
+        self.nav
+            .filter(|_| self.frame.is_some())
+            .map(|pr| pr.cross_track_error_m)
+    }
+}
+
+impl Vehicle {
+    /// Guidance at `t_s` from the measured position `p_m`: what the vehicle steers by (a
+    /// tracker's frame, if any), the one projection of the tick (also the source of gamma)
+    /// and the course and speed references before coordination and compensation.
+    pub(super) fn guidance(&mut self, t_s: f64, dt: f64, p_m: [f64; 2]) -> Guidance {
+        let guide = self.moving_guide(t_s, p_m);
+        let frame = match guide {
+            Some(Guide::MovingPath(f)) => Some(f),
+            _ => None,
+        };
+        let local_p = frame.map_or(p_m, |f| f.to_local(p_m));
+        let nav = match (self.cfg.guidance, guide) {
+            (GuidanceKind::Cmpf, g) if !matches!(g, Some(Guide::MovingPath(_))) => None,
+            _ => self
+                .path
+                .as_ref()
+                .map(|path| path.project(local_p, self.hint_nav)),
+        };
+        let (course_ref, speed_ref) = match (nav, &mut self.law) {
+            (Some(pr), Some(law)) => {
+                self.hint_nav = pr.segment;
+                let course =
+                    law.course(&Tangent::from(&pr), self.body.body_velocity().surge_mps, dt);
+                (course, pr.speed_mps)
+            }
+            _ => self.off_path_references(t_s, dt, p_m, guide),
+        };
+        Guidance {
+            frame,
+            local_p,
+            nav,
+            course_ref,
+            speed_ref,
+        }
+    }
+
+    /// A tracker (ch. 6) steers by the target's frame: positions are taken in it.
+    fn moving_guide(&mut self, t_s: f64, p_m: [f64; 2]) -> Option<Guide> {
+        let tr = self.tracker.as_mut()?;
+        if self.cfg.guidance != GuidanceKind::Cmpf {
+            return None;
+        }
+        let g = tr.guide(t_s, p_m);
+        if tr.started_at(t_s) {
+            // The approach's integral means nothing on the moving path.
+            if let Some(law) = &mut self.law {
+                law.reset();
+            }
+        }
+        Some(g)
+    }
+
+    /// Course and speed references with no path to project on: a tracker's approach line
+    /// (section 6.5) or standing by, an encircler's heading (its command comes later), or
+    /// the reference schedules (Figs. 3.2, 3.3).
+    fn off_path_references(
+        &mut self,
+        t_s: f64,
+        dt: f64,
+        p_m: [f64; 2],
+        guide: Option<Guide>,
+    ) -> (f64, f64) {
+        let heading = self.body.heading_rad();
+        match self.cfg.guidance {
+            GuidanceKind::Cmpf => match (guide, &mut self.law) {
+                (Some(Guide::Approach { from_m, to_m }), Some(law)) => {
+                    // Path following along the line from the formation centre to the target.
+                    let line = Line {
+                        start_m: from_m,
+                        end_m: to_m,
+                    };
+                    let speed = self
+                        .tracker
+                        .as_ref()
+                        .map_or(0.0, |t| t.approach_speed_mps());
+                    let tangent = Tangent {
+                        course_rad: line.course_rad(),
+                        cross_track_error_m: line.cross_track_error(p_m),
+                        speed_mps: speed,
+                    };
+                    let surge = self.body.body_velocity().surge_mps;
+                    (law.course(&tangent, surge, dt), speed)
+                }
+                _ => (heading, 0.0),
+            },
+            GuidanceKind::Encircle => (heading, 0.0),
+            _ => (
+                schedule(&self.cfg.heading_schedule_deg, t_s)
+                    .map_or(self.cfg.heading_deg.to_radians(), f64::to_radians),
+                schedule(&self.cfg.speed_schedule_mps, t_s).unwrap_or(self.cfg.speed_mps),
+            ),
+        }
+    }
+
+    /// The references as the water sees them: for a tracker on its moving path, the local
+    /// law's velocity carried by the frame less the current estimate, (6.9) with (6.7);
+    /// otherwise the course compensated for the estimated current (3.26)–(3.29) if asked.
+    /// A forced-speed fault overrides the speed.
+    pub(super) fn carry_into_water(&self, t_s: f64, g: &mut Guidance) {
+        let forced_speed = self
+            .fault(FaultKind::ForcedSpeed, t_s)
+            .and_then(|f| f.speed_mps);
+        if let (Some(f), Some(_)) = (g.frame, g.nav) {
+            let v_local = [
+                g.speed_ref * g.course_ref.cos(),
+                g.speed_ref * g.course_ref.sin(),
+            ];
+            let current_estimate = if self.cfg.current_compensation {
+                self.filter.current_mps
+            } else {
+                [0.0; 2]
+            };
+            let v = tracking::moving_path_velocity(&f, g.local_p, v_local, current_estimate);
+            (g.course_ref, g.speed_ref) = tracking::heading_and_speed(v);
+            g.speed_ref = forced_speed.unwrap_or(g.speed_ref);
+        } else {
+            g.speed_ref = forced_speed.unwrap_or(g.speed_ref);
+            if self.cfg.current_compensation {
+                g.course_ref = compensate_current(
+                    g.course_ref,
+                    self.filter.current_mps,
+                    g.speed_ref.max(self.body.body_velocity().surge_mps),
+                );
+            }
+        }
+    }
+}
+
+/// The value of the newest step at or before `t` of a [time, value] schedule.
+fn schedule(s: &[[f64; 2]], t: f64) -> Option<f64> {
+    s.iter().take_while(|e| e[0] <= t).last().map(|e| e[1])
+}
