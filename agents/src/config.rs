@@ -926,3 +926,28 @@ impl FaultConfig {
         e
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ilos_sigma_defaults_to_0_1_and_is_range_checked() {
+        let base = "name = \"v\"\nposition_m = [0.0, -5.0]\nguidance = \"ilos\"\npath = { type = \"line\", start_m = [0.0, 0.0], end_m = [10.0, 0.0] }\n";
+        let v: VehicleConfig = toml::from_str(base).unwrap();
+        assert_eq!(v.guidance, GuidanceKind::Ilos);
+        assert_eq!(v.ilos_sigma(), 0.1);
+        assert!(v.validate("vehicle.0", 0.1).is_empty());
+        for (sigma, ok) in [
+            (0.2, true),
+            (10.0, true),
+            (0.0, false),
+            (-0.1, false),
+            (11.0, false),
+        ] {
+            let v: VehicleConfig = toml::from_str(&format!("{base}ilos_sigma = {sigma}")).unwrap();
+            let errors = v.validate("vehicle.0", 0.1);
+            assert_eq!(errors.is_empty(), ok, "sigma {sigma}: {errors:?}");
+        }
+    }
+}
