@@ -224,107 +224,25 @@ impl Path {
     /// capture a vehicle that is still on an earlier one.
     pub fn project(&self, p: [f64; 2], hint: usize) -> Projection {
         match self {
-            Path::Segments(segs) => {
-                let n = segs.len();
-                let hint = hint.min(n - 1);
-                let mut best: Option<(f64, Projection)> = None;
-                let mut offset: f64 = segs[..hint].iter().map(|s| s.length_m()).sum();
-                for (i, seg) in segs.iter().enumerate().take((hint + 3).min(n)).skip(hint) {
-                    let (t, q, chi, kappa) = seg.project(p, i == 0, i + 1 == n);
-                    let d = (p[0] - q[0]).hypot(p[1] - q[1]);
-                    let e = -chi.sin() * (p[0] - q[0]) + chi.cos() * (p[1] - q[1]);
-                    let pr = Projection {
-                        point_m: q,
-                        course_rad: chi,
-                        curvature_per_m: kappa,
-                        along_m: offset + t,
-                        cross_track_error_m: e,
-                        speed_mps: seg.speed(),
-                        segment: i,
-                    };
-                    // Prefer the later segment on ties (at a joint), so progress moves on.
-                    if best.as_ref().is_none_or(|(bd, _)| d <= *bd + 1e-9) {
-                        best = Some((d, pr));
-                    }
-                    offset += seg.length_m();
-                }
-                best.expect("a segmented path has a segment").1
-            }
+            Path::Segments(segs) => project_segments(segs, p, hint),
             Path::Circle {
                 center_m,
                 radius_m,
                 clockwise,
                 speed_mps,
-            } => {
-                let ang = (p[1] - center_m[1]).atan2(p[0] - center_m[0]);
-                let dir = if *clockwise { -1.0 } else { 1.0 };
-                let q = [
-                    center_m[0] + radius_m * ang.cos(),
-                    center_m[1] + radius_m * ang.sin(),
-                ];
-                let chi = ang + dir * PI / 2.0;
-                let e = -chi.sin() * (p[0] - q[0]) + chi.cos() * (p[1] - q[1]);
-                Projection {
-                    point_m: q,
-                    course_rad: chi,
-                    curvature_per_m: dir / radius_m,
-                    along_m: radius_m * wrap_positive(dir * ang),
-                    cross_track_error_m: e,
-                    speed_mps: *speed_mps,
-                    segment: 0,
-                }
-            }
+            } => project_circle(*center_m, *radius_m, *clockwise, *speed_mps, p),
             Path::Ellipse {
                 center_m,
                 semi_axes_m,
                 rotation_rad,
                 clockwise,
                 speed_mps,
-            } => {
-                let [a, b] = *semi_axes_m;
-                let (cr, sr) = (rotation_rad.cos(), rotation_rad.sin());
-                // Into the ellipse's own frame.
-                let dx = p[0] - center_m[0];
-                let dy = p[1] - center_m[1];
-                let (lx, ly) = (cr * dx + sr * dy, -sr * dx + cr * dy);
-                // Newton on the parameter phi of the closest point (a, b > 0).
-                let mut phi = (ly * a).atan2(lx * b);
-                for _ in 0..30 {
-                    let (c, s) = (phi.cos(), phi.sin());
-                    // (p − q(phi)) · q'(phi) = 0
-                    let f = (a * a - b * b) * s * c - a * lx * s + b * ly * c;
-                    let df = (a * a - b * b) * (c * c - s * s) - a * lx * c - b * ly * s;
-                    if df.abs() < 1e-14 {
-                        break;
-                    }
-                    let step = f / df;
-                    phi -= step;
-                    if step.abs() < 1e-13 {
-                        break;
-                    }
-                }
-                let (c, s) = (phi.cos(), phi.sin());
-                let q_local = [a * c, b * s];
-                let q = [
-                    center_m[0] + cr * q_local[0] - sr * q_local[1],
-                    center_m[1] + sr * q_local[0] + cr * q_local[1],
-                ];
-                let dir = if *clockwise { -1.0 } else { 1.0 };
-                let t_local = [-a * s * dir, b * c * dir];
-                let chi =
-                    (sr * t_local[0] + cr * t_local[1]).atan2(cr * t_local[0] - sr * t_local[1]);
-                let denom = (a * a * s * s + b * b * c * c).powf(1.5);
-                let e = -chi.sin() * (p[0] - q[0]) + chi.cos() * (p[1] - q[1]);
-                Projection {
-                    point_m: q,
-                    course_rad: chi,
-                    curvature_per_m: dir * a * b / denom,
-                    along_m: ellipse_arc_length(a, b, wrap_positive(dir * phi)),
-                    cross_track_error_m: e,
-                    speed_mps: *speed_mps,
-                    segment: 0,
-                }
-            }
+            } => project_ellipse(
+                (*center_m, *semi_axes_m, *rotation_rad),
+                *clockwise,
+                *speed_mps,
+                p,
+            ),
         }
     }
 
@@ -408,6 +326,112 @@ fn ellipse_arc_length(a: f64, b: f64, phi: f64) -> f64 {
         s += f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
     }
     s * h / 3.0
+}
+
+/// [`Path::project`] on segments, searching from segment `hint`.
+fn project_segments(segs: &[Segment], p: [f64; 2], hint: usize) -> Projection {
+    let n = segs.len();
+    let hint = hint.min(n - 1);
+    let mut best: Option<(f64, Projection)> = None;
+    let mut offset: f64 = segs[..hint].iter().map(|s| s.length_m()).sum();
+    for (i, seg) in segs.iter().enumerate().take((hint + 3).min(n)).skip(hint) {
+        let (t, q, chi, kappa) = seg.project(p, i == 0, i + 1 == n);
+        let d = (p[0] - q[0]).hypot(p[1] - q[1]);
+        let e = -chi.sin() * (p[0] - q[0]) + chi.cos() * (p[1] - q[1]);
+        let pr = Projection {
+            point_m: q,
+            course_rad: chi,
+            curvature_per_m: kappa,
+            along_m: offset + t,
+            cross_track_error_m: e,
+            speed_mps: seg.speed(),
+            segment: i,
+        };
+        // Prefer the later segment on ties (at a joint), so progress moves on.
+        if best.as_ref().is_none_or(|(bd, _)| d <= *bd + 1e-9) {
+            best = Some((d, pr));
+        }
+        offset += seg.length_m();
+    }
+    best.expect("a segmented path has a segment").1
+}
+
+/// [`Path::project`] on a circle.
+fn project_circle(
+    center_m: [f64; 2],
+    radius_m: f64,
+    clockwise: bool,
+    speed_mps: f64,
+    p: [f64; 2],
+) -> Projection {
+    let ang = (p[1] - center_m[1]).atan2(p[0] - center_m[0]);
+    let dir = if clockwise { -1.0 } else { 1.0 };
+    let q = [
+        center_m[0] + radius_m * ang.cos(),
+        center_m[1] + radius_m * ang.sin(),
+    ];
+    let chi = ang + dir * PI / 2.0;
+    let e = -chi.sin() * (p[0] - q[0]) + chi.cos() * (p[1] - q[1]);
+    Projection {
+        point_m: q,
+        course_rad: chi,
+        curvature_per_m: dir / radius_m,
+        along_m: radius_m * wrap_positive(dir * ang),
+        cross_track_error_m: e,
+        speed_mps,
+        segment: 0,
+    }
+}
+
+/// [`Path::project`] on an ellipse (centre, semi-axes, rotation).
+fn project_ellipse(
+    (center_m, semi_axes_m, rotation_rad): ([f64; 2], [f64; 2], f64),
+    clockwise: bool,
+    speed_mps: f64,
+    p: [f64; 2],
+) -> Projection {
+    let [a, b] = semi_axes_m;
+    let (cr, sr) = (rotation_rad.cos(), rotation_rad.sin());
+    // Into the ellipse's own frame.
+    let dx = p[0] - center_m[0];
+    let dy = p[1] - center_m[1];
+    let (lx, ly) = (cr * dx + sr * dy, -sr * dx + cr * dy);
+    // Newton on the parameter phi of the closest point (a, b > 0).
+    let mut phi = (ly * a).atan2(lx * b);
+    for _ in 0..30 {
+        let (c, s) = (phi.cos(), phi.sin());
+        // (p − q(phi)) · q'(phi) = 0
+        let f = (a * a - b * b) * s * c - a * lx * s + b * ly * c;
+        let df = (a * a - b * b) * (c * c - s * s) - a * lx * c - b * ly * s;
+        if df.abs() < 1e-14 {
+            break;
+        }
+        let step = f / df;
+        phi -= step;
+        if step.abs() < 1e-13 {
+            break;
+        }
+    }
+    let (c, s) = (phi.cos(), phi.sin());
+    let q_local = [a * c, b * s];
+    let q = [
+        center_m[0] + cr * q_local[0] - sr * q_local[1],
+        center_m[1] + sr * q_local[0] + cr * q_local[1],
+    ];
+    let dir = if clockwise { -1.0 } else { 1.0 };
+    let t_local = [-a * s * dir, b * c * dir];
+    let chi = (sr * t_local[0] + cr * t_local[1]).atan2(cr * t_local[0] - sr * t_local[1]);
+    let denom = (a * a * s * s + b * b * c * c).powf(1.5);
+    let e = -chi.sin() * (p[0] - q[0]) + chi.cos() * (p[1] - q[1]);
+    Projection {
+        point_m: q,
+        course_rad: chi,
+        curvature_per_m: dir * a * b / denom,
+        along_m: ellipse_arc_length(a, b, wrap_positive(dir * phi)),
+        cross_track_error_m: e,
+        speed_mps,
+        segment: 0,
+    }
 }
 
 #[cfg(test)]
