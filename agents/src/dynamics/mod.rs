@@ -95,4 +95,48 @@ mod tests {
         }
         assert!((y[0] - (-1.0f64).exp()).abs() < 1e-9);
     }
+
+    fn config(model: &str) -> VehicleConfig {
+        toml::from_str(&format!(
+            "name = \"v\"\nmodel = \"{model}\"\nposition_m = [1.0, 2.0]\nheading_deg = 90.0"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn models_take_the_inner_loop_command_through_one_trait() {
+        let cmd = InnerLoopCommand {
+            heading_ref_rad: 0.0,
+            speed_ref_mps: 10.0,
+            direct: None,
+        };
+        // MEDUSA: the speed law (3.14) asks for 10·(0.2 + 25·10) N, clamped to 40 N; 90° of
+        // heading error at rest asks the servo (3.13) for −kp·π/2 (within 5 N·m).
+        let mut m = build(&config("medusa"));
+        assert_eq!(m.position_m(), [1.0, 2.0]);
+        let kp = m.servo_gains().unwrap().kp;
+        let (tau_u, tau_r) = m.command(&cmd);
+        assert_eq!(tau_u, 40.0);
+        assert_eq!(tau_r, (-kp * std::f64::consts::FRAC_PI_2).clamp(-5.0, 5.0));
+        assert!(tau_r < 0.0, "turn right, towards the reference");
+        // The unicycle: the surge saturates at 1.5 m/s, the yaw rate 1/s·(−π/2) at −0.5 rad/s;
+        // a direct command (5.8) replaces both.
+        let mut u = build(&config("unicycle"));
+        assert_eq!(u.command(&cmd), (0.0, 0.0));
+        let b = u.body_velocity();
+        assert_eq!((b.surge_mps, b.yaw_rate_rad_s), (1.5, -0.5));
+        u.command(&InnerLoopCommand {
+            direct: Some((0.3, 0.1)),
+            ..cmd
+        });
+        assert_eq!(u.body_velocity().surge_mps, 0.3);
+        // One step at 0.3 m/s north with a 0.1 m/s current east.
+        u.integrate([0.1, 0.0], 1.0);
+        let p = u.position_m();
+        assert!(
+            (p[1] - 2.0 - 0.3 * (0.1f64.sin() / 0.1)).abs() < 1e-4,
+            "{p:?}"
+        );
+        assert!(u.servo_gains().is_none());
+    }
 }

@@ -257,8 +257,8 @@ impl Vehicle {
         }
     }
 
-    /// The periodic state broadcast (the measured position), then the coordination and
-    /// tracker packets of the tick.
+    /// The periodic state broadcast (the measured position, the heading at the tick's start
+    /// and the surge after the inner loops).
     fn say(&self, tick: u64, t_s: f64, p_m: [f64; 2], psi: f64, outbox: &mut Vec<Message>) {
         if self.broadcast.fires(tick) {
             outbox.push(Message::State {
