@@ -94,33 +94,7 @@ impl Overrides {
 #[derive(Subcommand)]
 enum Cmd {
     /// Run a scenario: one channel-emulator process and one process per vehicle and target.
-    Run {
-        /// Scenario file (TOML).
-        scenario: PathBuf,
-        #[command(flatten)]
-        overrides: Overrides,
-        /// Output folder (default runs/<scenario>-<UTC time>).
-        #[arg(long, value_name = "DIR")]
-        out: Option<PathBuf>,
-        /// Pace ticks to the wall clock, FACTOR times real time (default 1).
-        #[arg(long, value_name = "FACTOR", num_args = 0..=1, require_equals = true, default_missing_value = "1")]
-        realtime: Option<f64>,
-        /// Step every node and the channel in this one process, without iceoryx2.
-        #[arg(long)]
-        in_process: bool,
-        /// Print nothing but errors.
-        #[arg(long, short)]
-        quiet: bool,
-        /// Do not draw the SVG figures (`shoal plot` draws them later).
-        #[arg(long)]
-        no_plots: bool,
-        /// Serve a live view on localhost (paced to the wall clock, 1x unless --realtime says).
-        #[arg(long)]
-        view: bool,
-        /// Port of the live view (0: any free port).
-        #[arg(long, default_value_t = 8080)]
-        port: u16,
-    },
+    Run(RunArgs),
     /// Load and validate a scenario without running it.
     Check {
         scenario: PathBuf,
@@ -163,6 +137,37 @@ enum Cmd {
         #[command(flatten)]
         child: ChildArgs,
     },
+}
+
+// The arguments of `shoal run` (a plain comment: a doc comment would become the subcommand's
+// help, which the variant's doc comment gives).
+#[derive(Args)]
+struct RunArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    #[command(flatten)]
+    overrides: Overrides,
+    /// Output folder (default runs/<scenario>-<UTC time>).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Pace ticks to the wall clock, FACTOR times real time (default 1).
+    #[arg(long, value_name = "FACTOR", num_args = 0..=1, require_equals = true, default_missing_value = "1")]
+    realtime: Option<f64>,
+    /// Step every node and the channel in this one process, without iceoryx2.
+    #[arg(long)]
+    in_process: bool,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Do not draw the SVG figures (`shoal plot` draws them later).
+    #[arg(long)]
+    no_plots: bool,
+    /// Serve a live view on localhost (paced to the wall clock, 1x unless --realtime says).
+    #[arg(long)]
+    view: bool,
+    /// Port of the live view (0: any free port).
+    #[arg(long, default_value_t = 8080)]
+    port: u16,
 }
 
 #[derive(Args)]
@@ -252,141 +257,158 @@ fn main() {
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     let cli = Cli::parse();
     let code = match cli.command {
-        Cmd::Run {
-            scenario,
-            overrides,
-            out,
-            realtime,
-            in_process,
-            quiet,
-            no_plots,
-            view,
-            port,
-        } => {
-            let loaded = load_or_exit(&scenario, &overrides);
-            if view && in_process {
-                eprintln!("error: command line --view: the live view needs the multi-process run (drop --in-process)");
-                std::process::exit(shoal_runtime::exit::BAD_INPUT);
-            }
-            if let Some(f) = realtime {
-                if !(f.is_finite() && f > 0.0) {
-                    eprintln!("error: command line --realtime={f}: allowed (0, inf)");
-                    std::process::exit(shoal_runtime::exit::BAD_INPUT);
-                }
-            }
-            let out = out.unwrap_or_else(|| {
-                PathBuf::from("runs").join(format!("{}-{}", loaded.scenario.name, utc_stamp()))
-            });
-            run::run(
-                &loaded,
-                &run::RunOptions {
-                    out,
-                    realtime,
-                    in_process,
-                    quiet,
-                    no_plots,
-                    view: view.then_some(port),
-                },
-            )
-        }
+        Cmd::Run(args) => run_scenario(args),
         Cmd::Check {
             scenario,
             overrides,
-        } => {
-            let l = load_or_exit(&scenario, &overrides);
-            let s = &l.scenario;
-            let w = shoal_channel::model::safe_window_ticks(&s.channel, s.sim.tick_s, u32::MAX);
-            println!(
-                "{}: ok: {} vehicles, {} targets, {} ticks of {} s, channel latency bound {} ticks",
-                scenario.display(),
-                s.vehicles.len(),
-                s.targets.len(),
-                s.total_ticks(),
-                s.sim.tick_s,
-                w
-            );
-            0
-        }
+        } => check(&scenario, &overrides),
         Cmd::Bench(args) => bench::run(&args),
         Cmd::Reproduce {
             table,
             json,
             jobs,
             overrides,
-        } => reproduce::run(&reproduce::ReproduceArgs {
-            table,
-            json,
-            overrides: match overrides.list() {
-                Ok(o) => o,
-                Err(e) => {
-                    eprintln!("shoal: {e}");
-                    std::process::exit(shoal_runtime::exit::BAD_INPUT);
-                }
-            },
-            jobs: jobs.unwrap_or_else(|| {
-                std::thread::available_parallelism().map_or(2, std::num::NonZeroUsize::get)
-            }),
-        }),
+        } => reproduce_tables(table, json, jobs, &overrides),
         Cmd::Sweep(args) => sweep::run(&args),
         Cmd::Link(args) => link::run(&args),
-        Cmd::Plot { run_dir } => match scenario::load(&run_dir.join("scenario.resolved.toml"), &[])
-        {
-            Ok(l) => match plot::plot_run(
-                &run_dir,
-                &l.scenario,
-                &rundata::RunData::read_finished(&run_dir, &l.scenario),
-            ) {
-                Ok(files) => {
-                    println!("{}: {}", run_dir.display(), files.join(", "));
-                    0
-                }
-                Err(e) => {
-                    eprintln!("error: {}: {e}", run_dir.display());
-                    shoal_runtime::exit::FAILURE
-                }
-            },
-            Err(e) => {
-                eprintln!("error: {e}");
-                shoal_runtime::exit::BAD_INPUT
-            }
-        },
-        Cmd::Emulator(c) => {
-            let s = child_scenario(&c.out);
-            let core = fleet::emulator_core(&s);
-            let shell = shoal_runtime::emulator::EmulatorShell {
-                ipc: shoal_runtime::transport::RunIpc {
-                    prefix: c.prefix,
-                    root: c.root,
-                },
-                out_dir: c.out,
-                realtime: c.realtime,
-                startup_timeout: std::time::Duration::from_secs(30),
-                view: c.view,
-            };
-            shoal_runtime::emulator::run_emulator_process(core, shell)
-        }
-        Cmd::Node { index, child: c } => {
-            let s = child_scenario(&c.out);
-            if index >= s.node_count() {
-                eprintln!("shoal node: index {index} out of range");
-                std::process::exit(shoal_runtime::exit::FAILURE);
-            }
-            let name = &s.node_names()[index];
-            let (trace_path, part_path) = run::node_paths(&c.out, name);
-            let runner = fleet::node_runner(&s, index);
-            let shell = shoal_runtime::node_process::NodeShell {
-                ipc: shoal_runtime::transport::RunIpc {
-                    prefix: c.prefix,
-                    root: c.root,
-                },
-                nodes: s.node_count(),
-                trace_path,
-                part_path,
-                view: c.view,
-                tick_s: s.sim.tick_s,
-            };
-            shoal_runtime::node_process::run_node_process(runner, shell)
-        }
+        Cmd::Plot { run_dir } => plot_again(&run_dir),
+        Cmd::Emulator(c) => emulator(c),
+        Cmd::Node { index, child } => node(index, child),
     };
     std::process::exit(code);
+}
+
+/// `shoal run`: the execution options are checked after the scenario loads.
+fn run_scenario(a: RunArgs) -> i32 {
+    let loaded = load_or_exit(&a.scenario, &a.overrides);
+    if a.view && a.in_process {
+        eprintln!("error: command line --view: the live view needs the multi-process run (drop --in-process)");
+        std::process::exit(shoal_runtime::exit::BAD_INPUT);
+    }
+    if let Some(f) = a.realtime {
+        if !(f.is_finite() && f > 0.0) {
+            eprintln!("error: command line --realtime={f}: allowed (0, inf)");
+            std::process::exit(shoal_runtime::exit::BAD_INPUT);
+        }
+    }
+    let out = a.out.unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!("{}-{}", loaded.scenario.name, utc_stamp()))
+    });
+    run::run(
+        &loaded,
+        &run::RunOptions {
+            out,
+            realtime: a.realtime,
+            in_process: a.in_process,
+            quiet: a.quiet,
+            no_plots: a.no_plots,
+            view: a.view.then_some(a.port),
+        },
+    )
+}
+
+/// `shoal check`: load and validate, and say what the scenario holds.
+fn check(scenario: &std::path::Path, overrides: &Overrides) -> i32 {
+    let l = load_or_exit(scenario, overrides);
+    let s = &l.scenario;
+    let w = shoal_channel::model::safe_window_ticks(&s.channel, s.sim.tick_s, u32::MAX);
+    println!(
+        "{}: ok: {} vehicles, {} targets, {} ticks of {} s, channel latency bound {} ticks",
+        scenario.display(),
+        s.vehicles.len(),
+        s.targets.len(),
+        s.total_ticks(),
+        s.sim.tick_s,
+        w
+    );
+    0
+}
+
+/// `shoal reproduce`: the overrides are checked before any run, and the runs at once default
+/// to the machine's cores.
+fn reproduce_tables(
+    table: Option<String>,
+    json: bool,
+    jobs: Option<usize>,
+    overrides: &Overrides,
+) -> i32 {
+    reproduce::run(&reproduce::ReproduceArgs {
+        table,
+        json,
+        overrides: match overrides.list() {
+            Ok(o) => o,
+            Err(e) => {
+                eprintln!("shoal: {e}");
+                std::process::exit(shoal_runtime::exit::BAD_INPUT);
+            }
+        },
+        jobs: jobs.unwrap_or_else(|| {
+            std::thread::available_parallelism().map_or(2, std::num::NonZeroUsize::get)
+        }),
+    })
+}
+
+/// `shoal plot`: redraw a run's figures from its resolved scenario and its files.
+fn plot_again(run_dir: &std::path::Path) -> i32 {
+    match scenario::load(&run_dir.join("scenario.resolved.toml"), &[]) {
+        Ok(l) => match plot::plot_run(
+            run_dir,
+            &l.scenario,
+            &rundata::RunData::read_finished(run_dir, &l.scenario),
+        ) {
+            Ok(files) => {
+                println!("{}: {}", run_dir.display(), files.join(", "));
+                0
+            }
+            Err(e) => {
+                eprintln!("error: {}: {e}", run_dir.display());
+                shoal_runtime::exit::FAILURE
+            }
+        },
+        Err(e) => {
+            eprintln!("error: {e}");
+            shoal_runtime::exit::BAD_INPUT
+        }
+    }
+}
+
+/// The hidden `__emulator` child of a multi-process run.
+fn emulator(c: ChildArgs) -> i32 {
+    let s = child_scenario(&c.out);
+    let core = fleet::emulator_core(&s);
+    let shell = shoal_runtime::emulator::EmulatorShell {
+        ipc: shoal_runtime::transport::RunIpc {
+            prefix: c.prefix,
+            root: c.root,
+        },
+        out_dir: c.out,
+        realtime: c.realtime,
+        startup_timeout: std::time::Duration::from_secs(30),
+        view: c.view,
+    };
+    shoal_runtime::emulator::run_emulator_process(core, shell)
+}
+
+/// The hidden `__node` child of a multi-process run: node `index` of the resolved scenario.
+fn node(index: usize, c: ChildArgs) -> i32 {
+    let s = child_scenario(&c.out);
+    if index >= s.node_count() {
+        eprintln!("shoal node: index {index} out of range");
+        std::process::exit(shoal_runtime::exit::FAILURE);
+    }
+    let name = &s.node_names()[index];
+    let (trace_path, part_path) = run::node_paths(&c.out, name);
+    let runner = fleet::node_runner(&s, index);
+    let shell = shoal_runtime::node_process::NodeShell {
+        ipc: shoal_runtime::transport::RunIpc {
+            prefix: c.prefix,
+            root: c.root,
+        },
+        nodes: s.node_count(),
+        trace_path,
+        part_path,
+        view: c.view,
+        tick_s: s.sim.tick_s,
+    };
+    shoal_runtime::node_process::run_node_process(runner, shell)
 }
