@@ -1,7 +1,7 @@
 //! `shoal bench`: ticks per second, real-time factor and memory per node process, for fleets of
 //! several sizes, multi-process against in-process, measured in one run on this machine.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
@@ -90,6 +90,27 @@ fn run_once(exe: &Path, file: &Path, out: &Path, in_process: bool) -> Result<Mea
     })
 }
 
+/// What every benchmark run of one `shoal bench` shares.
+struct Bench<'a> {
+    a: &'a BenchArgs,
+    exe: PathBuf,
+    /// Scenario files and run folders, removed at the end.
+    dir: PathBuf,
+    duration: f64,
+    repeat: usize,
+    /// Ticks of a full mission.
+    ticks: f64,
+}
+
+/// The fastest of the repetitions of the four runs of one fleet size.
+struct Timings {
+    mp: Measured,
+    ip: Measured,
+    /// The same with a tenth of the mission.
+    mp_short: Measured,
+    ip_short: Measured,
+}
+
 pub fn run(a: &BenchArgs) -> i32 {
     let (duration, repeat) = if a.quick {
         (60.0, 1)
@@ -106,9 +127,40 @@ pub fn run(a: &BenchArgs) -> i32 {
     let dir = std::env::temp_dir().join(format!("shoal-bench-{}", std::process::id()));
     let _ = std::fs::create_dir_all(&dir);
     let ticks = (duration / a.tick).round();
+    let b = Bench {
+        a,
+        exe,
+        dir,
+        duration,
+        repeat,
+        ticks,
+    };
     let mut rows = Vec::new();
     if !a.json {
-        println!("shoal bench: {duration} s missions at a {} s tick ({ticks} ticks), best of {repeat}; {} cores", a.tick, std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+        b.print_header();
+    }
+    for &n in &a.nodes {
+        match b.fleet_size(n) {
+            Ok(row) => rows.push(row),
+            Err(e) => {
+                eprintln!("{e}");
+                return shoal_runtime::exit::FAILURE;
+            }
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows).expect("json"));
+    } else {
+        println!("mp = multi-process (wall time of `shoal run`, process start-up included); ip = --in-process; RTF = simulated / wall time; per tick = mp/ip of the marginal cost of a tick (the full mission less a tenth of it: start-up excluded); RSS = peak resident memory (max over node processes)");
+    }
+    let _ = std::fs::remove_dir_all(&b.dir);
+    0
+}
+
+impl Bench<'_> {
+    fn print_header(&self) {
+        let (duration, ticks, repeat) = (self.duration, self.ticks, self.repeat);
+        println!("shoal bench: {duration} s missions at a {} s tick ({ticks} ticks), best of {repeat}; {} cores", self.a.tick, std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
         println!(
             "{:>5} {:>12} {:>10} {:>12} {:>10} {:>9} {:>11} {:>14} {:>13}",
             "nodes",
@@ -122,52 +174,72 @@ pub fn run(a: &BenchArgs) -> i32 {
             "emu RSS MiB"
         );
     }
-    for &n in &a.nodes {
-        let file = dir.join(format!("bench-{n}.toml"));
+
+    /// Ticks of the short mission.
+    fn short_ticks(&self) -> f64 {
+        (self.ticks / 10.0).round()
+    }
+
+    /// Measure a fleet of `n` nodes both ways; its JSON row (the table line is printed here).
+    /// The error is the whole message.
+    fn fleet_size(&self, n: usize) -> Result<serde_json::Value, String> {
+        let file = self.dir.join(format!("bench-{n}.toml"));
         // A tenth of the mission: the difference of the two wall times is the cost of the
         // ticks alone, without process start-up and shutdown.
-        let short = dir.join(format!("bench-{n}-short.toml"));
-        let short_ticks = (ticks / 10.0).round();
-        if let Err(e) = std::fs::write(&file, scenario(n, duration, a.tick))
-            .and_then(|_| std::fs::write(&short, scenario(n, short_ticks * a.tick, a.tick)))
-        {
-            eprintln!("shoal bench: {e}");
-            return shoal_runtime::exit::FAILURE;
-        }
-        let best = |file: &Path, in_process: bool| -> Result<Measured, String> {
-            let mut best: Option<Measured> = None;
-            for r in 0..repeat {
-                let m = run_once(
-                    &exe,
-                    file,
-                    &dir.join(format!("out-{n}-{in_process}-{r}")),
-                    in_process,
-                )?;
-                if best.as_ref().is_none_or(|b| m.wall_s < b.wall_s) {
-                    best = Some(m);
-                }
-            }
-            Ok(best.expect("at least one repetition"))
-        };
+        let short = self.dir.join(format!("bench-{n}-short.toml"));
+        let tick = self.a.tick;
+        std::fs::write(&file, scenario(n, self.duration, tick))
+            .and_then(|_| std::fs::write(&short, scenario(n, self.short_ticks() * tick, tick)))
+            .map_err(|e| format!("shoal bench: {e}"))?;
+        // All four are run even if one fails; the first failure is reported.
         let runs = (
-            best(&file, false),
-            best(&file, true),
-            best(&short, false),
-            best(&short, true),
+            self.best(n, &file, false),
+            self.best(n, &file, true),
+            self.best(n, &short, false),
+            self.best(n, &short, true),
         );
-        let (mp, ip, mp_short, ip_short) = match runs {
-            (Ok(m), Ok(i), Ok(ms), Ok(is)) => (m, i, ms, is),
+        let t = match runs {
+            (Ok(mp), Ok(ip), Ok(mp_short), Ok(ip_short)) => Timings {
+                mp,
+                ip,
+                mp_short,
+                ip_short,
+            },
             (Err(e), ..) | (_, Err(e), ..) | (_, _, Err(e), _) | (.., Err(e)) => {
-                eprintln!("shoal bench: {n} nodes: {e}");
-                return shoal_runtime::exit::FAILURE;
+                return Err(format!("shoal bench: {n} nodes: {e}"));
             }
         };
+        Ok(self.row(n, &t))
+    }
+
+    /// The fastest of `repeat` runs of `file`.
+    fn best(&self, n: usize, file: &Path, in_process: bool) -> Result<Measured, String> {
+        let mut best: Option<Measured> = None;
+        for r in 0..self.repeat {
+            let m = run_once(
+                &self.exe,
+                file,
+                &self.dir.join(format!("out-{n}-{in_process}-{r}")),
+                in_process,
+            )?;
+            if best.as_ref().is_none_or(|b| m.wall_s < b.wall_s) {
+                best = Some(m);
+            }
+        }
+        Ok(best.expect("at least one repetition"))
+    }
+
+    /// The JSON row of a fleet size, and (unless --json) its table line.
+    fn row(&self, n: usize, t: &Timings) -> serde_json::Value {
+        let (ticks, duration) = (self.ticks, self.duration);
+        let short_ticks = self.short_ticks();
+        let (mp, ip) = (&t.mp, &t.ip);
         // Marginal cost per tick, s (None when the difference drowns in noise).
         let marginal = |full: &Measured, part: &Measured| {
             let d = full.wall_s - part.wall_s;
             (d > 0.0).then(|| d / (ticks - short_ticks))
         };
-        let (mp_tick, ip_tick) = (marginal(&mp, &mp_short), marginal(&ip, &ip_short));
+        let (mp_tick, ip_tick) = (marginal(mp, &t.mp_short), marginal(ip, &t.ip_short));
         let steady_ratio = mp_tick.zip(ip_tick).map(|(m, i)| m / i);
         let mib = |k: Option<i64>| {
             k.map(|k| format!("{:.1}", k as f64 / 1024.0))
@@ -182,7 +254,7 @@ pub fn run(a: &BenchArgs) -> i32 {
             "startup_s": { "multi_process": mp_tick.map(|t| mp.wall_s - t * ticks), "in_process": ip_tick.map(|t| ip.wall_s - t * ticks) },
             "multi_over_in_process_per_tick": steady_ratio,
         });
-        if !a.json {
+        if !self.a.json {
             println!(
                 "{:>5} {:>12.0} {:>9.0}x {:>12.0} {:>9.0}x {:>8.2}x {:>11} {:>14} {:>13}",
                 n,
@@ -196,13 +268,6 @@ pub fn run(a: &BenchArgs) -> i32 {
                 mib(mp.emulator_rss_kib)
             );
         }
-        rows.push(row);
+        row
     }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows).expect("json"));
-    } else {
-        println!("mp = multi-process (wall time of `shoal run`, process start-up included); ip = --in-process; RTF = simulated / wall time; per tick = mp/ip of the marginal cost of a tick (the full mission less a tenth of it: start-up excluded); RSS = peak resident memory (max over node processes)");
-    }
-    let _ = std::fs::remove_dir_all(&dir);
-    0
 }

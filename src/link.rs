@@ -58,21 +58,10 @@ pub fn run(a: &LinkArgs) -> i32 {
             return shoal_runtime::exit::BAD_INPUT;
         }
     };
-    let ranges: Vec<f64> = match crate::sweep::parse_values(&a.range).and_then(|v| {
-        v.iter()
-            .map(|x| {
-                x.parse::<f64>()
-                    .map_err(|_| format!("--range: {x:?} is not a number"))
-            })
-            .collect::<Result<Vec<f64>, String>>()
-    }) {
-        Ok(r) if r.iter().all(|x| *x > 0.0 && x.is_finite()) => r,
-        Ok(_) => {
-            eprintln!("error: --range: ranges are positive, m");
-            return shoal_runtime::exit::BAD_INPUT;
-        }
+    let ranges = match ranges(&a.range) {
+        Ok(r) => r,
         Err(e) => {
-            eprintln!("error: --range {e}");
+            eprintln!("error: {e}");
             return shoal_runtime::exit::BAD_INPUT;
         }
     };
@@ -83,11 +72,38 @@ pub fn run(a: &LinkArgs) -> i32 {
         );
         return shoal_runtime::exit::BAD_INPUT;
     }
+    let rows = links(&c, &ranges, a.bytes);
+    if a.json {
+        print_json(&c, a.bytes, rows);
+    } else {
+        print_table(&c, a.bytes, &rows);
+    }
+    0
+}
+
+/// The `--range` values, m: positive numbers.
+fn ranges(spec: &str) -> Result<Vec<f64>, String> {
+    match crate::sweep::parse_values(spec).and_then(|v| {
+        v.iter()
+            .map(|x| {
+                x.parse::<f64>()
+                    .map_err(|_| format!("--range: {x:?} is not a number"))
+            })
+            .collect::<Result<Vec<f64>, String>>()
+    }) {
+        Ok(r) if r.iter().all(|x| *x > 0.0 && x.is_finite()) => Ok(r),
+        Ok(_) => Err("--range: ranges are positive, m".into()),
+        Err(e) => Err(format!("--range {e}")),
+    }
+}
+
+/// The budget of a `bytes`-byte packet at each range.
+fn links(c: &ChannelConfig, ranges: &[f64], bytes: usize) -> Vec<serde_json::Value> {
     let noise = c.band_noise_db();
     let alpha = c.absorption_db_per_km();
-    let airtime = c.airtime_s(a.bytes);
+    let airtime = c.airtime_s(bytes);
     let speed = c.sound_speed();
-    let rows: Vec<serde_json::Value> = ranges
+    ranges
         .iter()
         .map(|&d| {
             let tl = acoustics::transmission_loss_db(d, c.spreading_factor, alpha);
@@ -99,30 +115,35 @@ pub fn run(a: &LinkArgs) -> i32 {
             };
             serde_json::json!({
                 "range_m": d, "transmission_loss_db": tl, "noise_db": noise, "snr_db": snr,
-                "ebn0_db": 10.0 * ebn0.log10(), "implementation_loss_db": c.implementation_loss_db, "ber": ber, "per": c.per(snr, a.bytes),
+                "ebn0_db": 10.0 * ebn0.log10(), "implementation_loss_db": c.implementation_loss_db, "ber": ber, "per": c.per(snr, bytes),
                 "airtime_s": airtime, "propagation_delay_s": d / speed,
             })
         })
-        .collect();
-    if a.json {
-        let out = serde_json::json!({
-            "modem": c.modem, "modulation": c.modulation, "carrier_khz": c.carrier_khz, "bandwidth_khz": c.bandwidth_khz,
-            "source_level_db": c.source_level_db, "bitrate_bps": c.bitrate_bps, "bytes": a.bytes,
-            "absorption_db_per_km": alpha, "spreading_factor": c.spreading_factor, "sound_speed_mps": speed,
-            "links": rows,
-        });
-        println!("{}", serde_json::to_string_pretty(&out).expect("json"));
-        return 0;
-    }
+        .collect()
+}
+
+/// `--json`: the modem and the links.
+fn print_json(c: &ChannelConfig, bytes: usize, rows: Vec<serde_json::Value>) {
+    let out = serde_json::json!({
+        "modem": c.modem, "modulation": c.modulation, "carrier_khz": c.carrier_khz, "bandwidth_khz": c.bandwidth_khz,
+        "source_level_db": c.source_level_db, "bitrate_bps": c.bitrate_bps, "bytes": bytes,
+        "absorption_db_per_km": c.absorption_db_per_km(), "spreading_factor": c.spreading_factor, "sound_speed_mps": c.sound_speed(),
+        "links": rows,
+    });
+    println!("{}", serde_json::to_string_pretty(&out).expect("json"));
+}
+
+/// The modem on one line, then one line per range.
+fn print_table(c: &ChannelConfig, bytes: usize, rows: &[serde_json::Value]) {
     println!(
         "modem {} ({:?}), {} kHz ± {} kHz, SL {} dB re µPa, {} bit/s, {} bytes; absorption {:.3} dB/km, k = {}, noise {:.1} dB re µPa² in band",
-        c.modem, c.modulation, c.carrier_khz, c.bandwidth_khz / 2.0, c.source_level_db, c.bitrate_bps, a.bytes, alpha, c.spreading_factor, noise
+        c.modem, c.modulation, c.carrier_khz, c.bandwidth_khz / 2.0, c.source_level_db, c.bitrate_bps, bytes, c.absorption_db_per_km(), c.spreading_factor, c.band_noise_db()
     );
     println!(
         "{:>9} {:>8} {:>8} {:>9} {:>10} {:>8} {:>9} {:>9}",
         "range m", "TL dB", "SNR dB", "Eb/N0 dB", "BER", "PER", "airtime s", "delay s"
     );
-    for r in &rows {
+    for r in rows {
         println!(
             "{:>9.0} {:>8.1} {:>8.1} {:>9.1} {:>10.2e} {:>8.4} {:>9.3} {:>9.3}",
             r["range_m"].as_f64().unwrap_or(0.0),
@@ -135,5 +156,4 @@ pub fn run(a: &LinkArgs) -> i32 {
             r["propagation_delay_s"].as_f64().unwrap_or(0.0)
         );
     }
-    0
 }
