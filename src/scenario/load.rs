@@ -1,0 +1,255 @@
+//! Loading a scenario file: TOML parsing, command-line overrides, modem presets, and errors
+//! located at the file's line and column (or at the override that set the field).
+
+use super::model::Scenario;
+use std::ops::Range;
+use std::path::Path;
+
+/// A scenario that does not load, with where and what. Exit code 2.
+#[derive(Debug)]
+pub struct ScenarioError(pub String);
+
+impl std::fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// One `--set KEY=VALUE` (or `--loss` etc., which are spelled as such).
+#[derive(Debug, Clone)]
+pub struct Override {
+    pub key: String,
+    pub value: String,
+    /// How the user wrote it, for error messages.
+    pub origin: String,
+}
+
+/// A loaded, validated, resolved scenario.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    pub scenario: Scenario,
+    /// `scenario.resolved.toml`: every default and override filled in.
+    pub resolved_toml: String,
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+/// Human form of a dotted path: `vehicle.1.speed_mps` → `vehicle[1].speed_mps`.
+pub fn display_path(path: &str) -> String {
+    let mut out = String::new();
+    for c in path.split('.') {
+        if c.parse::<usize>().is_ok() {
+            out.push_str(&format!("[{c}]"));
+        } else {
+            if !out.is_empty() {
+                out.push('.');
+            }
+            out.push_str(c);
+        }
+    }
+    out
+}
+
+/// Span of the key (or element) at `path`, or of its nearest ancestor that has one, and
+/// whether the path itself exists in the file.
+fn locate(text: &str, path: &str) -> (Option<Range<usize>>, bool) {
+    let Ok(doc) = toml_edit::ImDocument::parse(text.to_string()) else {
+        return (None, false);
+    };
+    let mut item: &toml_edit::Item = doc.as_item();
+    let mut best = None;
+    for comp in path.split('.') {
+        let next = if let Ok(i) = comp.parse::<usize>() {
+            let it = item.get(i);
+            if let Some(toml_edit::Item::Value(v)) = it {
+                best = v.span().or(best);
+            } else if let toml_edit::Item::ArrayOfTables(a) = item {
+                best = a.span().or(best);
+            }
+            it
+        } else {
+            match item.as_table_like().and_then(|t| t.get_key_value(comp)) {
+                Some((k, it)) => {
+                    best = k.span().or(best);
+                    Some(it)
+                }
+                None => None,
+            }
+        };
+        match next {
+            Some(n) => item = n,
+            None => return (best, false),
+        }
+    }
+    (best, true)
+}
+
+fn apply_override(doc: &mut toml_edit::DocumentMut, o: &Override) -> Result<(), String> {
+    let value: toml_edit::Value = match format!("v = {}", o.value).parse::<toml_edit::DocumentMut>()
+    {
+        Ok(d) => d["v"].as_value().cloned().ok_or("not a value")?,
+        Err(_) => toml_edit::Value::from(o.value.as_str()),
+    };
+    let comps: Vec<&str> = o.key.split('.').collect();
+    if comps.iter().any(|c| c.is_empty()) {
+        return Err(format!("{:?} is not a dotted key", o.key));
+    }
+    let mut item: &mut toml_edit::Item = doc.as_item_mut();
+    for (k, comp) in comps.iter().enumerate() {
+        let last = k + 1 == comps.len();
+        if let Ok(i) = comp.parse::<usize>() {
+            let len = match &*item {
+                toml_edit::Item::ArrayOfTables(a) => a.len(),
+                toml_edit::Item::Value(toml_edit::Value::Array(a)) => a.len(),
+                _ => {
+                    return Err(format!(
+                        "{} is not a list",
+                        display_path(&comps[..k].join("."))
+                    ))
+                }
+            };
+            if i >= len {
+                return Err(format!(
+                    "{} has {len} entries; index {i} is out of range",
+                    display_path(&comps[..k].join("."))
+                ));
+            }
+            item = &mut item[i];
+        } else {
+            if item.is_none() {
+                *item = toml_edit::Item::Table(toml_edit::Table::new());
+            }
+            let Some(t) = item.as_table_like_mut() else {
+                return Err(format!(
+                    "{} is not a table",
+                    display_path(&comps[..k].join("."))
+                ));
+            };
+            if last {
+                t.insert(comp, toml_edit::Item::Value(value));
+                return Ok(());
+            }
+            if t.get(comp).is_none() {
+                let mut nt = toml_edit::Table::new();
+                nt.set_implicit(true);
+                t.insert(comp, toml_edit::Item::Table(nt));
+            }
+            item = t.get_mut(comp).expect("just inserted");
+        }
+        if last {
+            *item = toml_edit::Item::Value(value);
+            return Ok(());
+        }
+    }
+    Ok(())
+}
+
+/// A modem preset fills every `[channel]` field that neither the file nor the command line set.
+fn apply_modem_preset(doc: &mut toml_edit::DocumentMut) -> Result<(), String> {
+    let Some(name) = doc
+        .get("channel")
+        .and_then(|c| c.get("modem"))
+        .and_then(|m| m.as_str())
+        .map(String::from)
+    else {
+        return Ok(());
+    };
+    // An unknown name is reported by validation, with its location.
+    let Some((_, _, fields)) = shoal_channel::modems::preset(&name) else {
+        return Ok(());
+    };
+    let Some(table) = doc.get_mut("channel").and_then(|c| c.as_table_like_mut()) else {
+        return Ok(());
+    };
+    for (key, value) in fields.iter() {
+        if table.get(key).is_none() {
+            let v: toml_edit::Value = value
+                .parse()
+                .map_err(|e| format!("preset {name}.{key}: {e}"))?;
+            table.insert(key, toml_edit::Item::Value(v));
+        }
+    }
+    Ok(())
+}
+
+/// Load `path`, apply `overrides` in order, validate, resolve.
+pub fn load(path: &Path, overrides: &[Override]) -> Result<Loaded, ScenarioError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ScenarioError(format!("{file}: cannot read: {e}")))?;
+    load_str(&file, &text, overrides)
+}
+
+/// As [`load`], from text; `file` names it in messages.
+pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded, ScenarioError> {
+    let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
+        let at = e.span().map(|s| line_col(text, s.start));
+        let (l, c) = at.unwrap_or((1, 1));
+        ScenarioError(format!(
+            "{file}:{l}:{c}: TOML syntax error: {}",
+            e.message().trim()
+        ))
+    })?;
+    for o in overrides {
+        apply_override(&mut doc, o).map_err(|m| ScenarioError(format!("{}: {m}", o.origin)))?;
+    }
+    apply_modem_preset(&mut doc).map_err(|m| ScenarioError(format!("{file}: {m}")))?;
+    let merged = doc.to_string();
+    let where_ = |span: Option<Range<usize>>, path: Option<&str>| -> String {
+        if let Some(p) = path {
+            if let Some(o) = overrides.iter().rev().find(|o| o.key == p) {
+                return o.origin.clone();
+            }
+        }
+        match span {
+            Some(s) => {
+                let (l, c) = line_col(&merged, s.start);
+                format!("{file}:{l}:{c}")
+            }
+            None => file.to_string(),
+        }
+    };
+    let mut scenario: Scenario = toml::from_str(&merged).map_err(|e: toml::de::Error| {
+        ScenarioError(format!(
+            "{}: {}",
+            where_(e.span(), None),
+            e.message().trim()
+        ))
+    })?;
+    let errors = scenario.validate();
+    if !errors.is_empty() {
+        let lines: Vec<String> = errors
+            .iter()
+            .map(|fe| {
+                let (span, exists) = locate(&merged, &fe.path);
+                let note = if exists {
+                    ""
+                } else {
+                    " (value not written in the file: a default, or a missing field)"
+                };
+                format!(
+                    "{}: {}: {}{note}",
+                    where_(span, Some(&fe.path)),
+                    display_path(&fe.path),
+                    fe.message
+                )
+            })
+            .collect();
+        return Err(ScenarioError(lines.join("\n")));
+    }
+    scenario.resolve();
+    let body = toml::to_string(&scenario)
+        .map_err(|e| ScenarioError(format!("{file}: cannot resolve: {e}")))?;
+    let resolved_toml = format!(
+        "# Resolved scenario: every default and override filled in. Written by shoal.\n{body}"
+    );
+    Ok(Loaded {
+        scenario,
+        resolved_toml,
+    })
+}

@@ -1,0 +1,116 @@
+//! Scenario files: loading, command-line overrides, validation with located errors, and the
+//! resolved form every process of a run reads.
+
+mod load;
+mod model;
+mod validate;
+
+// Every public item keeps its `crate::scenario::X` path, those no other module names yet too.
+#[allow(unused_imports)]
+pub use load::{display_path, load, load_str, Loaded, Override, ScenarioError};
+#[allow(unused_imports)]
+pub use model::{Scenario, SimConfig, MAX_NODES};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+name = "t"
+[sim]
+duration_s = 10.0
+
+[[vehicle]]
+name = "a"
+position_m = [0.0, 0.0]
+path = { start_m = [0.0, 0.0], end_m = [10.0, 0.0] }
+speed_mps = 0.5
+
+[[vehicle]]
+name = "b"
+position_m = [0.0, 5.0]
+path = { start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
+"#;
+
+    fn o(k: &str, v: &str) -> Override {
+        Override {
+            key: k.into(),
+            value: v.into(),
+            origin: format!("--set {k}={v}"),
+        }
+    }
+
+    #[test]
+    fn loads_resolves_and_round_trips() {
+        let l = load_str(
+            "x.toml",
+            GOOD,
+            &[o("channel.loss", "0.25"), o("vehicle.1.speed_mps", "0.7")],
+        )
+        .unwrap();
+        assert_eq!(l.scenario.channel.loss, 0.25);
+        assert_eq!(l.scenario.vehicles[1].speed_mps, 0.7);
+        assert_eq!(l.scenario.vehicles[1].broadcast_phase_s, Some(0.5));
+        let again = load_str("r.toml", &l.resolved_toml, &[]).unwrap();
+        assert_eq!(again.scenario, l.scenario);
+        assert_eq!(again.resolved_toml, l.resolved_toml);
+    }
+
+    #[test]
+    fn modem_preset_fills_gaps_the_file_and_command_line_override() {
+        let text = GOOD.replace(
+            "[sim]",
+            "[channel]\nmodem = \"whoi_fsk\"\nsource_level_db = 170.0\n[sim]",
+        );
+        let l = load_str("x.toml", &text, &[o("channel.max_payload_bytes", "20")]).unwrap();
+        let c = &l.scenario.channel;
+        assert_eq!(c.bitrate_bps, 80.0, "from the preset");
+        assert_eq!(c.source_level_db, 170.0, "the file wins over the preset");
+        assert_eq!(c.max_payload_bytes, 20, "the command line wins over both");
+        assert!(l.resolved_toml.contains("bitrate_bps = 80.0"));
+        let e = load_str(
+            "x.toml",
+            &GOOD.replace("[sim]", "[channel]\nmodem = \"acme\"\n[sim]"),
+            &[],
+        )
+        .unwrap_err()
+        .0;
+        assert!(e.contains("channel.modem: unknown modem \"acme\""), "{e}");
+    }
+
+    #[test]
+    fn errors_name_file_line_field_and_range() {
+        let bad = GOOD.replace("speed_mps = 0.5", "speed_mps = 7.0");
+        let e = load_str("x.toml", &bad, &[]).unwrap_err().0;
+        assert!(
+            e.starts_with("x.toml:10:1: vehicle[0].speed_mps: 7 is out of range: allowed [0, 3]"),
+            "{e}"
+        );
+        let e = load_str("x.toml", &GOOD.replace("[sim]", "[sim]\nspeed = 1"), &[])
+            .unwrap_err()
+            .0;
+        assert!(
+            e.starts_with("x.toml:4:1:") && e.contains("unknown field `speed`"),
+            "{e}"
+        );
+        let e = load_str("x.toml", "name = \n", &[]).unwrap_err().0;
+        assert!(e.starts_with("x.toml:1:8: TOML syntax error"), "{e}");
+        let e = load_str("x.toml", GOOD, &[o("channel.loss", "1.5")])
+            .unwrap_err()
+            .0;
+        assert!(
+            e.starts_with(
+                "--set channel.loss=1.5: channel.loss: 1.5 is out of range: allowed [0, 1]"
+            ),
+            "{e}"
+        );
+        let e = load_str("x.toml", &GOOD.replace("name = \"b\"", "name = \"a\""), &[])
+            .unwrap_err()
+            .0;
+        assert!(e.contains("vehicle[1].name: \"a\" is used twice"), "{e}");
+        let e = load_str("x.toml", GOOD, &[o("vehicle.5.speed_mps", "1")])
+            .unwrap_err()
+            .0;
+        assert!(e.contains("index 5 is out of range"), "{e}");
+    }
+}

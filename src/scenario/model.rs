@@ -1,0 +1,129 @@
+//! The scenario's types: the `[sim]` table and the whole file, with what every process asks
+//! of them (node names and kinds, ticks) and the resolution of what the file leaves open.
+
+use serde::{Deserialize, Serialize};
+use shoal_agents::{FaultConfig, TargetConfig, VehicleConfig, WorldConfig};
+use shoal_channel::ChannelConfig;
+
+/// The `[sim]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Mission length, s.
+    pub duration_s: f64,
+    /// Control period: one lockstep tick, s.
+    pub tick_s: f64,
+    /// Physics integration steps per tick (fixed-step RK4).
+    pub physics_substeps: u32,
+    /// Upper bound on the synchronisation window, ticks. The emulator uses the largest window
+    /// the channel's minimum latency allows, up to this (1 = synchronise every tick, which also
+    /// makes interference decisions exact; see ARCHITECTURE.md).
+    pub max_sync_window_ticks: u32,
+    /// Final part of the mission over which steady-state figures are taken, s.
+    pub final_window_s: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            duration_s: 600.0,
+            tick_s: 0.1,
+            physics_substeps: 5,
+            max_sync_window_ticks: 64,
+            final_window_s: 100.0,
+        }
+    }
+}
+
+/// A whole scenario file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, used for the default output folder.
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Seed of every random source of the run.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    #[serde(default)]
+    pub sim: SimConfig,
+    #[serde(default)]
+    pub world: WorldConfig,
+    /// Present: the vehicles coordinate their path parameters (thesis ch. 4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coordination: Option<shoal_agents::coordination::CoordinationConfig>,
+    /// Present: target tracking (thesis ch. 5 and 6) by the vehicles whose guidance is
+    /// "cmpf" or "encircle".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking: Option<shoal_agents::tracking::TrackingConfig>,
+    #[serde(default)]
+    pub channel: ChannelConfig,
+    #[serde(default, rename = "vehicle")]
+    pub vehicles: Vec<VehicleConfig>,
+    #[serde(default, rename = "target")]
+    pub targets: Vec<TargetConfig>,
+    #[serde(default, rename = "fault", skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<FaultConfig>,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// Most nodes a fleet may have (iceoryx2 port limits are sized from this).
+pub const MAX_NODES: usize = 64;
+
+impl Scenario {
+    /// Node names in index order: vehicles, then targets.
+    pub fn node_names(&self) -> Vec<String> {
+        self.vehicles
+            .iter()
+            .map(|v| v.name.clone())
+            .chain(self.targets.iter().map(|t| t.name.clone()))
+            .collect()
+    }
+    pub fn node_count(&self) -> usize {
+        self.vehicles.len() + self.targets.len()
+    }
+    pub fn total_ticks(&self) -> u64 {
+        (self.sim.duration_s / self.sim.tick_s).round() as u64
+    }
+
+    /// Vehicles that track the target (guidance "cmpf" or "encircle").
+    pub fn is_tracker(&self, vehicle: usize) -> bool {
+        use shoal_agents::config::GuidanceKind::{Cmpf, Encircle};
+        matches!(self.vehicles[vehicle].guidance, Cmpf | Encircle)
+    }
+
+    /// Whether the vehicle named `name` tracks the target.
+    pub fn is_tracker_name(&self, name: &str) -> bool {
+        self.tracking.is_some()
+            && self
+                .vehicles
+                .iter()
+                .position(|v| v.name == name)
+                .is_some_and(|i| self.is_tracker(i))
+    }
+
+    /// Fill in what the file may leave to the launcher: the broadcast phases (node i of N at
+    /// i·period/N, rounded to a tick, so that periodic broadcasts do not all start at once).
+    pub(super) fn resolve(&mut self) {
+        // The ideal option hands over true states at window starts: exact only per tick.
+        if self.tracking.as_ref().is_some_and(|t| t.ideal) {
+            self.sim.max_sync_window_ticks = 1;
+        }
+        let n = self.node_count().max(1) as f64;
+        let tick = self.sim.tick_s;
+        let phase = |i: usize, period: f64| ((i as f64 * period / n) / tick).round() * tick;
+        for (i, v) in self.vehicles.iter_mut().enumerate() {
+            v.broadcast_phase_s
+                .get_or_insert(phase(i, v.broadcast_period_s));
+        }
+        let nv = self.vehicles.len();
+        for (i, t) in self.targets.iter_mut().enumerate() {
+            t.broadcast_phase_s
+                .get_or_insert(phase(nv + i, t.broadcast_period_s));
+        }
+    }
+}

@@ -1,0 +1,193 @@
+//! Validation of a whole scenario: every field in range, node names well formed and unique,
+//! and the tables that go together present together. Errors name the field by its path.
+
+use super::model::{Scenario, SimConfig, MAX_NODES};
+use shoal_channel::FieldError;
+
+impl Scenario {
+    /// Every error of the scenario, in a fixed order: `[sim]`, the nodes, faults, world,
+    /// coordination, channel, tracking.
+    pub(super) fn validate(&self) -> Vec<FieldError> {
+        let mut e = validate_sim(&self.sim);
+        let names = self.node_names();
+        // A tick to check periods against even when sim.tick_s itself is wrong.
+        let tick = if self.sim.tick_s > 0.0 {
+            self.sim.tick_s
+        } else {
+            0.1
+        };
+        e.extend(self.validate_nodes(&names, tick));
+        for (i, f) in self.faults.iter().enumerate() {
+            e.extend(f.validate(&format!("fault.{i}"), &names, tick));
+        }
+        e.extend(self.world.validate());
+        if let Some(c) = &self.coordination {
+            e.extend(validate_coordination(c));
+        }
+        e.extend(self.channel.validate(&names));
+        e.extend(self.validate_tracking(&names));
+        e
+    }
+
+    /// How many nodes, each vehicle's and target's own fields, then their names.
+    fn validate_nodes(&self, names: &[String], tick: f64) -> Vec<FieldError> {
+        let mut e = Vec::new();
+        if names.is_empty() {
+            e.push(FieldError::new(
+                "vehicle",
+                "a scenario needs at least one [[vehicle]] or [[target]]",
+            ));
+        }
+        if names.len() > MAX_NODES {
+            e.push(FieldError::new(
+                "vehicle",
+                format!("{} nodes: allowed at most {MAX_NODES}", names.len()),
+            ));
+        }
+        for (i, v) in self.vehicles.iter().enumerate() {
+            e.extend(v.validate(&format!("vehicle.{i}"), tick));
+        }
+        for (i, t) in self.targets.iter().enumerate() {
+            e.extend(t.validate(&format!("target.{i}"), tick));
+        }
+        e.extend(self.validate_names(names));
+        e
+    }
+
+    /// Node names are short, plain (they name files and iceoryx2 services) and unique.
+    fn validate_names(&self, names: &[String]) -> Vec<FieldError> {
+        let mut e = Vec::new();
+        for (i, n) in names.iter().enumerate() {
+            let path = if i < self.vehicles.len() {
+                format!("vehicle.{i}.name")
+            } else {
+                format!("target.{}.name", i - self.vehicles.len())
+            };
+            if n.is_empty()
+                || n.len() > 32
+                || !n
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            {
+                e.push(FieldError::new(
+                    path.clone(),
+                    format!("{n:?}: a name is 1 to 32 of [A-Za-z0-9_-]"),
+                ));
+            }
+            if names[..i].contains(n) {
+                e.push(FieldError::new(
+                    path,
+                    format!("{n:?} is used twice: node names are unique"),
+                ));
+            }
+        }
+        e
+    }
+
+    fn validate_tracking(&self, names: &[String]) -> Vec<FieldError> {
+        let mut e = Vec::new();
+        let trackers: Vec<usize> = (0..self.vehicles.len())
+            .filter(|&i| self.is_tracker(i))
+            .collect();
+        match &self.tracking {
+            None => {
+                if let Some(&i) = trackers.first() {
+                    e.push(FieldError::new(
+                        format!("vehicle.{i}.guidance"),
+                        "\"cmpf\" and \"encircle\" need a [tracking] table naming the target",
+                    ));
+                }
+            }
+            Some(t) => {
+                e.extend(t.validate(names));
+                if trackers.is_empty() {
+                    e.push(FieldError::new(
+                        "tracking",
+                        "no vehicle tracks: give some guidance = \"cmpf\" or \"encircle\"",
+                    ));
+                }
+                if let Some(k) = names.iter().position(|n| *n == t.target) {
+                    if k < self.vehicles.len() && self.is_tracker(k) {
+                        e.push(FieldError::new(
+                            "tracking.target",
+                            format!("{:?} is itself a tracker", t.target),
+                        ));
+                    }
+                }
+                if let Some(l) = &t.leader {
+                    if !trackers.iter().any(|&i| self.vehicles[i].name == *l) {
+                        e.push(FieldError::new(
+                            "tracking.leader",
+                            format!("{l:?} is not a tracker"),
+                        ));
+                    }
+                }
+            }
+        }
+        e
+    }
+}
+
+/// The `[sim]` table: lengths in range, a whole number of ticks, sane step counts.
+fn validate_sim(s: &SimConfig) -> Vec<FieldError> {
+    let mut e = Vec::new();
+    let mut range = |path: &str, v: f64, lo: f64, hi: f64| {
+        shoal_base::check_range(&mut e, path, v, lo, hi, true)
+    };
+    range("sim.tick_s", s.tick_s, 0.0, 10.0);
+    range("sim.duration_s", s.duration_s, 0.0, 30.0 * 86_400.0);
+    range("sim.final_window_s", s.final_window_s, 0.0, f64::MAX);
+    if s.tick_s > 0.0 && s.duration_s > 0.0 {
+        let ticks = s.duration_s / s.tick_s;
+        if (ticks - ticks.round()).abs() > 1e-6 {
+            e.push(FieldError::new(
+                "sim.duration_s",
+                format!(
+                    "{} s is not a whole number of ticks of {} s",
+                    s.duration_s, s.tick_s
+                ),
+            ));
+        }
+    }
+    if !(1..=1000).contains(&s.physics_substeps) {
+        e.push(FieldError::new(
+            "sim.physics_substeps",
+            format!("{} is out of range: allowed [1, 1000]", s.physics_substeps),
+        ));
+    }
+    if !(1..=10_000).contains(&s.max_sync_window_ticks) {
+        e.push(FieldError::new(
+            "sim.max_sync_window_ticks",
+            format!(
+                "{} is out of range: allowed [1, 10000]",
+                s.max_sync_window_ticks
+            ),
+        ));
+    }
+    e
+}
+
+fn validate_coordination(c: &shoal_agents::coordination::CoordinationConfig) -> Vec<FieldError> {
+    let mut e = Vec::new();
+    let mut range = |k: &str, v: f64, lo: f64, hi: f64| {
+        shoal_base::check_range(&mut e, &format!("coordination.{k}"), v, lo, hi, false)
+    };
+    range("v_r", c.v_r, 0.0, 100.0);
+    range("k_e", c.k_e, 0.0, 100.0);
+    range("k_c_gain", c.k_c_gain, 0.0, 100.0);
+    range("saturation", c.saturation, 0.0, 100.0);
+    range("k_c", c.k_c, 0.0, 1e6);
+    range("period_s", c.period_s, 0.0, 86_400.0);
+    range("c0", c.c0, 0.0, 1e6);
+    range("c1", c.c1, 0.0, 1e6);
+    range("alpha", c.alpha, 0.0, 100.0);
+    range("max_silence_s", c.max_silence_s, 0.0, 86_400.0);
+    range("formation_threshold", c.formation_threshold, 0.0, 1e6);
+    if c.policy == shoal_agents::coordination::PolicyKind::Periodic && c.period_s <= 0.0 {
+        e.push(FieldError::new(
+            "coordination.period_s",
+            "the periodic policy needs period_s > 0",
+        ));
+    }
+    e
+}
