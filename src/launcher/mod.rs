@@ -198,11 +198,8 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let signal_exit = watch(&mut children, &signals, viewer.as_ref(), opts.quiet);
     // The emulator has ended (or we asked everyone to): nodes end on Stop, on SIGTERM, or on
     // noticing the emulator is gone. Give them a moment, then make sure.
-    children.stop(Duration::from_secs(if signal_exit.is_some() {
-        2
-    } else {
-        5
-    }));
+    let grace_s = if signal_exit.is_some() { 2 } else { 5 };
+    children.stop(Duration::from_secs(grace_s));
     if let Some(v) = viewer {
         v.finish();
     }
