@@ -115,39 +115,41 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
                     .filter(|&&j| adj[index][j])
                     .map(|&j| j as u32)
                     .collect(),
-                phase_s: ((rank as f64 * c.period_s / n as f64) / s.sim.tick_s).round()
-                    * s.sim.tick_s,
+                phase_s: shoal_agents::node::spread_phase_s(rank, n, c.period_s, s.sim.tick_s),
             }
         });
-    let (kind, logic): (&'static str, Box<dyn shoal_agents::NodeLogic>) =
-        if index < s.vehicles.len() {
-            (
-                "vehicle",
-                Box::new(Vehicle::new(
-                    &s.vehicles[index],
-                    &s.world,
-                    faults.clone(),
-                    shoal_agents::vehicle::RunSetup {
-                        index,
-                        seed: s.seed,
-                        tick_s: s.sim.tick_s,
-                        substeps: s.sim.physics_substeps,
-                        final_window_from_s: final_from,
-                        coordination,
-                        tracking: tracking_setup(s, index),
-                    },
-                )),
-            )
-        } else {
-            (
-                "target",
-                Box::new(Target::new(
-                    &s.targets[index - s.vehicles.len()],
-                    s.sim.tick_s,
-                )),
-            )
-        };
+    let kind = node_kind(s, index);
+    let logic: Box<dyn shoal_agents::NodeLogic> = if index < s.vehicles.len() {
+        Box::new(Vehicle::new(
+            &s.vehicles[index],
+            &s.world,
+            faults.clone(),
+            shoal_agents::vehicle::RunSetup {
+                index,
+                seed: s.seed,
+                tick_s: s.sim.tick_s,
+                substeps: s.sim.physics_substeps,
+                final_window_from_s: final_from,
+                coordination,
+                tracking: tracking_setup(s, index),
+            },
+        ))
+    } else {
+        Box::new(Target::new(
+            &s.targets[index - s.vehicles.len()],
+            s.sim.tick_s,
+        ))
+    };
     NodeRunner::new(index, names, kind, logic, s.sim.tick_s, s.seed, faults)
+}
+
+/// What node `index` is: "vehicle" (vehicles come first in node order) or "target".
+pub fn node_kind(s: &Scenario, index: usize) -> &'static str {
+    if index < s.vehicles.len() {
+        "vehicle"
+    } else {
+        "target"
+    }
 }
 
 /// The communication graph among the vehicles (who may decode whom), `adj[i][j]`.

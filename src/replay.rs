@@ -33,13 +33,7 @@ fn thinned(trace: &Trace) -> Vec<[f64; 4]> {
 pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result<()> {
     let names = s.node_names();
     let kinds: Vec<&str> = (0..names.len())
-        .map(|i| {
-            if i < s.vehicles.len() {
-                "vehicle"
-            } else {
-                "target"
-            }
-        })
+        .map(|i| crate::fleet::node_kind(s, i))
         .collect();
     let tracks: Vec<Vec<[f64; 4]>> = (0..names.len()).map(|i| thinned(data.trace(i))).collect();
     let paths: Vec<serde_json::Value> = crate::fleet::drawn_paths(s)

@@ -86,7 +86,7 @@ impl Tracker {
         let c = &setup.config;
         let tick = setup.tick_s;
         // Phases spread the trackers' reports and exchanges over the period.
-        let phase = |period: f64| ((rank as f64 * period / n as f64) / tick).round() * tick;
+        let phase = |period: f64| crate::node::spread_phase_s(rank, n, period, tick);
         let report = Periodic::from_seconds(c.report_interval_s, phase(c.report_interval_s), tick);
         let exchange = if setup.encircles && c.encircle.reference == ReferenceKind::Exosystem {
             Periodic::from_seconds(

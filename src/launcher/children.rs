@@ -149,14 +149,6 @@ pub(super) fn started(name: String, role: &'static str, pid: u32) -> Proc {
     }
 }
 
-pub(super) fn role_of(s: &crate::scenario::Scenario, i: usize) -> &'static str {
-    if i < s.vehicles.len() {
-        "vehicle"
-    } else {
-        "target"
-    }
-}
-
 /// Start the emulator and wait for its READY line: the nodes may only start once its services
 /// exist. On failure nothing is left running and the run's IPC files are removed.
 pub(super) fn start_emulator(
@@ -202,9 +194,11 @@ pub(super) fn start_nodes(
     for (i, name) in s.node_names().iter().enumerate() {
         let index = i.to_string();
         match cmd.command(&["__node", "--index", &index]).spawn() {
-            Ok(c) => children
-                .procs
-                .push(started(name.clone(), role_of(s, i), c.id())),
+            Ok(c) => {
+                children
+                    .procs
+                    .push(started(name.clone(), crate::fleet::node_kind(s, i), c.id()))
+            }
             Err(e) => {
                 children.signal_all(libc::SIGKILL);
                 children.wait_all(Duration::from_secs(2));

@@ -1,7 +1,7 @@
 //! The live view of a multi-process run: the launcher subscribes to the fleet's odometry and
 //! the emulator's counters over iceoryx2 and serves them with [`crate::view`].
 
-use super::children::{role_of, Children};
+use super::children::Children;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -32,7 +32,9 @@ impl Viewer {
         let control = shoal_runtime::transport::control_publisher(&node)?;
         let state = Arc::new(Mutex::new(crate::view::ViewState {
             names: s.node_names(),
-            kinds: (0..s.node_count()).map(|i| role_of(s, i)).collect(),
+            kinds: (0..s.node_count())
+                .map(|i| crate::fleet::node_kind(s, i))
+                .collect(),
             odometry: vec![None; s.node_count()],
             dead: vec![false; s.node_count()],
             paths: crate::fleet::drawn_paths(s)

@@ -113,9 +113,9 @@ impl Scenario {
         if self.tracking.as_ref().is_some_and(|t| t.ideal) {
             self.sim.max_sync_window_ticks = 1;
         }
-        let n = self.node_count().max(1) as f64;
+        let n = self.node_count();
         let tick = self.sim.tick_s;
-        let phase = |i: usize, period: f64| ((i as f64 * period / n) / tick).round() * tick;
+        let phase = |i: usize, period: f64| shoal_agents::node::spread_phase_s(i, n, period, tick);
         for (i, v) in self.vehicles.iter_mut().enumerate() {
             v.broadcast_phase_s
                 .get_or_insert(phase(i, v.broadcast_period_s));

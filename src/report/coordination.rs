@@ -1,0 +1,133 @@
+//! The coordination error of a run (thesis (4.20)), from the traces: its series for the
+//! figure and its figures for `summary.json`.
+
+use crate::rundata::RunData;
+use crate::scenario::Scenario;
+use serde::Serialize;
+
+/// Per vehicle, (t, zeta_i(t)): the true coordination error zeta_i = gamma_i − mean of the
+/// neighbours' gamma_j (4.20), from every vehicle's trace (ground truth, which no vehicle has),
+/// over the ticks every trace has.
+/// The coordination error (4.20) of every coordinated vehicle over time, by name.
+pub fn zeta_series(data: &RunData, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
+    let adj = crate::fleet::vehicle_graph(s);
+    let members: Vec<usize> = (0..s.vehicles.len())
+        .filter(|&i| crate::fleet::coordinated(s, i))
+        .collect();
+    let gammas: Vec<Vec<(f64, f64)>> = members
+        .iter()
+        .map(|&i| data.trace(i).pairs("t_s", "gamma"))
+        .collect();
+    let ticks = gammas.iter().map(|g| g.len()).min().unwrap_or(0);
+    (0..members.len())
+        .map(|a| {
+            let series = (0..ticks)
+                .map(|k| {
+                    let nb: Vec<f64> = (0..members.len())
+                        .filter(|&b| adj[members[a]][members[b]])
+                        .map(|b| gammas[b][k].1)
+                        .collect();
+                    (
+                        gammas[a][k].0,
+                        shoal_agents::coordination::coordination_error(gammas[a][k].1, &nb),
+                    )
+                })
+                .collect();
+            (s.vehicles[members[a]].name.clone(), series)
+        })
+        .collect()
+}
+
+/// `summary.json` → `coordination`: the fleet's coordination error over the run.
+#[derive(Debug, Clone, Serialize)]
+pub struct CoordinationReport {
+    pub graph_connected: bool,
+    pub formation_threshold: f64,
+    /// After which every |zeta_i| stays below the threshold; None if never.
+    pub time_to_formation_s: Option<f64>,
+    pub zeta_bound_final_window: Option<f64>,
+    pub zeta_rms_final_window: Option<f64>,
+    pub final_window_from_s: f64,
+    /// Per coordinated vehicle (`nodes.<name>.coordination`), by name.
+    #[serde(skip)]
+    pub vehicles: Vec<(String, VehicleCoordination)>,
+}
+
+/// `summary.json` → `nodes.<name>.coordination`.
+#[derive(Debug, Clone, Serialize)]
+pub struct VehicleCoordination {
+    pub zeta_bound_final_window: Option<f64>,
+    pub zeta_rms_final_window: Option<f64>,
+    /// After which its |zeta_i| stays below the threshold.
+    pub time_to_formation_s: Option<f64>,
+}
+
+/// Summary figures of the coordination error over the run.
+// Indexing by tick across every vehicle's series reads better than zipped iterators here.
+#[allow(clippy::needless_range_loop)]
+pub fn coordination_report(data: &RunData, s: &Scenario, threshold: f64) -> CoordinationReport {
+    let (names, zetas): (Vec<String>, Vec<Vec<(f64, f64)>>) =
+        zeta_series(data, s).into_iter().unzip();
+    let n = zetas.len();
+    let ticks = zetas.iter().map(|g| g.len()).min().unwrap_or(0);
+    let final_from = s.sim.duration_s - s.sim.final_window_s;
+    let mut bound = vec![0.0f64; n];
+    let mut sum_sq = vec![0.0f64; n];
+    let mut count = 0u64;
+    let mut last_bad: Option<f64> = None;
+    let mut last_bad_i: Vec<Option<f64>> = vec![None; n];
+    for k in 0..ticks {
+        let t = zetas[0][k].0;
+        let mut worst = 0.0f64;
+        for i in 0..n {
+            let z = zetas[i][k].1;
+            worst = worst.max(z.abs());
+            if z.abs() >= threshold {
+                last_bad_i[i] = Some(t);
+            }
+            if t >= final_from {
+                bound[i] = bound[i].max(z.abs());
+                sum_sq[i] += z * z;
+            }
+        }
+        if t >= final_from {
+            count += 1;
+        }
+        if worst >= threshold {
+            last_bad = Some(t);
+        }
+    }
+    let end = if ticks > 0 {
+        zetas[0][ticks - 1].0
+    } else {
+        0.0
+    };
+    let formation_time = |last: Option<f64>| match last {
+        None if ticks > 0 => Some(0.0),
+        Some(t) if t < end => Some(t + s.sim.tick_s),
+        _ => None,
+    };
+    let formation = formation_time(last_bad);
+    let vehicles = names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let v = VehicleCoordination {
+                zeta_bound_final_window: (count > 0).then_some(bound[i]),
+                zeta_rms_final_window: (count > 0).then(|| (sum_sq[i] / count as f64).sqrt()),
+                time_to_formation_s: formation_time(last_bad_i[i]),
+            };
+            (name.clone(), v)
+        })
+        .collect();
+    CoordinationReport {
+        graph_connected: shoal_agents::coordination::connected(&crate::fleet::vehicle_graph(s)),
+        formation_threshold: threshold,
+        time_to_formation_s: formation,
+        zeta_bound_final_window: (count > 0).then(|| bound.iter().cloned().fold(0.0, f64::max)),
+        zeta_rms_final_window: (count > 0)
+            .then(|| (sum_sq.iter().sum::<f64>() / (count as f64 * n as f64)).sqrt()),
+        final_window_from_s: final_from,
+        vehicles,
+    }
+}

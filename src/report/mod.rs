@@ -1,0 +1,147 @@
+//! `summary.json` (from the parts the emulator and nodes produced, and the series of the
+//! run, read once) and the table on stdout.
+
+mod coordination;
+mod table;
+mod tracking;
+
+pub use coordination::{coordination_report, zeta_series, CoordinationReport};
+pub use table::table;
+pub use tracking::{distance_series, tracking_report, TrackingReport};
+
+use crate::rundata::{Parts, RunData};
+use crate::scenario::Scenario;
+use serde::Serialize;
+use serde_json::{json, Map, Value};
+use std::path::Path;
+
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// `summary.json`, typed where Shoal computes it; the channel's and the nodes' parts are
+/// carried as their processes wrote them. Serialised through a JSON map, so keys are sorted.
+#[derive(Debug, Serialize)]
+struct Summary<'a> {
+    schema_version: u32,
+    scenario: &'a str,
+    seed: u64,
+    duration_s: f64,
+    tick_s: f64,
+    completed: Value,
+    ticks_run: Value,
+    latency_bound_ticks: Value,
+    sync_windows: Value,
+    dead_nodes: Vec<Value>,
+    nodes: Map<String, Value>,
+    links: Value,
+    totals: Value,
+    coordination: Option<CoordinationReport>,
+    tracking: Option<TrackingReport>,
+}
+
+/// Write `summary.json` from the parts and the run's series, remove `parts/` (if any), and
+/// return the summary. `process_deaths` are nodes the launcher saw die, with how (e.g.
+/// "killed by signal 9").
+pub fn write_summary(
+    out: &Path,
+    s: &Scenario,
+    process_deaths: &[(String, String)],
+    parts: &Parts,
+    data: &RunData,
+) -> std::io::Result<Value> {
+    let channel = parts.channel.as_ref();
+    let field = |k: &str| channel.map_or(Value::Null, |c| c[k].clone());
+    let coordination = s
+        .coordination
+        .as_ref()
+        .map(|c| coordination_report(data, s, c.formation_threshold));
+    let mut nodes = node_entries(s, parts);
+    for (name, v) in coordination.iter().flat_map(|c| &c.vehicles) {
+        if let Some(Value::Object(n)) = nodes.get_mut(name) {
+            n.insert("coordination".into(), json!(v));
+        }
+    }
+    let summary = Summary {
+        schema_version: SCHEMA_VERSION,
+        scenario: &s.name,
+        seed: s.seed,
+        duration_s: s.sim.duration_s,
+        tick_s: s.sim.tick_s,
+        completed: channel.map_or(json!(false), |c| c["completed"].clone()),
+        ticks_run: field("ticks_run"),
+        latency_bound_ticks: field("latency_bound_ticks"),
+        sync_windows: field("sync_windows"),
+        dead_nodes: dead_nodes(channel, process_deaths),
+        nodes,
+        links: channel.map_or(json!([]), |c| c["channel"]["links"].clone()),
+        totals: channel.map_or(Value::Null, |c| c["channel"]["totals"].clone()),
+        coordination,
+        tracking: s
+            .tracking
+            .as_ref()
+            .and_then(|t| tracking_report(data, s, t)),
+    };
+    let summary = serde_json::to_value(&summary).expect("a summary is JSON");
+    std::fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&summary).expect("json") + "\n",
+    )?;
+    let _ = std::fs::remove_dir_all(out.join("parts"));
+    Ok(summary)
+}
+
+/// What each node's entry merges: its kind, the channel's counts of it as sender and
+/// receiver, and its own part (or that its process died before writing one).
+fn node_entries(s: &Scenario, parts: &Parts) -> Map<String, Value> {
+    let channel = parts.channel.as_ref();
+    let mut nodes = Map::new();
+    for (i, name) in s.node_names().iter().enumerate() {
+        let mut n = Map::new();
+        n.insert("kind".into(), json!(crate::fleet::node_kind(s, i)));
+        if let Some(c) = channel.and_then(|c| c["channel"]["nodes"].get(name)) {
+            for (k, v) in c.as_object().into_iter().flatten() {
+                n.insert(k.clone(), v.clone());
+            }
+        }
+        match parts.nodes.get(i).and_then(|p| p.as_ref()) {
+            Some(p) => {
+                for k in NODE_PART_FIELDS {
+                    n.insert(k.into(), p[k].clone());
+                }
+                n.insert("process".into(), json!("finished"));
+            }
+            None => {
+                n.insert("process".into(), json!("died"));
+            }
+        }
+        nodes.insert(name.clone(), Value::Object(n));
+    }
+    nodes
+}
+
+/// The fields of a node's part (`NodeSummary`) that its summary entry carries.
+const NODE_PART_FIELDS: [&str; 8] = [
+    "broadcasts",
+    "broadcasts_by_kind",
+    "broadcast_times_s",
+    "received",
+    "decode_errors",
+    "news",
+    "mission",
+    "ticks",
+];
+
+/// The nodes the emulator found dead, with how the launcher saw them die.
+fn dead_nodes(channel: Option<&Value>, process_deaths: &[(String, String)]) -> Vec<Value> {
+    channel
+        .and_then(|c| c["dead_nodes"].as_array().cloned())
+        .unwrap_or_default()
+        .into_iter()
+        .map(|mut d| {
+            let name = d["name"].as_str().unwrap_or("").to_string();
+            if let Some((_, how)) = process_deaths.iter().find(|(n, _)| *n == name) {
+                d["how"] = json!(how);
+            }
+            d
+        })
+        .collect()
+}
