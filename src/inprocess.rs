@@ -68,6 +68,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let s = &loaded.scenario;
     let out = &opts.out;
     let wall0 = Instant::now();
+    let pacer = shoal_runtime::pacing::Pacer::new(opts.realtime);
     let io = |what: &str| {
         let what = what.to_string();
         move |e: std::io::Error| format!("{what}: {e}")
@@ -88,12 +89,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         std::fs::File::create(out.join("packets.csv")).map_err(io("packets.csv"))?,
     );
     drive(&mut core, &mut runners, |core, runners, window_start| {
-        if let Some(f) = opts.realtime {
-            let due = std::time::Duration::from_secs_f64(window_start as f64 * s.sim.tick_s / f);
-            if let Some(w) = due.checked_sub(wall0.elapsed()) {
-                std::thread::sleep(w);
-            }
-        }
+        pacer.wait_until(window_start as f64 * s.sim.tick_s);
         for (i, r) in runners.iter_mut().enumerate() {
             traces[i]
                 .write_all(r.take_trace().as_bytes())

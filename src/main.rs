@@ -376,7 +376,7 @@ fn plot_again(run_dir: &std::path::Path) -> i32 {
 fn emulator(c: ChildArgs) -> i32 {
     let s = child_scenario(&c.out);
     let core = fleet::emulator_core(&s);
-    let shell = shoal_runtime::emulator::EmulatorShell {
+    let shell = shoal_runtime::emulator_process::EmulatorShell {
         ipc: shoal_runtime::transport::RunIpc {
             prefix: c.prefix,
             root: c.root,
@@ -386,7 +386,7 @@ fn emulator(c: ChildArgs) -> i32 {
         startup_timeout: std::time::Duration::from_secs(30),
         view: c.view,
     };
-    shoal_runtime::emulator::run_emulator_process(core, shell)
+    shoal_runtime::emulator_process::run_emulator_process(core, shell)
 }
 
 /// The hidden `__node` child of a multi-process run: node `index` of the resolved scenario.

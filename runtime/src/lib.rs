@@ -5,10 +5,12 @@
 //! [`node_process`]), and the text forms of what a run produced ([`records`], [`trace`]).
 
 pub mod emulator;
+pub mod emulator_process;
 pub mod exit;
 pub mod frames;
 pub mod node_process;
 pub mod node_runner;
+pub mod pacing;
 pub mod records;
 pub mod trace;
 pub mod transport;
