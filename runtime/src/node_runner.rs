@@ -4,7 +4,7 @@
 //! are the node's `decode_errors`), encodes what the node says, injects the stack faults of
 //! the scenario, keeps the age of information, and records the node's trace once.
 
-use crate::frames::{Downlink, Odometry, TickReport, Uplink};
+use crate::frames::{Delivery, Downlink, Odometry, TickReport, Uplink};
 use crate::trace::Trace;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -142,64 +142,90 @@ impl NodeRunner {
         for k in 0..down.window_len as u64 {
             let tick = down.window_start + k;
             let t = tick as f64 * self.tick_s;
-            self.inbox.clear();
-            while next < down.deliveries.len() && down.deliveries[next].tick <= tick {
-                let d = &down.deliveries[next];
-                next += 1;
-                match message::decode::<Message>(&d.bytes) {
-                    Ok(message) => {
-                        self.received += 1;
-                        let n = &mut self.news[d.src as usize];
-                        n.received += 1;
-                        n.newest_t_tx = Some(n.newest_t_tx.map_or(d.t_tx, |x: f64| x.max(d.t_tx)));
-                        self.inbox.push(Received {
-                            src: d.src,
-                            seq: d.seq,
-                            t_tx: d.t_tx,
-                            t_rx: d.t_rx,
-                            message,
-                        });
-                    }
-                    Err(_) => self.decode_errors += 1,
-                }
-            }
-            for n in &mut self.news {
-                if let Some(tx) = n.newest_t_tx {
-                    let age = t - tx;
-                    n.sum_s += age;
-                    n.max_s = n.max_s.max(age);
-                    n.samples += 1;
-                }
-            }
-            self.outbox.clear();
-            let record = self.logic.step(tick, t, &self.inbox, &mut self.outbox);
-            record.push_values(self.trace.values_mut());
-            for m in &self.outbox {
-                *self.broadcasts_by_kind.entry(m.kind()).or_default() += 1;
-            }
-            let mut packets: Vec<Vec<u8>> = self.outbox.iter().map(message::encode).collect();
-            for (f, p) in &self.faults {
-                if f.kind == FaultKind::GarbagePackets
-                    && t >= f.from_s
-                    && t < f.to_s
-                    && p.fires(tick)
-                {
-                    let len = self.rng.random_range(1..=40);
-                    packets.push((0..len).map(|_| self.rng.random::<u8>()).collect());
-                    *self.broadcasts_by_kind.entry("fault").or_default() += 1;
-                }
-            }
-            self.broadcast_times
-                .extend(std::iter::repeat_n(t, packets.len()));
-            let truth = self.logic.truth();
-            ticks.push(TickReport {
-                packets,
-                position_m: truth.position_m,
-                velocity_mps: truth.velocity_mps,
-            });
-            self.ticks_run += 1;
+            next = self.receive(&down.deliveries, next, tick);
+            self.age_news(t);
+            ticks.push(self.step(tick, t));
         }
-        let next = down.window_start + down.window_len as u64;
+        let (quiet_until, min_packet_bytes) =
+            self.promises(down.window_start + down.window_len as u64);
+        Uplink {
+            window_start: down.window_start,
+            ticks,
+            quiet_until,
+            min_packet_bytes,
+        }
+    }
+
+    /// Decode the deliveries due by `tick` (from index `next` on) into the inbox; returns the
+    /// index of the first one left for later.
+    fn receive(&mut self, deliveries: &[Delivery], mut next: usize, tick: u64) -> usize {
+        self.inbox.clear();
+        while next < deliveries.len() && deliveries[next].tick <= tick {
+            let d = &deliveries[next];
+            next += 1;
+            match message::decode::<Message>(&d.bytes) {
+                Ok(message) => {
+                    self.received += 1;
+                    let n = &mut self.news[d.src as usize];
+                    n.received += 1;
+                    n.newest_t_tx = Some(n.newest_t_tx.map_or(d.t_tx, |x: f64| x.max(d.t_tx)));
+                    self.inbox.push(Received {
+                        src: d.src,
+                        seq: d.seq,
+                        t_tx: d.t_tx,
+                        t_rx: d.t_rx,
+                        message,
+                    });
+                }
+                Err(_) => self.decode_errors += 1,
+            }
+        }
+        next
+    }
+
+    /// Sample the age of the newest news from every neighbour heard so far.
+    fn age_news(&mut self, t: f64) {
+        for n in &mut self.news {
+            if let Some(tx) = n.newest_t_tx {
+                let age = t - tx;
+                n.sum_s += age;
+                n.max_s = n.max_s.max(age);
+                n.samples += 1;
+            }
+        }
+    }
+
+    /// One tick of the node: its step, its record, its packets (encoded, with the stack's
+    /// faults), and its ground truth.
+    fn step(&mut self, tick: u64, t: f64) -> TickReport {
+        self.outbox.clear();
+        let record = self.logic.step(tick, t, &self.inbox, &mut self.outbox);
+        record.push_values(self.trace.values_mut());
+        for m in &self.outbox {
+            *self.broadcasts_by_kind.entry(m.kind()).or_default() += 1;
+        }
+        let mut packets: Vec<Vec<u8>> = self.outbox.iter().map(message::encode).collect();
+        for (f, p) in &self.faults {
+            if f.kind == FaultKind::GarbagePackets && t >= f.from_s && t < f.to_s && p.fires(tick) {
+                let len = self.rng.random_range(1..=40);
+                packets.push((0..len).map(|_| self.rng.random::<u8>()).collect());
+                *self.broadcasts_by_kind.entry("fault").or_default() += 1;
+            }
+        }
+        self.broadcast_times
+            .extend(std::iter::repeat_n(t, packets.len()));
+        self.ticks_run += 1;
+        let truth = self.logic.truth();
+        TickReport {
+            packets,
+            position_m: truth.position_m,
+            velocity_mps: truth.velocity_mps,
+        }
+    }
+
+    /// The node's promises from tick `next` on (see [`Uplink`]): no packet before this tick
+    /// unless it hears one first, and none shorter than this many bytes.
+    fn promises(&self, next: u64) -> (u64, u32) {
         let mut quiet_until = self.logic.quiet_until(next);
         let mut min_packet_bytes = self.logic.min_packet_bytes();
         for (f, p) in &self.faults {
@@ -209,12 +235,7 @@ impl NodeRunner {
                 min_packet_bytes = 1;
             }
         }
-        Uplink {
-            window_start: down.window_start,
-            ticks,
-            quiet_until,
-            min_packet_bytes: min_packet_bytes as u32,
-        }
+        (quiet_until, min_packet_bytes as u32)
     }
 
     /// What the viewer shows of this node now: its odometry.

@@ -16,6 +16,40 @@ fn num(v: &Value) -> String {
     }
 }
 
+/// One node's line of the table.
+fn node_row(name: &str, n: &Value) -> String {
+    let drops = n["dropped"]
+        .as_object()
+        .map(|m| {
+            m.iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .unwrap_or_default();
+    let rx_drop: u64 = n["dropped"]
+        .as_object()
+        .map(|m| m.values().filter_map(|v| v.as_u64()).sum())
+        .unwrap_or(0);
+    format!(
+        "{:<12} {:<8} {:>6} {:>6} {:>6} {:>8} {:>8} {:>9}  {}{}\n",
+        name,
+        n["kind"].as_str().unwrap_or(""),
+        num(&n["sent"]),
+        num(&n["broadcasts"]),
+        num(&n["broadcasts_by_kind"]["coordination"]),
+        num(&n["delivered"]),
+        rx_drop,
+        num(&n["mission"]["cross_track_error_m"]["rms"]),
+        drops,
+        if n["process"] == "died" {
+            "  [process died]"
+        } else {
+            ""
+        }
+    )
+}
+
 /// The short table printed at the end of a run.
 pub fn table(summary: &Value) -> String {
     let mut out = format!(
@@ -30,39 +64,8 @@ pub fn table(summary: &Value) -> String {
         "xtrack_rms",
         "drops by reason"
     );
-    if let Some(nodes) = summary["nodes"].as_object() {
-        for (name, n) in nodes {
-            let drops = n["dropped"]
-                .as_object()
-                .map(|m| {
-                    m.iter()
-                        .map(|(k, v)| format!("{k}={v}"))
-                        .collect::<Vec<_>>()
-                        .join(" ")
-                })
-                .unwrap_or_default();
-            let rx_drop: u64 = n["dropped"]
-                .as_object()
-                .map(|m| m.values().filter_map(|v| v.as_u64()).sum())
-                .unwrap_or(0);
-            out.push_str(&format!(
-                "{:<12} {:<8} {:>6} {:>6} {:>6} {:>8} {:>8} {:>9}  {}{}\n",
-                name,
-                n["kind"].as_str().unwrap_or(""),
-                num(&n["sent"]),
-                num(&n["broadcasts"]),
-                num(&n["broadcasts_by_kind"]["coordination"]),
-                num(&n["delivered"]),
-                rx_drop,
-                num(&n["mission"]["cross_track_error_m"]["rms"]),
-                drops,
-                if n["process"] == "died" {
-                    "  [process died]"
-                } else {
-                    ""
-                }
-            ));
-        }
+    for (name, n) in summary["nodes"].as_object().into_iter().flatten() {
+        out.push_str(&node_row(name, n));
     }
     let t = &summary["totals"];
     out.push_str(&format!(
