@@ -3,6 +3,7 @@
 mod bench;
 mod figure;
 mod fleet;
+mod folder;
 mod inprocess;
 mod launcher;
 mod link;
@@ -147,9 +148,12 @@ struct RunArgs {
     scenario: PathBuf,
     #[command(flatten)]
     overrides: Overrides,
-    /// Output folder (default runs/<scenario>-<UTC time>).
+    /// Output folder (default runs/<scenario>-<UTC time>-<pid>). It must be new or empty.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Empty an existing --out folder first (refused while another run writes there).
+    #[arg(long)]
+    force: bool,
     /// Pace ticks to the wall clock, FACTOR times real time (default 1).
     #[arg(long, value_name = "FACTOR", num_args = 0..=1, require_equals = true, default_missing_value = "1")]
     realtime: Option<f64>,
@@ -182,30 +186,6 @@ struct ChildArgs {
     realtime: Option<f64>,
     #[arg(long)]
     view: bool,
-}
-
-fn utc_stamp() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs())
-        .unwrap_or(0) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
-    format!(
-        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
-        rem / 3600,
-        rem / 60 % 60,
-        rem % 60
-    )
 }
 
 fn load_or_exit(path: &std::path::Path, o: &Overrides) -> scenario::Loaded {
@@ -291,8 +271,13 @@ fn run_scenario(a: RunArgs) -> i32 {
             std::process::exit(shoal_runtime::exit::BAD_INPUT);
         }
     }
-    let out = a.out.unwrap_or_else(|| {
-        PathBuf::from("runs").join(format!("{}-{}", loaded.scenario.name, utc_stamp()))
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("runs").join(folder::default_name(&loaded.scenario.name)));
+    // The folder is this run's until it ends: nothing of another run mixes in.
+    let _claim = folder::claim(&out, a.force).unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        std::process::exit(shoal_runtime::exit::BAD_INPUT)
     });
     run::run(
         &loaded,

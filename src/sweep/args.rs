@@ -28,9 +28,12 @@ pub struct SweepArgs {
     /// coordination-error bound (worst over seeds) within this, gamma units.
     #[arg(long, value_name = "X")]
     pub(super) max_coord_error: Option<f64>,
-    /// Output folder (default runs/sweep-<scenario>).
+    /// Output folder (default runs/sweep-<scenario>). It must be new or empty.
     #[arg(long)]
     pub(super) out: Option<PathBuf>,
+    /// Empty an existing --out folder first (refused while another run writes there).
+    #[arg(long)]
+    pub(super) force: bool,
     /// Run every fleet in-process (faster; identical results).
     #[arg(long)]
     pub(super) in_process: bool,

@@ -52,6 +52,8 @@ fn sweep(a: &SweepArgs) -> Result<(), SweepError> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("sweep-{}", loaded.scenario.name)));
+    // The sweep owns its folder: no run folder of an earlier sweep stays beside its own.
+    let _claim = crate::folder::claim(&out, a.force).map_err(|e| bad(e.0))?;
     std::fs::create_dir_all(out.join("runs"))
         .map_err(|e| failed(format!("{}: {e}", out.display())))?;
     let results = fleets::run_fleets(a, &points, &out).map_err(failed)?;
