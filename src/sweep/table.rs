@@ -17,7 +17,10 @@ fn field(v: &Value, path: &[&str]) -> Option<f64> {
 /// Figures of one run.
 #[derive(Clone, Default)]
 pub(super) struct Figures {
+    /// Coordination broadcasts of all vehicles (what k_c tunes).
     broadcasts: f64,
+    /// Every packet the vehicles handed their modems (state, tracking, faults too).
+    packets: f64,
     per_vehicle: Vec<f64>,
     delivered: f64,
     dropped: f64,
@@ -32,8 +35,16 @@ pub(super) fn figures(s: &Value) -> Figures {
     let vehicles: Vec<&Value> = nodes.values().filter(|n| n["kind"] == "vehicle").collect();
     let per_vehicle: Vec<f64> = vehicles
         .iter()
-        .map(|n| n["broadcasts"].as_f64().unwrap_or(0.0))
+        .map(|n| {
+            n["broadcasts_by_kind"]["coordination"]
+                .as_f64()
+                .unwrap_or(0.0)
+        })
         .collect();
+    let packets = vehicles
+        .iter()
+        .map(|n| n["broadcasts"].as_f64().unwrap_or(0.0))
+        .fold(0.0, |a, b| a + b);
     let band = vehicles
         .iter()
         .map(|n| {
@@ -46,12 +57,16 @@ pub(super) fn figures(s: &Value) -> Figures {
         })
         .fold(0.0, f64::max);
     Figures {
-        broadcasts: per_vehicle.iter().sum(),
+        // Folded from +0: an empty f64 sum is -0, which prints "-0".
+        broadcasts: per_vehicle.iter().fold(0.0, |a, b| a + b),
+        packets,
         per_vehicle,
         delivered: field(s, &["totals", "delivered"]).unwrap_or(0.0),
-        dropped: s["totals"]["dropped"]
-            .as_object()
-            .map_or(0.0, |m| m.values().filter_map(|v| v.as_f64()).sum()),
+        dropped: s["totals"]["dropped"].as_object().map_or(0.0, |m| {
+            m.values()
+                .filter_map(|v| v.as_f64())
+                .fold(0.0, |a, b| a + b)
+        }),
         zeta_bound: field(s, &["coordination", "zeta_bound_final_window"]).unwrap_or(f64::NAN),
         zeta_rms: field(s, &["coordination", "zeta_rms_final_window"]).unwrap_or(f64::NAN),
         cross_track_band: band,
@@ -69,8 +84,10 @@ fn stats(xs: &[f64]) -> (f64, f64, f64) {
 
 /// One grid point over its seeds: the statistics its table rows print.
 struct PointStats {
-    /// Broadcasts of all vehicles: mean, min, max over seeds.
+    /// Coordination broadcasts of all vehicles: mean, min, max over seeds.
     broadcasts: (f64, f64, f64),
+    /// Every packet of the vehicles, mean over seeds.
+    packets: f64,
     /// Coordination-error bound: mean, min, max over seeds.
     zeta_bound: (f64, f64, f64),
     /// Mean broadcasts of each vehicle, formatted.
@@ -95,6 +112,7 @@ impl PointStats {
             .collect();
         PointStats {
             broadcasts: col(&|x| x.broadcasts),
+            packets: col(&|x| x.packets).0,
             zeta_bound: col(&|x| x.zeta_bound),
             per_vehicle,
             delivered: col(&|x| x.delivered).0,
@@ -107,7 +125,7 @@ impl PointStats {
     fn csv_row(&self, vals: &[&str], seeds: usize) -> String {
         let (b, z) = (self.broadcasts, self.zeta_bound);
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             vals.join(","),
             seeds,
             b.0,
@@ -120,13 +138,14 @@ impl PointStats {
             z.1,
             z.2,
             self.zeta_rms,
-            self.cross_track_band
+            self.cross_track_band,
+            self.packets
         )
     }
 
     fn md_row(&self, vals: &[&str]) -> String {
         let (b, z) = (self.broadcasts, self.zeta_bound);
-        format!("| {} | {:.1} ({:.0}–{:.0}) | {} | {:.0} | {:.0} | {:.4} ({:.4}–{:.4}) | {:.4} | {:.3} |\n", vals.join(" | "), b.0, b.1, b.2, self.per_vehicle.join(" "), self.delivered, self.dropped, z.0, z.1, z.2, self.zeta_rms, self.cross_track_band)
+        format!("| {} | {:.1} ({:.0}–{:.0}) | {} | {:.1} | {:.0} | {:.0} | {:.4} ({:.4}–{:.4}) | {:.4} | {:.3} |\n", vals.join(" | "), b.0, b.1, b.2, self.per_vehicle.join(" "), self.packets, self.delivered, self.dropped, z.0, z.1, z.2, self.zeta_rms, self.cross_track_band)
     }
 }
 
@@ -144,8 +163,8 @@ pub(super) fn write_outputs(
     let seeds = a.seeds as usize;
     let keys: Vec<&str> = axes.iter().map(|(k, _)| k.as_str()).collect();
     let mut csv = keys.join(",");
-    csv.push_str(",seeds,broadcasts_mean,broadcasts_min,broadcasts_max,broadcasts_per_vehicle_mean,delivered_mean,dropped_mean,zeta_bound_mean,zeta_bound_min,zeta_bound_max,zeta_rms_mean,cross_track_band_max_m\n");
-    let mut md = format!("| {} | broadcasts (min–max) | per vehicle | delivered | dropped | zeta bound (min–max) | zeta RMS | cross-track band, m |\n|{}\n", keys.join(" | "), "---|".repeat(keys.len() + 7));
+    csv.push_str(",seeds,coordination_broadcasts_mean,coordination_broadcasts_min,coordination_broadcasts_max,coordination_broadcasts_per_vehicle_mean,delivered_mean,dropped_mean,zeta_bound_mean,zeta_bound_min,zeta_bound_max,zeta_rms_mean,cross_track_band_max_m,packets_mean\n");
+    let mut md = format!("| {} | coordination broadcasts (min–max) | per vehicle | all packets | delivered | dropped | zeta bound (min–max) | zeta RMS | cross-track band, m |\n|{}\n", keys.join(" | "), "---|".repeat(keys.len() + 8));
     let mut rows: Vec<Row> = Vec::new();
     for (pi, p) in points.iter().enumerate() {
         let f: Vec<&Figures> = results[pi * seeds..(pi + 1) * seeds].iter().collect();
@@ -168,7 +187,7 @@ pub(super) fn write_outputs(
 /// with the fewest broadcasts whose worst coordination-error bound is within `x`.
 fn best_kc(rows: &[Row], x: f64) -> String {
     let mut md = format!(
-        "\nFewest broadcasts with the coordination-error bound (worst seed) within {x}:\n\n"
+        "\nFewest coordination broadcasts with the coordination-error bound (worst seed) within {x}:\n\n"
     );
     let mut conditions: Vec<Vec<(String, String)>> = Vec::new();
     for (p, ..) in rows {
@@ -184,12 +203,14 @@ fn best_kc(rows: &[Row], x: f64) -> String {
             .min_by(|a, b| a.1.total_cmp(&b.1));
         let cond: Vec<String> = c.iter().map(|(k, v)| format!("{k}={v}")).collect();
         md.push_str(&match best {
-            Some((p, b, z, _)) => format!(
-                "- {}: k_c = {} ({:.1} broadcasts, zeta bound {:.4})\n",
+            // Quote the bound it was chosen on (the worst seed's), and the mean beside it.
+            Some((p, b, z_mean, z_worst)) => format!(
+                "- {}: k_c = {} ({:.1} coordination broadcasts, zeta bound {:.4} worst seed, {:.4} mean)\n",
                 cond.join(", "),
                 p.settings[0].1,
                 b,
-                z
+                z_worst,
+                z_mean
             ),
             None => format!(
                 "- {}: no k_c in the sweep keeps the bound within {x}\n",
@@ -243,7 +264,7 @@ fn plot(rows: &[Row]) -> String {
             "Broadcasts against the coordination-error bound (points: {})",
             rows.first().map_or("k_c", |r| r.0.settings[0].0.as_str())
         ),
-        "broadcasts (all vehicles, mean over seeds)",
+        "coordination broadcasts (all vehicles, mean over seeds)",
         "coordination-error bound |zeta| (rad on circles, m on lines)",
         &groups,
     )
