@@ -7,6 +7,7 @@ mod folder;
 mod inprocess;
 mod launcher;
 mod link;
+mod load;
 mod plot;
 mod replay;
 mod report;
@@ -274,6 +275,11 @@ fn run_scenario(a: RunArgs) -> i32 {
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("runs").join(folder::default_name(&loaded.scenario.name)));
+    if !a.quiet {
+        for w in load::warnings(&load::offered_load(&loaded.scenario)) {
+            eprintln!("warning: {w}");
+        }
+    }
     // The folder is this run's until it ends: nothing of another run mixes in.
     let _claim = folder::claim(&out, a.force).unwrap_or_else(|e| {
         eprintln!("error: {e}");
@@ -306,6 +312,11 @@ fn check(scenario: &std::path::Path, overrides: &Overrides) -> i32 {
         s.sim.tick_s,
         w
     );
+    let load = load::offered_load(s);
+    print!("channel load:\n{}", load::describe(&load));
+    for w in load::warnings(&load) {
+        println!("warning: {w}");
+    }
     0
 }
 
