@@ -129,8 +129,9 @@ pub struct ChannelConfig {
     /// Medium access: "aloha" (transmit when the modem is free), "tdma" (own slots), "csma"
     /// (sense, back off).
     pub mac: Mac,
-    /// TDMA: slot length (s), guard at the end of each slot (s), slot order (node names;
-    /// empty: scenario order).
+    /// TDMA: slot length (s), guard at the end of each slot (s), slot order (node names, each
+    /// once; nodes not listed take the following slots in scenario order; a frame has one slot
+    /// per node).
     pub tdma_slot_s: f64,
     pub tdma_guard_s: f64,
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -457,6 +458,11 @@ impl ChannelConfig {
                 e.push(FieldError::new(
                     format!("channel.tdma_order.{k}"),
                     format!("unknown node {n:?}; nodes are {names:?}"),
+                ));
+            } else if self.tdma_order[..k].contains(n) {
+                e.push(FieldError::new(
+                    format!("channel.tdma_order.{k}"),
+                    format!("{n:?} is listed twice; a node has one slot"),
                 ));
             }
         }

@@ -60,10 +60,14 @@ pub struct EmulatorCore {
 impl EmulatorCore {
     /// `window_cap` bounds the synchronisation window, ticks (1 = synchronise every tick).
     ///
-    /// Window rule (conservative lookahead): node i cannot hand a packet before
+    /// Window rule (conservative lookahead, exact): node i cannot hand a packet before
     /// s_i = min(its promise, its first pending delivery), and a packet it hands at j is not due
     /// before j + L_i (the latency of its shortest possible packet); so the window may run to
-    /// min_i(s_i + L_i).
+    /// min_i(s_i + L_i) without anything sent in it being due in it. And it ends at or before
+    /// the delivery tick of the earliest pending reception that cannot be judged yet
+    /// ([`LinkModel::first_blocked_delivery`] with S = min_i s_i): a transmission not yet
+    /// known starts no sooner than S·dt, so a reception whose sound ends by then is exact now.
+    /// Outcomes are thereby the same for any window cap.
     pub fn new(
         cfg: &ChannelConfig,
         nodes: &[NodeSpec],
@@ -73,7 +77,11 @@ impl EmulatorCore {
         seed: u64,
     ) -> Self {
         Self {
-            model: LinkModel::new(cfg, nodes, tick_s, seed),
+            model: {
+                let mut m = LinkModel::new(cfg, nodes, tick_s, seed);
+                m.set_end_tick(total_ticks);
+                m
+            },
             names: nodes.iter().map(|n| n.name.clone()).collect(),
             tick_s,
             total_ticks,
@@ -132,20 +140,7 @@ impl EmulatorCore {
             return None;
         }
         let start = self.next_tick;
-        let first_rx = self.model.earliest_pending_delivery();
-        let earliest_due = (0..self.names.len())
-            .filter(|&i| self.alive[i])
-            .map(|i| {
-                let send = self.quiet_until[i]
-                    .max(start)
-                    .min(first_rx[i].unwrap_or(u64::MAX));
-                send.saturating_add(self.node_latency_ticks[i])
-            })
-            .min()
-            .unwrap_or(u64::MAX);
-        let end = earliest_due
-            .min(start + self.max_window)
-            .min(self.total_ticks);
+        let end = self.window_end(start);
         let len = (end - start) as u32;
         self.windows += 1;
         let due = self.model.finalise_until(start + len as u64);
@@ -172,6 +167,36 @@ impl EmulatorCore {
             window_len: len,
             downlinks,
         })
+    }
+
+    /// Where the window starting at `start` must end (see [`EmulatorCore::new`]).
+    fn window_end(&self, start: u64) -> u64 {
+        let first_rx = self.model.earliest_pending_delivery();
+        // s_i: the first tick at which node i may hand a packet.
+        let send: Vec<(usize, u64)> = (0..self.names.len())
+            .filter(|&i| self.alive[i])
+            .map(|i| {
+                let s = self.quiet_until[i]
+                    .max(start)
+                    .min(first_rx[i].unwrap_or(u64::MAX));
+                (i, s)
+            })
+            .collect();
+        let earliest_due = send
+            .iter()
+            .map(|&(i, s)| s.saturating_add(self.node_latency_ticks[i]))
+            .min()
+            .unwrap_or(u64::MAX);
+        let send_floor = send.iter().map(|&(_, s)| s).min().unwrap_or(u64::MAX);
+        let blocked = self
+            .model
+            .first_blocked_delivery(send_floor)
+            .unwrap_or(u64::MAX);
+        debug_assert!(blocked > start, "a reception due now cannot be judged");
+        earliest_due
+            .min(blocked)
+            .min(start + self.max_window)
+            .min(self.total_ticks)
     }
 
     /// Node `i` died while the current window was running (or before it).

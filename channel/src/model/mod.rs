@@ -19,12 +19,14 @@
 //! [`LinkModel`] only orchestrates: handing a packet runs the queue, the MAC, then propagation
 //! and the loss draws of every linked receiver; finalising judges each due attempt and counts it.
 //!
-//! Where a decision needs the future (a receiver's position after the last report, a
-//! transmission that begins later in the window of the delivery), the model uses what it knows
-//! at the synchronisation point: positions are extrapolated at the last reported velocity, and
-//! interference is judged against the transmissions handed before the window of the delivery.
-//! With a window of one tick this is exact; see ARCHITECTURE.md.
+//! Exactness: a reception is judged only once every transmission that could overlap it is
+//! known (see [`LinkModel::first_blocked_delivery`], which the emulator's window rule reads),
+//! so no outcome depends on the synchronisation window. What remains approximate, for any
+//! window: a receiver's position after its last report is extrapolated at its last velocity
+//! (arrivals are computed when a packet is handed); CSMA senses the arrivals known when its
+//! packet is handed. See README.md, "What the channel guarantees".
 
+mod finalise;
 mod interface;
 mod losses;
 pub mod mac;
@@ -42,10 +44,11 @@ pub use mac::MAC_RNG_STREAM;
 pub use stats::{ChannelStats, Counters, DropCounts, DropReason, PacketRecord};
 
 use crate::config::{ChannelConfig, QueuePolicy};
+use finalise::RowKey;
 use losses::Losses;
 use mac::{Mac, MacContext, MacDecision, Sensing};
 use outages::Outages;
-use phy::{Arrival, Attempt, Reception};
+use phy::{Arrival, Attempt};
 use propagation::Propagation;
 use queue::Modem;
 use shoal_base::codec::MAX_PACKET_BYTES;
@@ -69,7 +72,12 @@ pub struct LinkModel {
     pending: Vec<Attempt>,
     next_seq: Vec<u32>,
     dead: Vec<bool>,
-    records: Vec<PacketRecord>,
+    /// Rows with their place in the canonical order: (tick, class, row), see [`RowKey`].
+    records: Vec<(RowKey, PacketRecord)>,
+    /// The first tick not yet ingested.
+    ingested_until: u64,
+    /// End of the mission, s: a transmission that would start at or after it never happens.
+    end_s: f64,
     stats: ChannelStats,
     noise_db: f64,
     /// Owns its state and its own random stream, so the MAC does not shift the loss pattern.
@@ -95,6 +103,8 @@ impl LinkModel {
             next_seq: vec![0; n],
             dead: vec![false; n],
             records: Vec::new(),
+            ingested_until: 0,
+            end_s: f64::INFINITY,
             stats: ChannelStats::new(n),
             noise_db: cfg.band_noise_db(),
             mac: mac::from_config(cfg, &names, seed),
@@ -110,9 +120,19 @@ impl LinkModel {
     pub fn stats(&self) -> &ChannelStats {
         &self.stats
     }
-    /// Rows recorded since the last call, in a deterministic order.
+    /// The mission ends at tick `end_tick`: packets whose transmission would start at or after
+    /// it are not transmitted (sender drop `in_flight`).
+    pub fn set_end_tick(&mut self, end_tick: u64) {
+        self.end_s = end_tick as f64 * self.tick_s;
+    }
+
+    /// Rows recorded since the last call, in the canonical order, whatever the windows: by
+    /// tick, the attempts due at it (by receiver, arrival, sender, seq), then the packets
+    /// dropped at their sender when handed at it (in handing order); `in_flight` rows last.
     pub fn drain_records(&mut self) -> Vec<PacketRecord> {
-        std::mem::take(&mut self.records)
+        let mut rows = std::mem::take(&mut self.records);
+        rows.sort_by_key(|(k, _)| *k);
+        rows.into_iter().map(|(_, r)| r).collect()
     }
 
     /// The node's process died before tick `_tick`: from now on nothing reaches it.
@@ -136,8 +156,20 @@ impl LinkModel {
         reports: &[Option<&[TickReport]>],
     ) {
         assert_eq!(reports.len(), self.n);
+        assert_eq!(
+            window_start, self.ingested_until,
+            "windows are ingested in order"
+        );
         for k in 0..ticks as usize {
-            let t = (window_start + k as u64) as f64 * self.tick_s;
+            let tick = window_start + k as u64;
+            let t = tick as f64 * self.tick_s;
+            // The positions at the end of tick k first: the sound of a packet handed at its
+            // start then travels along the true track of the tick (at tick 0 too, where the
+            // initial sample alone would take every node for stationary).
+            for (i, up) in reports.iter().enumerate() {
+                self.prop.record(i, up.and_then(|u| u.get(k)));
+            }
+            self.ingested_until = tick;
             for (i, up) in reports.iter().enumerate() {
                 if let Some(tr) = up.and_then(|u| u.get(k)) {
                     for p in &tr.packets {
@@ -145,11 +177,8 @@ impl LinkModel {
                     }
                 }
             }
-            // Record the positions at the end of tick k, after the packets handed at its start.
-            for (i, up) in reports.iter().enumerate() {
-                self.prop.record(i, up.and_then(|u| u.get(k)));
-            }
         }
+        self.ingested_until = window_start + ticks as u64;
     }
 
     /// A packet handed to `src`'s modem at `t`: size check, queue, MAC, then on the air.
@@ -178,6 +207,14 @@ impl LinkModel {
             sensing: Sensing::new(&self.arrivals[src], &self.modems[src]),
         };
         match self.mac.decide(&ctx) {
+            // Not on the air before the mission ends: it never is.
+            MacDecision::Start(start) if start >= self.end_s => {
+                self.drop_at_sender(src, seq, t, len, DropReason::InFlight)
+            }
+            // A node in outage is mute for the whole transmission: not sent, no interference.
+            MacDecision::Start(start) if self.outages.mutes(src as u32, start, start + airtime) => {
+                self.drop_at_sender(src, seq, t, len, DropReason::Outage)
+            }
             MacDecision::Start(start) => self.transmit(src, seq, t, start, airtime, bytes),
             MacDecision::Drop(reason) => self.drop_at_sender(src, seq, t, len, reason),
         }
@@ -217,6 +254,7 @@ impl LinkModel {
             }
             let d = self.losses.draw(&self.cfg, src, dst);
             let t_rx = arrive + airtime + self.cfg.extra_delay_s + self.cfg.processing_s + d.jitter;
+            let delivery_tick = tick_at_or_after(t_rx, self.tick_s);
             self.pending.push(Attempt {
                 src: src as u32,
                 dst: dst as u32,
@@ -224,9 +262,9 @@ impl LinkModel {
                 t_handed: t,
                 t_tx: start,
                 arrival_start: arrive,
-                arrival_end: arrive + airtime,
+                heard_end: (arrive + airtime).min(delivery_tick as f64 * self.tick_s),
                 t_rx,
-                delivery_tick: tick_at_or_after(t_rx, self.tick_s),
+                delivery_tick,
                 in_range,
                 lost: d.lost,
                 burst_lost: d.burst_lost,
@@ -258,136 +296,40 @@ impl LinkModel {
                 q.retain(|x| !(x.src == s32 && x.t_tx == start));
             }
             if let Some((seq, t_handed, len)) = info {
-                self.records.push(PacketRecord {
-                    t_handed,
-                    t_tx: None,
-                    src: s32,
-                    dst: None,
-                    seq,
-                    bytes: len as u32,
-                    t_rx: None,
-                    reason: Some(DropReason::Superseded),
-                });
+                let key = RowKey::handed(self.ingested_until);
+                self.records.push((
+                    key,
+                    PacketRecord {
+                        t_handed,
+                        t_tx: None,
+                        src: s32,
+                        dst: None,
+                        seq,
+                        bytes: len as u32,
+                        t_rx: None,
+                        reason: Some(DropReason::Superseded),
+                    },
+                ));
             }
         }
     }
 
     fn drop_at_sender(&mut self, src: usize, seq: u32, t: f64, len: usize, reason: DropReason) {
         self.stats.as_sender[src].sender_drops.add(reason);
-        self.records.push(PacketRecord {
-            t_handed: t,
-            t_tx: None,
-            src: src as u32,
-            dst: None,
-            seq,
-            bytes: len as u32,
-            t_rx: None,
-            reason: Some(reason),
-        });
-    }
-
-    /// What the reception judgement reads of the model.
-    fn reception(&self) -> Reception<'_> {
-        Reception {
-            cfg: &self.cfg,
-            noise_db: self.noise_db,
-            dead: &self.dead,
-            outages: &self.outages,
-            modems: &self.modems,
-            arrivals: &self.arrivals,
-        }
-    }
-
-    /// Finalise every attempt due before tick `until_tick` and return the deliveries per node,
-    /// sorted by (tick, t_rx, src, seq). Call with the end of the window about to run.
-    pub fn finalise_until(&mut self, until_tick: u64) -> Vec<Vec<Delivery>> {
-        let mut due: Vec<Attempt> = Vec::new();
-        let mut keep = Vec::with_capacity(self.pending.len());
-        for a in self.pending.drain(..) {
-            if a.delivery_tick < until_tick {
-                due.push(a);
-            } else {
-                keep.push(a);
-            }
-        }
-        self.pending = keep;
-        due.sort_by(|x, y| {
-            (x.delivery_tick, x.dst)
-                .cmp(&(y.delivery_tick, y.dst))
-                .then(x.t_rx.total_cmp(&y.t_rx))
-                .then((x.src, x.seq).cmp(&(y.src, y.seq)))
-        });
-        let mut out = vec![Vec::new(); self.n];
-        for a in due {
-            let reason = self.reception().judge(&a);
-            self.account(&a, reason);
-            if reason.is_none() {
-                out[a.dst as usize].push(Delivery {
-                    tick: a.delivery_tick,
-                    src: a.src,
-                    seq: a.seq,
-                    t_tx: a.t_tx,
-                    t_rx: a.t_rx,
-                    bytes: a.bytes.to_vec(),
-                });
-            }
-        }
-        self.prune(until_tick);
-        out
-    }
-
-    fn account(&mut self, a: &Attempt, reason: Option<DropReason>) {
-        let latency = a.t_rx - a.t_tx;
-        self.stats.as_receiver[a.dst as usize].count_attempt(reason, latency);
-        self.stats.links[a.src as usize][a.dst as usize].count_attempt(reason, latency);
-        self.records.push(PacketRecord {
-            t_handed: a.t_handed,
-            t_tx: Some(a.t_tx),
-            src: a.src,
-            dst: Some(a.dst),
-            seq: a.seq,
-            bytes: a.bytes.len() as u32,
-            t_rx: Some(a.t_rx),
-            reason,
-        });
-    }
-
-    /// Per node, the earliest delivery tick among the attempts not yet finalised.
-    pub fn earliest_pending_delivery(&self) -> Vec<Option<u64>> {
-        let mut first = vec![None; self.n];
-        for a in &self.pending {
-            let f: &mut Option<u64> = &mut first[a.dst as usize];
-            *f = Some(f.map_or(a.delivery_tick, |x| x.min(a.delivery_tick)));
-        }
-        first
-    }
-
-    /// Forget intervals that no unfinished attempt can overlap.
-    fn prune(&mut self, until_tick: u64) {
-        // Unfinished attempts arrive physically no earlier than this.
-        let horizon = self.pending.iter().map(|a| a.arrival_start).fold(
-            until_tick as f64 * self.tick_s - self.cfg.extra_delay_s - self.cfg.jitter_s,
-            f64::min,
-        ) - self.cfg.airtime_s(MAX_PACKET_BYTES);
-        for m in &mut self.modems {
-            m.prune(horizon);
-        }
-        for q in &mut self.arrivals {
-            while q.front().is_some_and(|x| x.end < horizon) {
-                q.pop_front();
-            }
-        }
-    }
-
-    /// The mission ended before tick `end_tick`: everything still in the water is `in_flight`.
-    pub fn finish(&mut self, end_tick: u64) {
-        // Windows never outrun the latency bound, so nothing pending is due before the end.
-        debug_assert!(self.pending.iter().all(|a| a.delivery_tick >= end_tick));
-        let mut left: Vec<Attempt> = std::mem::take(&mut self.pending);
-        left.sort_by_key(|x| (x.src, x.seq, x.dst));
-        for a in left {
-            self.account(&a, Some(DropReason::InFlight));
-        }
+        let key = RowKey::handed(self.ingested_until);
+        self.records.push((
+            key,
+            PacketRecord {
+                t_handed: t,
+                t_tx: None,
+                src: src as u32,
+                dst: None,
+                seq,
+                bytes: len as u32,
+                t_rx: None,
+                reason: Some(reason),
+            },
+        ));
     }
 }
 

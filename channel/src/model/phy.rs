@@ -31,7 +31,10 @@ pub(super) struct Attempt {
     pub(super) t_handed: f64,
     pub(super) t_tx: f64,
     pub(super) arrival_start: f64,
-    pub(super) arrival_end: f64,
+    /// End of the sound as judged: the arrival's end, but never after the start of the delivery
+    /// tick (they differ only when `t_rx` rounds down onto a whole tick), so that a reception
+    /// due at tick d can always be judged at d (see [`super::LinkModel::first_blocked_delivery`]).
+    pub(super) heard_end: f64,
     pub(super) t_rx: f64,
     pub(super) delivery_tick: u64,
     pub(super) in_range: bool,
@@ -59,14 +62,15 @@ impl Reception<'_> {
     /// The attempt's fate: None when delivered, else the first reason in the order below.
     pub(super) fn judge(&self, a: &Attempt) -> Option<DropReason> {
         let dst = a.dst as usize;
-        // Intervals that merely touch do not overlap: back-to-back packets of one sender can
-        // overlap by microseconds at a receiver that moves in between; a modem shrugs that off.
-        const TOUCH_S: f64 = 1e-3;
-        let overlaps =
-            |s: f64, e: f64| s < a.arrival_end - TOUCH_S && e > a.arrival_start + TOUCH_S;
+        // Exact overlap with the sound [arrival_start, heard_end): strict, so intervals that
+        // merely touch do not overlap. One sender's own packets never interfere (by `src`).
+        let overlaps = |s: f64, e: f64| s < a.heard_end && e > a.arrival_start;
         if self.dead[dst] {
             Some(DropReason::NodeDead)
-        } else if self.outages.covers(a.src, a.dst, a.t_tx, a.arrival_start) {
+        } else if self
+            .outages
+            .cuts(a.src, a.dst, a.arrival_start, a.heard_end)
+        {
             Some(DropReason::Outage)
         } else if !a.in_range {
             Some(DropReason::Range)

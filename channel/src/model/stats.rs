@@ -41,14 +41,16 @@ drop_reasons! {
     HalfDuplex => "half_duplex",
     /// Receiver: farther than `max_range_m` when the sound arrived.
     Range => "range",
-    /// Receiver: a scheduled node or link outage.
+    /// Receiver: a scheduled node or link outage overlapped the sound of the packet. Sender:
+    /// the sender's outage overlapped its transmission, which is then not made (mute).
     Outage => "outage",
     /// Receiver: the frame is malformed (empty, or longer than the 1024 bytes of a packet).
     /// What is inside a well-framed packet is the receiving node's to judge.
     DecodeError => "decode_error",
     /// Receiver: the receiving node's process had died.
     NodeDead => "node_dead",
-    /// Receiver: still in the water when the mission ended.
+    /// Receiver: still in the water when the mission ended. Sender: its transmission would
+    /// have started at or after the end (still queued at the end).
     InFlight => "in_flight",
     /// Sender: longer than the modem's `max_payload_bytes` (or than a TDMA slot).
     TooLong => "too_long",

@@ -30,6 +30,7 @@ fn run_static(
     sends: &dyn Fn(u64) -> Vec<(usize, Vec<u8>)>,
 ) -> (LinkModel, Vec<PacketRecord>) {
     let mut m = LinkModel::new(cfg, &specs(positions), DT, 7);
+    m.set_end_tick(ticks);
     let mut records = Vec::new();
     let w = safe_window_ticks(cfg, DT, 64) as u64;
     let mut k0 = 0;

@@ -1,5 +1,7 @@
-//! TDMA: a frame of one slot per node (in `tdma_order`, else node order); a node transmits
-//! only inside its own slot, whose last `tdma_guard_s` absorb propagation.
+//! TDMA: a frame of exactly one slot per node; a node transmits only inside its own slot,
+//! whose last `tdma_guard_s` absorb propagation. Nodes listed in `tdma_order` take the first
+//! slots in that order; the others take the following slots in scenario order (an empty
+//! order is scenario order).
 
 use super::{Mac, MacContext, MacDecision};
 use crate::config::ChannelConfig;
@@ -9,31 +11,31 @@ use crate::model::stats::DropReason;
 pub struct Tdma {
     slot_s: f64,
     guard_s: f64,
-    /// Slots in a frame: the fleet's size, or the length of `tdma_order` if longer.
+    /// Slots in a frame: one per node.
     slots: usize,
-    /// Slot index of each node; nodes missing from `tdma_order` come after it.
+    /// Slot index of each node, a permutation of 0..slots.
     slot_of: Vec<usize>,
 }
 
 impl Tdma {
     pub fn new(cfg: &ChannelConfig, names: &[String]) -> Self {
-        let order = &cfg.tdma_order;
-        let slot_of = (0..names.len())
-            .map(|i| {
-                if order.is_empty() {
-                    i
-                } else {
-                    order
-                        .iter()
-                        .position(|m| *m == names[i])
-                        .unwrap_or(order.len() + i)
-                }
-            })
-            .collect();
+        let n = names.len();
+        let mut slot_of = vec![usize::MAX; n];
+        let mut next = 0;
+        let listed = cfg
+            .tdma_order
+            .iter()
+            .filter_map(|m| names.iter().position(|x| x == m));
+        for i in listed.chain(0..n) {
+            if slot_of[i] == usize::MAX {
+                slot_of[i] = next;
+                next += 1;
+            }
+        }
         Self {
             slot_s: cfg.tdma_slot_s,
             guard_s: cfg.tdma_guard_s,
-            slots: names.len().max(order.len()),
+            slots: n,
             slot_of,
         }
     }
@@ -116,11 +118,26 @@ mod tests {
         let mut m = tdma(&["c", "a"]);
         assert_eq!(start(&mut m, 2, 0.0, 0.5), MacDecision::Start(0.0));
         assert_eq!(start(&mut m, 0, 0.0, 0.5), MacDecision::Start(2.0));
-        // "b" is not in the order: after it, at slot 2 + 1 of a 3-slot frame.
-        assert_eq!(start(&mut m, 1, 0.0, 0.5), MacDecision::Start(6.0));
+        // "b" is not in the order: the slot after the listed ones, 2, of a 3-slot frame.
+        assert_eq!(start(&mut m, 1, 0.0, 0.5), MacDecision::Start(4.0));
         assert_eq!(
             start(&mut m, 0, 0.0, 1.5),
             MacDecision::Drop(DropReason::TooLong)
         );
+    }
+
+    #[test]
+    fn a_partial_order_leaves_no_slot_empty_and_none_shared() {
+        // Order ["a"] for a, b, c: a slot 0, then b slot 1, c slot 2 (scenario order); the
+        // frame is 3 slots of 2 s = 6 s. Handed at 0: a at 0, b at 2, c at 4; handed at 4.5
+        // (past c's usable [4, 5) for 0.8 s): c in the next frame, 6 + 4 = 10.
+        let mut m = tdma(&["a"]);
+        assert_eq!(m.slot_of, vec![0, 1, 2]);
+        assert_eq!(start(&mut m, 0, 0.0, 0.8), MacDecision::Start(0.0));
+        assert_eq!(start(&mut m, 1, 0.0, 0.8), MacDecision::Start(2.0));
+        assert_eq!(start(&mut m, 2, 0.0, 0.8), MacDecision::Start(4.0));
+        assert_eq!(start(&mut m, 2, 4.5, 0.8), MacDecision::Start(10.0));
+        // Order ["c"]: c slot 0, then a 1, b 2.
+        assert_eq!(tdma(&["c"]).slot_of, vec![1, 2, 0]);
     }
 }
