@@ -74,7 +74,10 @@ fn compare(scenario: &Path) -> Vec<String> {
 #[test]
 fn every_scenario_gives_the_same_outputs_for_any_window() {
     let mut all = Vec::new();
-    scenarios(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios"), &mut all);
+    scenarios(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios"),
+        &mut all,
+    );
     all.sort();
     assert!(all.len() > 20, "the shipped scenarios");
     // Two threads, each taking every other scenario.
@@ -82,7 +85,11 @@ fn every_scenario_gives_the_same_outputs_for_any_window() {
         let handles: Vec<_> = (0..2)
             .map(|k| {
                 let mine: Vec<&PathBuf> = all.iter().skip(k).step_by(2).collect();
-                s.spawn(move || mine.into_iter().flat_map(|p| compare(p)).collect::<Vec<_>>())
+                s.spawn(move || {
+                    mine.into_iter()
+                        .flat_map(|p| compare(p))
+                        .collect::<Vec<_>>()
+                })
             })
             .collect();
         handles
@@ -90,5 +97,9 @@ fn every_scenario_gives_the_same_outputs_for_any_window() {
             .flat_map(|h| h.join().unwrap())
             .collect()
     });
-    assert!(diffs.is_empty(), "outputs depend on the window:\n{}", diffs.join("\n"));
+    assert!(
+        diffs.is_empty(),
+        "outputs depend on the window:\n{}",
+        diffs.join("\n")
+    );
 }

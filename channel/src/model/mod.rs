@@ -334,4 +334,6 @@ impl LinkModel {
 }
 
 #[cfg(test)]
+mod audit_tests;
+#[cfg(test)]
 mod tests;
