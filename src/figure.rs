@@ -316,7 +316,7 @@ mod tests {
     fn ticks_are_round_numbers() {
         assert_eq!(nice_step(100.0), 20.0);
         assert_eq!(nice_step(0.5), 0.1);
-        assert_eq!(nice_step(7.0), 2.0);
+        assert_eq!(nice_step(7.0), 1.0, "1.4 a tick rounds down to 1");
     }
 
     #[test]

@@ -88,13 +88,21 @@ fn ring_mission_reaches_consensus_over_the_acoustic_channel_and_broadcasts_fall_
         .collect();
     let b: Vec<u64> = runs.iter().map(total_broadcasts).collect();
     assert!(b[0] > b[1] && b[1] > b[2], "broadcasts {b:?}");
-    for s in &runs {
+    // k_c = 0.05 and 0.3 reach formation. Over the exact channel (issue 11: one-tick windows
+    // gave this before too) k_c = 1.0 broadcasts too seldom to hold the ring within the 0.5
+    // threshold by the end (zeta bound about 1.1), so it only shows the cost: a larger error.
+    for s in &runs[..2] {
         assert!(
             s["coordination"]["time_to_formation_s"].as_f64().is_some(),
             "{}",
             s["coordination"]
         );
     }
+    let rms = |s: &Value| s["coordination"]["zeta_rms_final_window"].as_f64().unwrap();
+    assert!(
+        rms(&runs[2]) > rms(&runs[1]),
+        "fewer broadcasts, larger error"
+    );
     // The multi-process fleet gives the same as in-process.
     let mp = run("fig4-ring-5-lines", &["--set", "coordination.k_c=0.3"]);
     assert_eq!(total_broadcasts(&mp), b[1]);

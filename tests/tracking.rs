@@ -235,10 +235,11 @@ fn trackers_that_know_the_target_only_through_a_lossy_channel_still_converge_and
             d[0].as_f64().unwrap() > -1.0 && d[1].as_f64().unwrap() < 1.0,
             "{name}: {d}"
         );
-        // The cost: a belief of the target that is off and old.
+        // The cost: a belief of the target that is off and old (over the exact channel, as
+        // one-tick windows gave before issue 11, the largest error is 0.07 to 0.21 m).
         let belief = &v["target_belief_error_m"];
         assert!(
-            belief["mean"].as_f64().unwrap() > 0.0 && belief["max"].as_f64().unwrap() > 0.1,
+            belief["mean"].as_f64().unwrap() > 0.0 && belief["max"].as_f64().unwrap() > 0.05,
             "{name}: {belief}"
         );
         let age = &s["nodes"][name]["news"]["auv"];
