@@ -60,6 +60,13 @@ pub trait NodeLogic {
     fn quiet_until(&self, next_tick: u64) -> u64 {
         next_tick
     }
+    /// Whether `quiet_until` holds even if the node receives packets before then: no reception
+    /// ever makes it send sooner than it promised (its sends follow its own schedules or
+    /// state). The default, false, is the safe one; a true answer lets the emulator ignore
+    /// the node's pending deliveries when bounding windows (far fewer windows in busy fleets).
+    fn quiet_despite_receptions(&self) -> bool {
+        false
+    }
     /// The `ideal` option: the true states the emulator hands over at a window's start
     /// (thesis reproduction only; default: ignored).
     fn oracle(&mut self, _states: &[OracleState]) {}

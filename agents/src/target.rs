@@ -153,6 +153,10 @@ impl NodeLogic for Target {
     fn quiet_until(&self, next_tick: u64) -> u64 {
         self.broadcast.next_fire(next_tick)
     }
+    fn quiet_despite_receptions(&self) -> bool {
+        // It only broadcasts its State periodically; a formation error slows it, no more.
+        true
+    }
     fn mission_summary(&self) -> Mission {
         Mission::Target(TargetMission {
             final_position_m: self.position_m,

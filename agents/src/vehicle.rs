@@ -739,6 +739,13 @@ impl NodeLogic for Vehicle {
         }
     }
 
+    fn quiet_despite_receptions(&self) -> bool {
+        // Its sends are its periodic State broadcasts, its trigger policy's decisions (on its
+        // own gamma and estimate of itself, which receptions do not touch, and a policy without
+        // a schedule promises nothing), and a tracker's periodic reports and exchanges.
+        true
+    }
+
     fn quiet_until(&self, next_tick: u64) -> u64 {
         // State broadcasts are periodic; coordination broadcasts as its policy says.
         let state = self.broadcast.next_fire(next_tick);

@@ -40,6 +40,8 @@ pub struct EmulatorCore {
     max_window: u64,
     /// Per node: the tick before which it promised not to send (0 = no promise yet).
     quiet_until: Vec<u64>,
+    /// Per node: its promise holds even if it receives packets first.
+    quiet_despite_receptions: Vec<bool>,
     /// Per node: latency bound of its shortest possible packet, ticks.
     node_latency_ticks: Vec<u64>,
     cfg: ChannelConfig,
@@ -88,6 +90,7 @@ impl EmulatorCore {
             latency_ticks: safe_window_ticks(cfg, tick_s, u32::MAX) as u64,
             max_window: window_cap.max(1) as u64,
             quiet_until: vec![0; nodes.len()],
+            quiet_despite_receptions: vec![false; nodes.len()],
             node_latency_ticks: vec![safe_window_ticks(cfg, tick_s, u32::MAX) as u64; nodes.len()],
             cfg: cfg.clone(),
             windows: 0,
@@ -172,26 +175,27 @@ impl EmulatorCore {
     /// Where the window starting at `start` must end (see [`EmulatorCore::new`]).
     fn window_end(&self, start: u64) -> u64 {
         let first_rx = self.model.earliest_pending_delivery();
-        // s_i: the first tick at which node i may hand a packet.
-        let send: Vec<(usize, u64)> = (0..self.names.len())
-            .filter(|&i| self.alive[i])
+        // s_i: the first tick at which node i may hand a packet (never, for a dead node).
+        let send: Vec<u64> = (0..self.names.len())
             .map(|i| {
-                let s = self.quiet_until[i]
-                    .max(start)
-                    .min(first_rx[i].unwrap_or(u64::MAX));
-                (i, s)
+                if !self.alive[i] {
+                    return u64::MAX;
+                }
+                let promise = self.quiet_until[i].max(start);
+                if self.quiet_despite_receptions[i] {
+                    promise
+                } else {
+                    promise.min(first_rx[i].unwrap_or(u64::MAX))
+                }
             })
             .collect();
         let earliest_due = send
             .iter()
-            .map(|&(i, s)| s.saturating_add(self.node_latency_ticks[i]))
+            .zip(&self.node_latency_ticks)
+            .map(|(&s, &l)| s.saturating_add(l))
             .min()
             .unwrap_or(u64::MAX);
-        let send_floor = send.iter().map(|&(_, s)| s).min().unwrap_or(u64::MAX);
-        let blocked = self
-            .model
-            .first_blocked_delivery(send_floor)
-            .unwrap_or(u64::MAX);
+        let blocked = self.model.first_blocked_delivery(&send).unwrap_or(u64::MAX);
         debug_assert!(blocked > start, "a reception due now cannot be judged");
         earliest_due
             .min(blocked)
@@ -220,6 +224,8 @@ impl EmulatorCore {
         for (i, u) in uplinks.iter().enumerate() {
             // A node that did not report (dead) sends nothing more.
             self.quiet_until[i] = u.as_ref().map_or(u64::MAX, |u| u.quiet_until);
+            self.quiet_despite_receptions[i] =
+                u.as_ref().is_some_and(|u| u.quiet_despite_receptions);
             if let Some(u) = u {
                 if let Some(last) = u.ticks.last().filter(|_| !self.oracle_sources.is_empty()) {
                     self.truths[i].position_m = last.position_m;

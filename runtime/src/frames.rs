@@ -87,6 +87,8 @@ pub struct Uplink {
     /// The node's promise: it will hand no packet to its modem before this tick unless it
     /// receives one first (`u64::MAX`: never). Lets the emulator grant longer windows.
     pub quiet_until: u64,
+    /// `quiet_until` holds even if the node receives packets before then.
+    pub quiet_despite_receptions: bool,
     /// The node's promise: no packet it hands its modem is shorter than this, bytes. A longer
     /// packet takes longer on the air, so it is due later: longer windows again.
     pub min_packet_bytes: u32,

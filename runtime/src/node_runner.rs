@@ -213,6 +213,7 @@ impl NodeRunner {
             window_start: down.window_start,
             ticks,
             quiet_until,
+            quiet_despite_receptions: self.logic.quiet_despite_receptions(),
             min_packet_bytes: min_packet_bytes as u32,
         }
     }

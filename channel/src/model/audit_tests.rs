@@ -327,8 +327,34 @@ fn a_reception_waits_until_no_unknown_transmission_can_overlap_it() {
         ..TickReport::default()
     }];
     m.ingest_window(0, 1, &[Some(&up0[..]), Some(&up1[..])]);
-    assert_eq!(m.first_blocked_delivery(1), Some(18));
-    assert_eq!(m.first_blocked_delivery(17), Some(18));
-    assert_eq!(m.first_blocked_delivery(18), None);
-    assert_eq!(m.first_blocked_delivery(u64::MAX), None);
+    // n1 may send from tick 17: its own transmission could overlap (half-duplex).
+    assert_eq!(m.first_blocked_delivery(&[u64::MAX, 17]), Some(18));
+    assert_eq!(m.first_blocked_delivery(&[u64::MAX, 1]), Some(18));
+    assert_eq!(m.first_blocked_delivery(&[u64::MAX, 18]), None);
+    // The sender's own later packets never interfere with it: n0 sending soon blocks nothing.
+    assert_eq!(m.first_blocked_delivery(&[1, u64::MAX]), None);
+    assert_eq!(m.first_blocked_delivery(&[u64::MAX, u64::MAX]), None);
+}
+
+#[test]
+fn a_third_node_can_interfere_and_an_out_of_range_reception_never_waits() {
+    // n0 → n1 at 1500 m (sound [1, 1.784), tick 18) and n0 → n2 at 6000 m: out of range
+    // (5000 m), decided before any overlap. n2 may send from tick 5: it could interfere at n1.
+    let mut specs = names(3);
+    specs[1].initial_position_m = [1500.0, 0.0];
+    specs[2].initial_position_m = [6000.0, 0.0];
+    let mut m = LinkModel::new(&ChannelConfig::default(), &specs, DT, 7);
+    let ups: Vec<Vec<TickReport>> = (0..3)
+        .map(|i| {
+            vec![TickReport {
+                packets: if i == 0 { vec![packet()] } else { vec![] },
+                position_m: specs[i].initial_position_m,
+                velocity_mps: [0.0; 2],
+            }]
+        })
+        .collect();
+    let reports: Vec<Option<&[TickReport]>> = ups.iter().map(|u| Some(u.as_slice())).collect();
+    m.ingest_window(0, 1, &reports);
+    assert_eq!(m.first_blocked_delivery(&[1, u64::MAX, 5]), Some(18));
+    assert_eq!(m.first_blocked_delivery(&[1, u64::MAX, 18]), None);
 }

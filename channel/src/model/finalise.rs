@@ -35,25 +35,73 @@ impl LinkModel {
         }
     }
 
-    /// The earliest delivery tick among the attempts that cannot be judged yet when no node
-    /// hands a packet before tick `send_floor` (None: every pending attempt can be judged).
+    /// The earliest delivery tick among the attempts that cannot be judged yet, when node i
+    /// hands no packet before tick `send_from[i]` (`u64::MAX`: never); None when every pending
+    /// attempt can be judged now.
     ///
-    /// A transmission not yet known is handed at a tick j >= `send_floor`, so it starts, and
-    /// its sound reaches any node, no sooner than j·dt: it cannot overlap a reception whose
-    /// sound ends by `send_floor`·dt (overlaps are strict), nor can the receiver's own
-    /// transmissions. Such a reception is exact now; any other one must wait. A window that
-    /// starts at an attempt's delivery tick d can always judge it: everything handed before d
-    /// is known, and its sound is judged up to at most d·dt (`heard_end`).
-    pub fn first_blocked_delivery(&self, send_floor: u64) -> Option<u64> {
-        if send_floor == u64::MAX {
-            return None;
+    /// A transmission not yet known from node i is handed at a tick j >= `send_from[i]`, so it
+    /// starts, and its sound reaches any node, no sooner than j·dt. Overlaps are strict, so it
+    /// cannot touch a reception whose sound ends by then: not as interference (a sender's own
+    /// packets never interfere, so the reception's sender does not count), nor as the
+    /// receiver's own transmission (half-duplex). A reception whose sound ends by
+    /// min over i ≠ src of `send_from[i]`·dt, or whose fate comes before any overlap (range,
+    /// outage, a dead receiver), is exact now; any other one must wait. A window that starts
+    /// at an attempt's delivery tick d can always judge it: everything handed before d is
+    /// known, and its sound is judged up to at most d·dt (`heard_end`).
+    pub fn first_blocked_delivery(&self, send_from: &[u64]) -> Option<u64> {
+        assert_eq!(send_from.len(), self.n);
+        // The two earliest senders: the floor for an attempt is the earliest one but its own.
+        let mut first = (u64::MAX, usize::MAX);
+        let mut second = u64::MAX;
+        for (i, &s) in send_from.iter().enumerate() {
+            if s < first.0 {
+                second = first.0;
+                first = (s, i);
+            } else if s < second {
+                second = s;
+            }
         }
-        let known_until = send_floor as f64 * self.tick_s;
+        let known_until = |tick: u64| {
+            if tick == u64::MAX {
+                f64::INFINITY
+            } else {
+                tick as f64 * self.tick_s
+            }
+        };
+        let (t_first, t_second) = (known_until(first.0), known_until(second));
         self.pending
             .iter()
-            .filter(|a| a.heard_end > known_until)
+            .filter(|a| {
+                let floor = if a.src as usize == first.1 {
+                    t_second
+                } else {
+                    t_first
+                };
+                a.heard_end > floor && !self.decided(a, known_until(send_from[a.dst as usize]))
+            })
             .map(|a| a.delivery_tick)
             .min()
+    }
+
+    /// The attempt's fate is already sealed, whatever is handed later (its receiver hands
+    /// nothing before `own_from`, s): it fails for a reason judged before any overlap (a dead
+    /// receiver, range, an outage), or for half-duplex, or it already collides and its
+    /// receiver cannot make it half-duplex instead. More interference only adds to a
+    /// collision (any overlap, or a lower SINR: a failure the SNR alone would not cause).
+    fn decided(&self, a: &Attempt, own_from: f64) -> bool {
+        if self.dead[a.dst as usize]
+            || !a.in_range
+            || self
+                .outages
+                .cuts(a.src, a.dst, a.arrival_start, a.heard_end)
+        {
+            return true;
+        }
+        match self.reception().judge(a) {
+            Some(DropReason::HalfDuplex) => true,
+            Some(DropReason::Collision) => a.heard_end <= own_from,
+            _ => false,
+        }
     }
 
     /// Finalise every attempt due before tick `until_tick` and return the deliveries per node,
