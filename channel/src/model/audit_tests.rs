@@ -358,3 +358,35 @@ fn a_third_node_can_interfere_and_an_out_of_range_reception_never_waits() {
     assert_eq!(m.first_blocked_delivery(&[1, u64::MAX, 5]), Some(18));
     assert_eq!(m.first_blocked_delivery(&[1, u64::MAX, 18]), None);
 }
+
+#[test]
+fn a_sealed_collision_does_not_wait_but_a_possible_half_duplex_does() {
+    // n0 and n2 talk at tick 0, 1000 m either side of n1, out of range of each other
+    // (1500 m): both sounds at n1 are [2/3, 2/3 + 0.784), t_rx 1.4507, delivery tick 15; the
+    // attempts n0 → n2 and n2 → n0 (2000 m) are out of range.
+    let cfg = ChannelConfig {
+        max_range_m: 1500.0,
+        ..ChannelConfig::default()
+    };
+    let mut specs = names(3);
+    specs[1].initial_position_m = [1000.0, 0.0];
+    specs[2].initial_position_m = [2000.0, 0.0];
+    let mut m = LinkModel::new(&cfg, &specs, DT, 7);
+    let ups: Vec<Vec<TickReport>> = (0..3)
+        .map(|i| {
+            vec![TickReport {
+                packets: if i == 1 { vec![] } else { vec![packet()] },
+                position_m: specs[i].initial_position_m,
+                velocity_mps: [0.0; 2],
+            }]
+        })
+        .collect();
+    let reports: Vec<Option<&[TickReport]>> = ups.iter().map(|u| Some(u.as_slice())).collect();
+    m.ingest_window(0, 1, &reports);
+    // Both already collide; n1 never sends: nothing later can change that.
+    assert_eq!(m.first_blocked_delivery(&[1, u64::MAX, 1]), None);
+    // n1 may send at tick 5 (0.5 s, inside the sounds): they could become half-duplex.
+    assert_eq!(m.first_blocked_delivery(&[1, 5, 1]), Some(15));
+    // From tick 15 (1.5 s) on its own sends come too late to overlap.
+    assert_eq!(m.first_blocked_delivery(&[1, 15, 1]), None);
+}
