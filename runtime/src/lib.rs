@@ -5,6 +5,7 @@
 //! [`node_process`]), and the text forms of what a run produced ([`records`], [`trace`]).
 
 pub mod emulator;
+pub mod emulator_process;
 pub mod exit;
 pub mod frames;
 pub mod node_process;
