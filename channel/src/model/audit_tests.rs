@@ -390,3 +390,35 @@ fn a_sealed_collision_does_not_wait_but_a_possible_half_duplex_does() {
     // From tick 15 (1.5 s) on its own sends come too late to overlap.
     assert_eq!(m.first_blocked_delivery(&[1, 15, 1]), None);
 }
+
+#[test]
+fn a_waiting_packet_that_may_be_superseded_seals_nothing() {
+    // n1 hands two packets at tick 0: on the air [0, 0.784), then waiting for [0.784, 1.568).
+    // n0, 1500 m away, talks at 0: its sound at n1 is [1, 1.784), t_rx 1.784, tick 18,
+    // overlapping n1's waiting packet: half-duplex as things stand. With FIFO queues that is
+    // sealed; with `queue_policy = "newest"` a packet n1 hands before 0.784 s (it may from
+    // tick 5) would take the waiting one back, so the reception must wait.
+    let run_with = |queue_policy| {
+        let cfg = ChannelConfig {
+            queue_policy,
+            ..ChannelConfig::default()
+        };
+        let mut specs = names(2);
+        specs[1].initial_position_m = [1500.0, 0.0];
+        let mut m = LinkModel::new(&cfg, &specs, DT, 7);
+        let ups: Vec<Vec<TickReport>> = (0..2)
+            .map(|i| {
+                vec![TickReport {
+                    packets: vec![packet(); 1 + i],
+                    position_m: specs[i].initial_position_m,
+                    velocity_mps: [0.0; 2],
+                }]
+            })
+            .collect();
+        let reports: Vec<Option<&[TickReport]>> = ups.iter().map(|u| Some(u.as_slice())).collect();
+        m.ingest_window(0, 1, &reports);
+        m.first_blocked_delivery(&[u64::MAX, 5])
+    };
+    assert_eq!(run_with(crate::config::QueuePolicy::Fifo), None);
+    assert_eq!(run_with(crate::config::QueuePolicy::Newest), Some(18));
+}

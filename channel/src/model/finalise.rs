@@ -3,6 +3,7 @@
 
 use super::phy::{Attempt, Reception};
 use super::{Delivery, DropReason, LinkModel, PacketRecord};
+use crate::config::QueuePolicy;
 
 /// Where a row of `packets.csv` goes in the canonical order: by tick, the attempts due at it
 /// (class 0), then the sender drops of packets handed at it (class 1); `in_flight` rows of
@@ -88,6 +89,8 @@ impl LinkModel {
     /// receiver, range, an outage), or for half-duplex, or it already collides and its
     /// receiver cannot make it half-duplex instead. More interference only adds to a
     /// collision (any overlap, or a lower SINR: a failure the SNR alone would not cause).
+    /// With `queue_policy = "newest"` a known transmission that has not started may still be
+    /// taken back (superseded), so only the first three reasons seal a fate there.
     fn decided(&self, a: &Attempt, own_from: f64) -> bool {
         if self.dead[a.dst as usize]
             || !a.in_range
@@ -96,6 +99,9 @@ impl LinkModel {
                 .cuts(a.src, a.dst, a.arrival_start, a.heard_end)
         {
             return true;
+        }
+        if self.cfg.queue_policy == QueuePolicy::Newest {
+            return false;
         }
         match self.reception().judge(a) {
             Some(DropReason::HalfDuplex) => true,
