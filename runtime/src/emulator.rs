@@ -25,19 +25,21 @@ pub struct Grant {
 
 pub struct EmulatorCore {
     model: LinkModel,
-    names: Vec<String>,
-    tick_s: f64,
-    total_ticks: u64,
+    pub(crate) names: Vec<String>,
+    pub(crate) tick_s: f64,
+    pub(crate) total_ticks: u64,
     /// A packet handed at tick j is never due before j + latency_ticks.
     latency_ticks: u64,
     max_window: u64,
     /// Per node: the tick before which it promised not to send (0 = no promise yet).
     quiet_until: Vec<u64>,
+    /// Per node: its promise holds even if it receives packets first.
+    quiet_despite_receptions: Vec<bool>,
     /// Per node: latency bound of its shortest possible packet, ticks.
     node_latency_ticks: Vec<u64>,
     cfg: ChannelConfig,
     windows: u64,
-    next_tick: u64,
+    pub(crate) next_tick: u64,
     current: Option<(u64, u32)>,
     alive: Vec<bool>,
     deaths: Vec<(String, f64)>,
@@ -53,10 +55,14 @@ pub struct EmulatorCore {
 impl EmulatorCore {
     /// `window_cap` bounds the synchronisation window, ticks (1 = synchronise every tick).
     ///
-    /// Window rule (conservative lookahead): node i cannot hand a packet before
+    /// Window rule (conservative lookahead, exact): node i cannot hand a packet before
     /// s_i = min(its promise, its first pending delivery), and a packet it hands at j is not due
     /// before j + L_i (the latency of its shortest possible packet); so the window may run to
-    /// min_i(s_i + L_i).
+    /// min_i(s_i + L_i) without anything sent in it being due in it. And it ends at or before
+    /// the delivery tick of the earliest pending reception that cannot be judged yet
+    /// ([`LinkModel::first_blocked_delivery`] with S = min_i s_i): a transmission not yet
+    /// known starts no sooner than S·dt, so a reception whose sound ends by then is exact now.
+    /// Outcomes are thereby the same for any window cap.
     pub fn new(
         cfg: &ChannelConfig,
         nodes: &[NodeSpec],
@@ -66,13 +72,18 @@ impl EmulatorCore {
         seed: u64,
     ) -> Self {
         Self {
-            model: LinkModel::new(cfg, nodes, tick_s, seed),
+            model: {
+                let mut m = LinkModel::new(cfg, nodes, tick_s, seed);
+                m.set_end_tick(total_ticks);
+                m
+            },
             names: nodes.iter().map(|n| n.name.clone()).collect(),
             tick_s,
             total_ticks,
             latency_ticks: safe_window_ticks(cfg, tick_s, u32::MAX) as u64,
             max_window: window_cap.max(1) as u64,
             quiet_until: vec![0; nodes.len()],
+            quiet_despite_receptions: vec![false; nodes.len()],
             node_latency_ticks: vec![safe_window_ticks(cfg, tick_s, u32::MAX) as u64; nodes.len()],
             cfg: cfg.clone(),
             windows: 0,
@@ -125,20 +136,7 @@ impl EmulatorCore {
             return None;
         }
         let start = self.next_tick;
-        let first_rx = self.model.earliest_pending_delivery();
-        let earliest_due = (0..self.names.len())
-            .filter(|&i| self.alive[i])
-            .map(|i| {
-                let send = self.quiet_until[i]
-                    .max(start)
-                    .min(first_rx[i].unwrap_or(u64::MAX));
-                send.saturating_add(self.node_latency_ticks[i])
-            })
-            .min()
-            .unwrap_or(u64::MAX);
-        let end = earliest_due
-            .min(start + self.max_window)
-            .min(self.total_ticks);
+        let end = self.window_end(start);
         let len = (end - start) as u32;
         self.windows += 1;
         let due = self.model.finalise_until(start + len as u64);
@@ -167,6 +165,37 @@ impl EmulatorCore {
         })
     }
 
+    /// Where the window starting at `start` must end (see [`EmulatorCore::new`]).
+    fn window_end(&self, start: u64) -> u64 {
+        let first_rx = self.model.earliest_pending_delivery();
+        // s_i: the first tick at which node i may hand a packet (never, for a dead node).
+        let send: Vec<u64> = (0..self.names.len())
+            .map(|i| {
+                if !self.alive[i] {
+                    return u64::MAX;
+                }
+                let promise = self.quiet_until[i].max(start);
+                if self.quiet_despite_receptions[i] {
+                    promise
+                } else {
+                    promise.min(first_rx[i].unwrap_or(u64::MAX))
+                }
+            })
+            .collect();
+        let earliest_due = send
+            .iter()
+            .zip(&self.node_latency_ticks)
+            .map(|(&s, &l)| s.saturating_add(l))
+            .min()
+            .unwrap_or(u64::MAX);
+        let blocked = self.model.first_blocked_delivery(&send).unwrap_or(u64::MAX);
+        debug_assert!(blocked > start, "a reception due now cannot be judged");
+        earliest_due
+            .min(blocked)
+            .min(start + self.max_window)
+            .min(self.total_ticks)
+    }
+
     /// Node `i` died while the current window was running (or before it).
     pub fn node_died(&mut self, i: usize) {
         if self.alive[i] {
@@ -188,6 +217,8 @@ impl EmulatorCore {
         for (i, u) in uplinks.iter().enumerate() {
             // A node that did not report (dead) sends nothing more.
             self.quiet_until[i] = u.as_ref().map_or(u64::MAX, |u| u.quiet_until);
+            self.quiet_despite_receptions[i] =
+                u.as_ref().is_some_and(|u| u.quiet_despite_receptions);
             if let Some(u) = u {
                 if let Some(last) = u.ticks.last().filter(|_| !self.oracle_sources.is_empty()) {
                     self.truths[i].position_m = last.position_m;
