@@ -37,7 +37,7 @@ fn scenario(n: usize, duration: f64, tick: f64) -> String {
     for i in 0..vehicles {
         let y = 10.0 * i as f64;
         s += &format!(
-            "[[vehicle]]\nname = \"v{i}\"\nposition_m = [0.0, {:?}]\npath = {{ start_m = [0.0, {y:?}], end_m = [100.0, {y:?}] }}\nbroadcast_period_s = 4.0\n",
+            "[[vehicle]]\nname = \"v{i}\"\nposition_m = [0.0, {:?}]\npath = {{ type = \"line\", start_m = [0.0, {y:?}], end_m = [100.0, {y:?}] }}\nbroadcast_period_s = 4.0\n",
             y + 3.0
         );
     }

@@ -80,7 +80,7 @@ fn tracking_setup(s: &Scenario, index: usize) -> Option<shoal_agents::tracker::T
             .filter(|&j| adj[index][j as usize])
             .collect(),
         trackers,
-        encircles: s.vehicles[index].guidance == shoal_agents::config::GuidanceKind::Encircle,
+        encircles: s.vehicles[index].guidance.is_encircle(),
         me: index as u32,
         leader,
         tick_s: s.sim.tick_s,
@@ -200,11 +200,11 @@ impl DrawnPath {
 
 /// Every vehicle's drawn path (none for `guidance = "reference"`), with the vehicle's name.
 pub fn drawn_paths(s: &Scenario) -> Vec<(String, DrawnPath)> {
-    use shoal_agents::config::{GuidanceKind, PathKind};
+    use shoal_agents::config::PathConfig;
     let names = s.node_names();
     s.vehicles
         .iter()
-        .filter(|v| v.guidance != GuidanceKind::Reference)
+        .filter(|v| !v.guidance.is_reference())
         .map(|v| {
             let anchor = s
                 .tracking
@@ -217,18 +217,11 @@ pub fn drawn_paths(s: &Scenario) -> Vec<(String, DrawnPath)> {
                     let t = &s.targets[k];
                     (t.frame_heading_deg.to_radians(), t.frame_rate_rad_s)
                 });
-            let points_m = if v.guidance == GuidanceKind::Encircle {
-                let r = s.tracking.as_ref().map_or(1.0, |t| t.encircle.radius_m);
-                (0..=96)
-                    .map(|k| {
-                        let a = std::f64::consts::TAU * k as f64 / 96.0;
-                        [r * a.cos(), r * a.sin()]
-                    })
-                    .collect()
-            } else {
-                let p = v.path.build(v.speed_mps);
+            let points_m = if let Some(path) = v.path.as_ref().filter(|_| !v.guidance.is_encircle())
+            {
+                let p = path.build(v.speed_mps);
                 let mut pts = p.sample(64);
-                if v.path.kind == PathKind::Line && pts.len() >= 2 {
+                if matches!(path, PathConfig::Line(_)) && pts.len() >= 2 {
                     // Lines extend beyond their two points, as the vehicles follow them.
                     let (a, b) = (pts[0], pts[1]);
                     let len = (b[0] - a[0]).hypot(b[1] - a[1]);
@@ -239,6 +232,14 @@ pub fn drawn_paths(s: &Scenario) -> Vec<(String, DrawnPath)> {
                     ];
                 }
                 pts
+            } else {
+                let r = s.tracking.as_ref().map_or(1.0, |t| t.encircle.radius_m);
+                (0..=96)
+                    .map(|k| {
+                        let a = std::f64::consts::TAU * k as f64 / 96.0;
+                        [r * a.cos(), r * a.sin()]
+                    })
+                    .collect()
             };
             (
                 v.name.clone(),

@@ -124,7 +124,7 @@ enum Cmd {
         #[arg(long)]
         jobs: Option<usize>,
         /// Changes to the base scenario (scenarios/thesis/fig6-05-cmpf-medusa.toml), applied
-        /// before each table's condition, e.g. --set vehicle.0.maurya_omega_n_rad_s=0.1.
+        /// before each table's condition, e.g. --set vehicle.0.guidance.local.omega_n_rad_s=0.1.
         #[command(flatten)]
         overrides: Overrides,
     },

@@ -277,7 +277,7 @@ struct TrackerTrace {
 
 impl TrackingTraces {
     fn read(data: &RunData, s: &Scenario) -> Option<Self> {
-        use shoal_agents::config::{GuidanceKind, PathKind};
+        use shoal_agents::config::PathConfig;
         let t = s.tracking.as_ref()?;
         let names = s.node_names();
         let target = data.trace(names.iter().position(|n| *n == t.target)?);
@@ -290,9 +290,9 @@ impl TrackingTraces {
                 let trace = data.trace(i);
                 TrackerTrace {
                     name: v.name.clone(),
-                    radius_m: match v.guidance {
-                        GuidanceKind::Encircle => Some(t.encircle.radius_m),
-                        _ if v.path.kind == PathKind::Circle => v.path.radius_m,
+                    radius_m: match &v.path {
+                        _ if v.guidance.is_encircle() => Some(t.encircle.radius_m),
+                        Some(PathConfig::Circle(c)) => Some(c.radius_m),
                         _ => None,
                     },
                     position_m: trace.pairs("x_m", "y_m"),

@@ -5,7 +5,7 @@
 
 use crate::scenario::{self, Scenario};
 use serde_json::{json, Value};
-use shoal_agents::config::PathKind;
+use shoal_agents::config::{EllipsePath, PathConfig};
 
 /// The base scenario (embedded, so that the command works from any folder).
 const BASE_FILE: &str = "scenarios/thesis/fig6-05-cmpf-medusa.toml";
@@ -111,16 +111,26 @@ fn scenario_for(c: &Case, overrides: &[scenario::Override]) -> Result<Scenario, 
     coord.k_e = 0.2 / scale;
     let n = s.vehicles.len();
     for (i, v) in s.vehicles.iter_mut().enumerate() {
+        let Some(PathConfig::Circle(circle)) = &mut v.path else {
+            return Err("the base's vehicles follow circles".into());
+        };
         if c.ellipse {
             // "axis lengths of 4.5 m and 5.5 m", read as semi-axes about the R = 5 m circle.
-            v.path.kind = PathKind::Ellipse;
-            v.path.semi_axes_m = Some([5.5, 4.5]);
-            v.path.radius_m = None;
+            v.path = Some(PathConfig::Ellipse(EllipsePath {
+                center_m: circle.center_m,
+                semi_axes_m: [5.5, 4.5],
+                rotation_deg: 0.0,
+                clockwise: circle.clockwise,
+                speeds_mps: circle.speeds_mps.clone(),
+            }));
         } else {
-            v.path.radius_m = Some(c.radius_m);
+            circle.radius_m = c.radius_m;
         }
         // Uniform formation: vehicle i a third of the path ahead of vehicle i − 1.
-        let lap_m = v.path.build(v.speed_mps).length_m();
+        let lap_m = v
+            .path
+            .as_ref()
+            .map_or(0.0, |p| p.build(v.speed_mps).length_m());
         v.gamma_offset = -(i as f64) * lap_m / n as f64 / v.gamma_scale_m();
     }
     let t = s.targets.first_mut().ok_or("the base has a target")?;

@@ -25,7 +25,7 @@ fn scenario(speed: f64, duration: f64) -> String {
     let mut s = format!("name = \"t\"\nseed = 1\n[sim]\nduration_s = {duration:?}\ntick_s = 0.1\n[channel]\ncollisions = false\n");
     for i in 0..3 {
         let y = 40.0 * i as f64;
-        s += &format!("[[vehicle]]\nname = \"v{i}\"\nposition_m = [0.0, {:?}]\nspeed_mps = {speed:?}\npath = {{ start_m = [0.0, {y:?}], end_m = [100.0, {y:?}] }}\nbroadcast_period_s = 4.0\n", y + 2.0);
+        s += &format!("[[vehicle]]\nname = \"v{i}\"\nposition_m = [0.0, {:?}]\nspeed_mps = {speed:?}\npath = {{ type = \"line\", start_m = [0.0, {y:?}], end_m = [100.0, {y:?}] }}\nbroadcast_period_s = 4.0\n", y + 2.0);
     }
     s += &format!("[[target]]\nname = \"target\"\nposition_m = [300.0, 50.0]\nvelocity_mps = {tv}\nbroadcast_period_s = 4.0\n");
     s

@@ -115,7 +115,7 @@ fn a_cross_current_leaves_los_a_standing_offset_that_compensation_or_maurya_remo
         "fig3-10-los-cross-current",
         &[
             "--set",
-            "vehicle.0.guidance=\"maurya\"",
+            "vehicle.0.guidance={law=\"maurya\"}",
             "--duration",
             "600",
         ],

@@ -344,7 +344,11 @@ fn reproduce_prints_table_6_1_within_a_decimetre_for_r_4_to_10() {
 fn tracking_scenarios_are_validated_before_anything_starts() {
     let cases = [
         ("--set", "tracking.target=nobody", "tracking.target"),
-        ("--set", "vehicle.0.model=\"medusa\"", "vehicle[0].guidance"),
+        (
+            "--set",
+            "vehicle.0.model={type=\"medusa\"}",
+            "vehicle[0].guidance.law",
+        ),
         (
             "--set",
             "tracking.encircle.delta_m=0",

@@ -169,7 +169,7 @@ impl NodeLogic for Target {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{PathConfig, PathKind};
+    use crate::config::{LawnmowerPath, PathConfig};
     use crate::tracking::SpeedAdjustConfig;
 
     fn target(path: Option<PathConfig>, adjust: Option<SpeedAdjustConfig>) -> Target {
@@ -190,15 +190,15 @@ mod tests {
 
     #[test]
     fn a_target_on_a_lawn_mower_stays_on_it_at_its_speed() {
-        let path = PathConfig {
-            kind: PathKind::Lawnmower,
-            origin_m: Some([0.0, 0.0]),
-            heading_deg: Some(0.0),
-            leg_length_m: Some(50.0),
-            spacing_m: Some(10.0),
-            legs: Some(3),
-            ..Default::default()
-        };
+        let path = PathConfig::Lawnmower(LawnmowerPath {
+            origin_m: [0.0, 0.0],
+            heading_deg: 0.0,
+            leg_length_m: 50.0,
+            spacing_m: 10.0,
+            legs: 3,
+            turn_left: true,
+            speeds_mps: None,
+        });
         let shape = path.build(0.5);
         let mut t = target(Some(path), None);
         let mut out = Vec::new();

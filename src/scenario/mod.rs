@@ -23,13 +23,13 @@ duration_s = 10.0
 [[vehicle]]
 name = "a"
 position_m = [0.0, 0.0]
-path = { start_m = [0.0, 0.0], end_m = [10.0, 0.0] }
+path = { type = "line", start_m = [0.0, 0.0], end_m = [10.0, 0.0] }
 speed_mps = 0.5
 
 [[vehicle]]
 name = "b"
 position_m = [0.0, 5.0]
-path = { start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
+path = { type = "line", start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
 "#;
 
     fn o(k: &str, v: &str) -> Override {

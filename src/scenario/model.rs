@@ -92,8 +92,7 @@ impl Scenario {
 
     /// Vehicles that track the target (guidance "cmpf" or "encircle").
     pub fn is_tracker(&self, vehicle: usize) -> bool {
-        use shoal_agents::config::GuidanceKind::{Cmpf, Encircle};
-        matches!(self.vehicles[vehicle].guidance, Cmpf | Encircle)
+        self.vehicles[vehicle].guidance.is_tracker()
     }
 
     /// Whether the vehicle named `name` tracks the target.

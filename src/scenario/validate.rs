@@ -93,7 +93,7 @@ impl Scenario {
             None => {
                 if let Some(&i) = trackers.first() {
                     e.push(FieldError::new(
-                        format!("vehicle.{i}.guidance"),
+                        format!("vehicle.{i}.guidance.law"),
                         "\"cmpf\" and \"encircle\" need a [tracking] table naming the target",
                     ));
                 }
@@ -103,7 +103,7 @@ impl Scenario {
                 if trackers.is_empty() {
                     e.push(FieldError::new(
                         "tracking",
-                        "no vehicle tracks: give some guidance = \"cmpf\" or \"encircle\"",
+                        "no vehicle tracks: give some guidance = { law = \"cmpf\" } or { law = \"encircle\" }",
                     ));
                 }
                 if let Some(k) = names.iter().position(|n| *n == t.target) {

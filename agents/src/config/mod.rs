@@ -1,125 +1,35 @@
 //! Scenario-facing configuration of the nodes (`[[vehicle]]`, `[[target]]`, `[[fault]]`).
 //! Units are in every field's name: SI and radians unless the name says `_deg`.
 
+mod guidance;
+mod model;
+mod path;
 mod validate;
 
+pub use guidance::{
+    CmpfConfig, EncircleConfig, GuidanceConfig, IlosConfig, LocalLaw, LosConfig, MauryaConfig,
+    ReferenceConfig,
+};
+pub use model::{HeadingLoop, MedusaConfig, ModelConfig, UnicycleConfig};
+pub use path::{CirclePath, EllipsePath, LawnmowerPath, LinePath, PathConfig, WaypointsPath};
+
 use serde::{Deserialize, Serialize};
+use shoal_base::FieldError;
 
-/// Which motion model a vehicle integrates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum VehicleModel {
-    /// The MEDUSA 3-DOF dynamics (2.13)–(2.15) with its LQR heading loop and speed law.
-    #[default]
-    Medusa,
-    /// Unicycle kinematics (5.1) with speed and yaw-rate limits (the "simplified model").
-    Unicycle,
+/// Push an error unless `lo <(=) v <= hi`.
+fn range(e: &mut Vec<FieldError>, path: String, v: f64, lo: f64, hi: f64, lo_open: bool) {
+    shoal_base::check_range(e, &path, v, lo, hi, lo_open);
 }
 
-/// How a vehicle chooses its heading.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum GuidanceKind {
-    /// Line of sight (3.15) on the tangent line at the projection.
-    #[default]
-    Los,
-    /// P. Maurya's law (3.22) with its integral term.
-    Maurya,
-    /// Integral LOS (Børhaug, Pettersen and Fossen, 2008): LOS with `lookahead_m` and an
-    /// integral of the cross-track error (gain `ilos_sigma`) that removes the steady offset a
-    /// constant current leaves to LOS.
-    Ilos,
-    /// No path: follow `heading_schedule_deg` and `speed_schedule_mps` (Figs. 3.2, 3.3).
-    Reference,
-    /// Cooperative moving-path following (ch. 6): `path` is drawn in the target's frame {P}
-    /// and followed in the virtual frame {VP} with P. Maurya's law; needs `[tracking]`.
-    Cmpf,
-    /// Target encircling by trajectory tracking (ch. 5, unicycle only); needs `[tracking]`.
-    Encircle,
-}
-
-/// Normalisation presets of the heading LQR (3.7)–(3.9); both with tau_max = 5 N·m.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum HeadingLoop {
-    /// psi_max = 80°, r_max = 2 rad/s, v_max = 1 m/s: the slow loop (about 0.4 rad/s) that
-    /// matches the thesis' tables; K ≈ [1.60, 7.08, −5.02].
-    #[default]
-    Thesis,
-    /// psi_max = 10°, r_max = 0.2 rad/s, v_max = 0.1 m/s: a faster loop; kp ≈ 12.8, kd ≈ 19.7.
-    Fast,
-}
-
-impl HeadingLoop {
-    /// (psi_max_deg, r_max_rad_s, v_max_mps, tau_max_nm)
-    pub fn limits(self) -> (f64, f64, f64, f64) {
-        match self {
-            HeadingLoop::Thesis => (80.0, 2.0, 1.0, 5.0),
-            HeadingLoop::Fast => (10.0, 0.2, 0.1, 5.0),
-        }
+/// [`range`] for each (field, value, low, high, low open) of the table at `p`.
+fn range_all(e: &mut Vec<FieldError>, p: &str, fields: &[(&str, f64, f64, f64, bool)]) {
+    for &(k, v, lo, hi, open) in fields {
+        range(e, format!("{p}.{k}"), v, lo, hi, open);
     }
 }
 
-/// Shape of a path.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum PathKind {
-    /// A straight line through `start_m` and `end_m`, extending beyond both.
-    #[default]
-    Line,
-    /// Straight segments through `points_m`.
-    Waypoints,
-    /// `legs` parallel lines of `leg_length_m`, `spacing_m` apart, joined by half circles.
-    Lawnmower,
-    /// A full circle of `radius_m` about `center_m`.
-    Circle,
-    /// A full ellipse with `semi_axes_m` about `center_m`, rotated by `rotation_deg`.
-    Ellipse,
-}
-
-/// A path (`[vehicle.path]`); which fields apply depends on `type`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct PathConfig {
-    #[serde(rename = "type", default)]
-    pub kind: PathKind,
-    /// line: two points on the line, in the direction of travel, m.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub start_m: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub end_m: Option<[f64; 2]>,
-    /// waypoints: the points, m.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub points_m: Option<Vec<[f64; 2]>>,
-    /// Speed profile, m/s: one value per segment (lines and arcs in order), or one for all.
-    /// Absent: the vehicle's `speed_mps`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub speeds_mps: Option<Vec<f64>>,
-    /// lawnmower: first point, leg direction (degrees), leg length (m), spacing (m), number
-    /// of legs, and which way the pattern steps.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub origin_m: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub heading_deg: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub leg_length_m: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub spacing_m: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub legs: Option<u32>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub turn_left: Option<bool>,
-    /// circle, ellipse: centre (m), radius (m), semi-axes (m), rotation (degrees), sense.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub center_m: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub radius_m: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub semi_axes_m: Option<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rotation_deg: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub clockwise: Option<bool>,
+fn finite2(e: &mut Vec<FieldError>, path: String, v: [f64; 2]) {
+    shoal_base::check_finite2(e, &path, v);
 }
 
 /// One `[[vehicle]]`.
@@ -128,8 +38,9 @@ pub struct PathConfig {
 pub struct VehicleConfig {
     /// Unique node name.
     pub name: String,
+    /// The motion model and its parameters (absent: a MEDUSA with defaults).
     #[serde(default)]
-    pub model: VehicleModel,
+    pub model: ModelConfig,
     /// Initial position, m.
     pub position_m: [f64; 2],
     /// Initial heading, degrees from the x axis, counter-clockwise.
@@ -141,26 +52,12 @@ pub struct VehicleConfig {
     /// Desired surge speed where the path sets none, m/s.
     #[serde(default = "default_speed")]
     pub speed_mps: f64,
+    /// The guidance law and its parameters (absent: LOS with an 8 m look-ahead).
     #[serde(default)]
-    pub guidance: GuidanceKind,
-    /// Path to follow (not read with `guidance = "reference"`).
-    #[serde(default)]
-    pub path: PathConfig,
-    /// LOS look-ahead distance d_LOS of (3.15c), m.
-    #[serde(default = "default_lookahead")]
-    pub lookahead_m: f64,
-    /// Natural frequency of P. Maurya's law (3.21), rad/s (thesis: 0.08, 0.12; the tables
-    /// are matched with 0.09).
-    #[serde(default = "default_omega_n")]
-    pub maurya_omega_n_rad_s: f64,
-    /// Damping factor of P. Maurya's law (3.21).
-    #[serde(default = "default_zeta")]
-    pub maurya_zeta: f64,
-    /// Integral gain sigma of ILOS (`guidance = "ilos"`), in (0, 10]; absent: 0.1. The
-    /// integral moves the look-ahead point by sigma·y_int (y_int in s, so sigma is in fact
-    /// m/s); keep it well below the surge speed. See `guidance/ilos.rs`.
+    pub guidance: GuidanceConfig,
+    /// Path to follow: required by every law but "reference" and "encircle", which take none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ilos_sigma: Option<f64>,
+    pub path: Option<PathConfig>,
     /// Steer so that the total velocity (with the estimated current) follows the guidance
     /// course: the compensation derived from (3.26)–(3.29).
     #[serde(default)]
@@ -170,44 +67,12 @@ pub struct VehicleConfig {
     pub filter_k3: f64,
     #[serde(default = "default_k4")]
     pub filter_k4: f64,
-    /// Heading-loop normalisation preset; the four fields after it override its values.
-    #[serde(default)]
-    pub heading_loop: HeadingLoop,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub psi_max_deg: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r_max_rad_s: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub v_max_mps: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tau_max_nm: Option<f64>,
-    /// Surge speed about which (3.4) is linearised, m/s (the thesis: 1 m/s).
-    #[serde(default = "default_lin_speed")]
-    pub linearization_surge_mps: f64,
-    /// Thruster limits: common mode (surge force, N) and differential mode (yaw moment, N·m).
-    /// 40 N holds about 1.25 m/s by (3.14); 5 N·m is the tau_max of both presets.
-    #[serde(default = "default_max_force")]
-    pub max_surge_force_n: f64,
-    #[serde(default = "default_max_moment")]
-    pub max_yaw_moment_nm: f64,
-    /// Unicycle limits, m/s and rad/s, and its heading-error gain, 1/s.
-    #[serde(default = "default_max_speed")]
-    pub max_speed_mps: f64,
-    #[serde(default = "default_max_yaw_rate")]
-    pub max_yaw_rate_rad_s: f64,
-    #[serde(default = "default_heading_gain")]
-    pub heading_gain_per_s: f64,
     /// Standard deviations of the navigation noise: position (GPS-like), m, and water-relative
     /// velocity (DVL-like), m/s. Seeded from the scenario.
     #[serde(default)]
     pub position_noise_m: f64,
     #[serde(default)]
     pub velocity_noise_mps: f64,
-    /// `guidance = "reference"`: [time s, heading deg] and [time s, speed m/s] steps.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub heading_schedule_deg: Vec<[f64; 2]>,
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub speed_schedule_mps: Vec<[f64; 2]>,
     /// Period of the state broadcast, s (0 = never broadcast).
     #[serde(default = "default_broadcast_period")]
     pub broadcast_period_s: f64,
@@ -226,57 +91,21 @@ pub struct VehicleConfig {
 }
 
 impl VehicleConfig {
-    /// The ILOS integral gain sigma (default 0.1).
-    pub fn ilos_sigma(&self) -> f64 {
-        self.ilos_sigma.unwrap_or(DEFAULT_ILOS_SIGMA)
-    }
-
     /// Metres of path per unit of gamma.
     pub fn gamma_scale_m(&self) -> f64 {
-        self.gamma_scale.unwrap_or(match self.path.kind {
-            PathKind::Circle => self.path.radius_m.unwrap_or(1.0),
-            PathKind::Ellipse => self.path.semi_axes_m.map_or(1.0, |[a, b]| (a + b) / 2.0),
-            _ => 1.0,
-        })
+        self.gamma_scale
+            .unwrap_or(self.path.as_ref().map_or(1.0, PathConfig::gamma_scale_m))
     }
 }
 
 fn default_speed() -> f64 {
     0.5
 }
-fn default_max_speed() -> f64 {
-    1.5
-}
-fn default_max_yaw_rate() -> f64 {
-    0.5
-}
-fn default_heading_gain() -> f64 {
-    1.0
-}
-const DEFAULT_ILOS_SIGMA: f64 = 0.1;
-fn default_lookahead() -> f64 {
-    8.0
-}
-fn default_omega_n() -> f64 {
-    0.09
-}
-fn default_zeta() -> f64 {
-    0.7
-}
 fn default_k3() -> f64 {
     2.0
 }
 fn default_k4() -> f64 {
     0.2
-}
-fn default_lin_speed() -> f64 {
-    1.0
-}
-fn default_max_force() -> f64 {
-    40.0
-}
-fn default_max_moment() -> f64 {
-    5.0
 }
 fn default_broadcast_period() -> f64 {
     1.0

@@ -3,16 +3,6 @@
 use super::*;
 use shoal_base::FieldError;
 
-fn range(e: &mut Vec<FieldError>, path: String, v: f64, lo: f64, hi: f64, lo_open: bool) {
-    shoal_base::check_range(e, &path, v, lo, hi, lo_open);
-}
-
-fn finite2(e: &mut Vec<FieldError>, path: String, v: [f64; 2]) {
-    if !v.iter().all(|x| x.is_finite()) {
-        e.push(FieldError::new(path, "must be two finite numbers"));
-    }
-}
-
 fn period_and_phase(
     e: &mut Vec<FieldError>,
     p: &str,
@@ -84,10 +74,28 @@ impl VehicleConfig {
     pub fn validate(&self, p: &str, tick_s: f64) -> Vec<FieldError> {
         let mut e = Vec::new();
         finite2(&mut e, format!("{p}.position_m"), self.position_m);
-        self.validate_gains(&mut e, p);
-        self.validate_limits(&mut e, p);
-        self.validate_schedules(&mut e, p);
-        self.validate_guidance(&mut e, p);
+        range_all(
+            &mut e,
+            p,
+            &[
+                ("heading_deg", self.heading_deg, -360.0, 360.0, false),
+                ("initial_speed_mps", self.initial_speed_mps, 0.0, 5.0, false),
+                ("speed_mps", self.speed_mps, 0.0, 3.0, false),
+                ("filter_k3", self.filter_k3, 0.0, 100.0, true),
+                ("filter_k4", self.filter_k4, 0.0, 100.0, true),
+                ("position_noise_m", self.position_noise_m, 0.0, 100.0, false),
+                (
+                    "velocity_noise_mps",
+                    self.velocity_noise_mps,
+                    0.0,
+                    10.0,
+                    false,
+                ),
+            ],
+        );
+        self.model.validate(&mut e, &format!("{p}.model"));
+        self.guidance.validate(&mut e, &format!("{p}.guidance"));
+        self.validate_path(&mut e, p);
         period_and_phase(
             &mut e,
             p,
@@ -109,307 +117,27 @@ impl VehicleConfig {
         e
     }
 
-    /// The pose, speeds and guidance and filter gains: (name, value, low, high, low open).
-    fn validate_gains(&self, e: &mut Vec<FieldError>, p: &str) {
-        let ranges = |e: &mut Vec<FieldError>, fields: &[(&str, f64, f64, f64, bool)]| {
-            for &(k, v, lo, hi, open) in fields {
-                range(e, format!("{p}.{k}"), v, lo, hi, open);
-            }
-        };
-        ranges(
-            e,
-            &[
-                ("heading_deg", self.heading_deg, -360.0, 360.0, false),
-                ("initial_speed_mps", self.initial_speed_mps, 0.0, 5.0, false),
-                ("speed_mps", self.speed_mps, 0.0, 3.0, false),
-                ("lookahead_m", self.lookahead_m, 0.0, 10_000.0, true),
-                (
-                    "maurya_omega_n_rad_s",
-                    self.maurya_omega_n_rad_s,
-                    0.0,
-                    10.0,
-                    true,
-                ),
-                ("maurya_zeta", self.maurya_zeta, 0.0, 10.0, true),
-            ],
-        );
-        if let Some(v) = self.ilos_sigma {
-            range(e, format!("{p}.ilos_sigma"), v, 0.0, 10.0, true);
-        }
-        ranges(
-            e,
-            &[
-                ("filter_k3", self.filter_k3, 0.0, 100.0, true),
-                ("filter_k4", self.filter_k4, 0.0, 100.0, true),
-            ],
-        );
-    }
-
-    /// The heading loop's normalisation, the actuators' and the unicycle's limits, the noise.
-    fn validate_limits(&self, e: &mut Vec<FieldError>, p: &str) {
-        let ranges = |e: &mut Vec<FieldError>, fields: &[(&str, f64, f64, f64, bool)]| {
-            for &(k, v, lo, hi, open) in fields {
-                range(e, format!("{p}.{k}"), v, lo, hi, open);
-            }
-        };
-        if let Some(v) = self.psi_max_deg {
-            range(e, format!("{p}.psi_max_deg"), v, 0.0, 180.0, true);
-        }
-        for (k, v) in [
-            ("r_max_rad_s", self.r_max_rad_s),
-            ("v_max_mps", self.v_max_mps),
-            ("tau_max_nm", self.tau_max_nm),
-        ] {
-            if let Some(v) = v {
-                range(e, format!("{p}.{k}"), v, 0.0, 1000.0, true);
-            }
-        }
-        ranges(
-            e,
-            &[
-                (
-                    "linearization_surge_mps",
-                    self.linearization_surge_mps,
-                    0.0,
-                    3.0,
-                    false,
-                ),
-                (
-                    "max_surge_force_n",
-                    self.max_surge_force_n,
-                    0.0,
-                    1000.0,
-                    true,
-                ),
-                (
-                    "max_yaw_moment_nm",
-                    self.max_yaw_moment_nm,
-                    0.0,
-                    1000.0,
-                    true,
-                ),
-                ("max_speed_mps", self.max_speed_mps, 0.0, 20.0, true),
-                (
-                    "max_yaw_rate_rad_s",
-                    self.max_yaw_rate_rad_s,
-                    0.0,
-                    10.0,
-                    true,
-                ),
-                (
-                    "heading_gain_per_s",
-                    self.heading_gain_per_s,
-                    0.0,
-                    100.0,
-                    true,
-                ),
-                ("position_noise_m", self.position_noise_m, 0.0, 100.0, false),
-                (
-                    "velocity_noise_mps",
-                    self.velocity_noise_mps,
-                    0.0,
-                    10.0,
-                    false,
-                ),
-            ],
-        );
-    }
-
-    fn validate_schedules(&self, e: &mut Vec<FieldError>, p: &str) {
-        for (k, sched) in [
-            ("heading_schedule_deg", &self.heading_schedule_deg),
-            ("speed_schedule_mps", &self.speed_schedule_mps),
-        ] {
-            for (i, [t, v]) in sched.iter().enumerate() {
-                if !(t.is_finite() && v.is_finite() && *t >= 0.0) || (i > 0 && *t < sched[i - 1][0])
-                {
-                    e.push(FieldError::new(
-                        format!("{p}.{k}.{i}"),
-                        "entries are [time s >= 0, value], in time order",
-                    ));
-                }
-            }
-        }
-    }
-
-    /// What the guidance kind needs: a unicycle, schedules or a path.
-    fn validate_guidance(&self, e: &mut Vec<FieldError>, p: &str) {
-        if self.guidance == GuidanceKind::Encircle && self.model != VehicleModel::Unicycle {
+    /// What the law needs of the model and the path: a unicycle to encircle, a path to
+    /// follow for every law but "reference" and "encircle", and none for those two.
+    fn validate_path(&self, e: &mut Vec<FieldError>, p: &str) {
+        let law = self.guidance.name();
+        if self.guidance.is_encircle() && !self.model.is_unicycle() {
             e.push(FieldError::new(
-                format!("{p}.guidance"),
-                "\"encircle\" commands surge and yaw rate (5.8): it needs model = \"unicycle\"",
+                format!("{p}.guidance.law"),
+                "\"encircle\" commands surge and yaw rate (5.8): it needs model.type = \"unicycle\"",
             ));
         }
-        if self.guidance == GuidanceKind::Encircle {
-        } else if self.guidance == GuidanceKind::Reference {
-            if self.heading_schedule_deg.is_empty() && self.speed_schedule_mps.is_empty() {
-                e.push(FieldError::new(
-                    format!("{p}.guidance"),
-                    "\"reference\" needs heading_schedule_deg or speed_schedule_mps",
-                ));
-            }
-        } else {
-            e.extend(self.path.validate(&format!("{p}.path")));
-        }
-    }
-}
-
-impl PathConfig {
-    /// The fields its type requires.
-    fn required(&self, p: &str) -> Vec<FieldError> {
-        let mut e = Vec::new();
-        let mut need = |name: &str, present: bool| {
-            if !present {
-                e.push(FieldError::new(
-                    format!("{p}.{name}"),
-                    format!("required for a path of type {:?}", self.kind),
-                ));
-            }
-        };
-        match self.kind {
-            PathKind::Line => {
-                need("start_m", self.start_m.is_some());
-                need("end_m", self.end_m.is_some());
-            }
-            PathKind::Waypoints => need(
-                "points_m",
-                self.points_m.as_ref().is_some_and(|v| v.len() >= 2),
-            ),
-            PathKind::Lawnmower => {
-                need("origin_m", self.origin_m.is_some());
-                need("leg_length_m", self.leg_length_m.is_some());
-                need("spacing_m", self.spacing_m.is_some());
-                need("legs", self.legs.is_some());
-            }
-            PathKind::Circle => {
-                need("center_m", self.center_m.is_some());
-                need("radius_m", self.radius_m.is_some());
-            }
-            PathKind::Ellipse => {
-                need("center_m", self.center_m.is_some());
-                need("semi_axes_m", self.semi_axes_m.is_some());
-            }
-        }
-        e
-    }
-
-    pub fn validate(&self, p: &str) -> Vec<FieldError> {
-        let mut e = self.required(p);
-        for (k, v) in [
-            ("start_m", self.start_m),
-            ("end_m", self.end_m),
-            ("origin_m", self.origin_m),
-            ("center_m", self.center_m),
-        ] {
-            if let Some(v) = v {
-                finite2(&mut e, format!("{p}.{k}"), v);
-            }
-        }
-        if let (Some(a), Some(b)) = (self.start_m, self.end_m) {
-            if a == b {
-                e.push(FieldError::new(
-                    format!("{p}.end_m"),
-                    "must differ from start_m",
-                ));
-            }
-        }
-        if let Some(pts) = &self.points_m {
-            for (i, w) in pts.windows(2).enumerate() {
-                if w[0] == w[1] || !w.iter().flatten().all(|x| x.is_finite()) {
-                    e.push(FieldError::new(
-                        format!("{p}.points_m.{}", i + 1),
-                        "consecutive points must be finite and distinct",
-                    ));
-                }
-            }
-        }
-        for (k, v) in [
-            ("leg_length_m", self.leg_length_m),
-            ("spacing_m", self.spacing_m),
-            ("radius_m", self.radius_m),
-        ] {
-            if let Some(v) = v {
-                range(&mut e, format!("{p}.{k}"), v, 0.0, 1e6, true);
-            }
-        }
-        if let Some(l) = self.legs {
-            if !(1..=1000).contains(&l) {
-                e.push(FieldError::new(
-                    format!("{p}.legs"),
-                    format!("{l} is out of range: allowed [1, 1000]"),
-                ));
-            }
-        }
-        if let Some([a, b]) = self.semi_axes_m {
-            range(&mut e, format!("{p}.semi_axes_m"), a.min(b), 0.0, 1e6, true);
-        }
-        if let Some(s) = &self.speeds_mps {
-            for (i, v) in s.iter().enumerate() {
-                range(&mut e, format!("{p}.speeds_mps.{i}"), *v, 0.0, 3.0, false);
-            }
-        }
-        e
-    }
-
-    /// Build the path; `default_speed_mps` fills the speed profile where none is given.
-    pub fn build(&self, default_speed_mps: f64) -> crate::path::Path {
-        use crate::path::Path;
-        let speeds = self
-            .speeds_mps
-            .clone()
-            .unwrap_or_else(|| vec![default_speed_mps]);
-        let first = speeds[0];
-        match self.kind {
-            PathKind::Line => Path::waypoints(
-                &[
-                    self.start_m.unwrap_or([0.0; 2]),
-                    self.end_m.unwrap_or([1.0, 0.0]),
-                ],
-                &speeds,
-            ),
-            PathKind::Waypoints => Path::waypoints(
-                self.points_m
-                    .as_deref()
-                    .unwrap_or(&[[0.0, 0.0], [1.0, 0.0]]),
-                &speeds,
-            ),
-            PathKind::Lawnmower => {
-                let lm = Path::lawnmower(
-                    self.origin_m.unwrap_or([0.0; 2]),
-                    self.heading_deg.unwrap_or(0.0).to_radians(),
-                    self.leg_length_m.unwrap_or(1.0),
-                    self.spacing_m.unwrap_or(1.0),
-                    self.legs.unwrap_or(1) as usize,
-                    self.turn_left.unwrap_or(true),
-                    first,
-                );
-                match lm {
-                    Path::Segments(mut segs) => {
-                        for (i, s) in segs.iter_mut().enumerate() {
-                            let v = *speeds.get(i).or(speeds.last()).unwrap_or(&first);
-                            match s {
-                                crate::path::Segment::Line { speed_mps, .. }
-                                | crate::path::Segment::Arc { speed_mps, .. } => *speed_mps = v,
-                            }
-                        }
-                        Path::Segments(segs)
-                    }
-                    other => other,
-                }
-            }
-            PathKind::Circle => Path::Circle {
-                center_m: self.center_m.unwrap_or([0.0; 2]),
-                radius_m: self.radius_m.unwrap_or(1.0),
-                clockwise: self.clockwise.unwrap_or(false),
-                speed_mps: first,
-            },
-            PathKind::Ellipse => Path::Ellipse {
-                center_m: self.center_m.unwrap_or([0.0; 2]),
-                semi_axes_m: self.semi_axes_m.unwrap_or([1.0, 1.0]),
-                rotation_rad: self.rotation_deg.unwrap_or(0.0).to_radians(),
-                clockwise: self.clockwise.unwrap_or(false),
-                speed_mps: first,
-            },
+        match (&self.path, self.guidance.follows_path()) {
+            (Some(path), true) => e.extend(path.validate(&format!("{p}.path"))),
+            (None, true) => e.push(FieldError::new(
+                format!("{p}.path"),
+                format!("guidance law \"{law}\" follows a path: give one"),
+            )),
+            (Some(_), false) => e.push(FieldError::new(
+                format!("{p}.path"),
+                format!("guidance law \"{law}\" follows no path: remove it"),
+            )),
+            (None, false) => {}
         }
     }
 }
@@ -506,12 +234,19 @@ impl FaultConfig {
 mod tests {
     use super::*;
 
+    const LINE: &str = "path = { type = \"line\", start_m = [0.0, 0.0], end_m = [10.0, 0.0] }\n";
+
+    fn vehicle(extra: &str) -> Result<VehicleConfig, toml::de::Error> {
+        toml::from_str(&format!("name = \"v\"\nposition_m = [0.0, -5.0]\n{extra}"))
+    }
+
     #[test]
     fn ilos_sigma_defaults_to_0_1_and_is_range_checked() {
-        let base = "name = \"v\"\nposition_m = [0.0, -5.0]\nguidance = \"ilos\"\npath = { type = \"line\", start_m = [0.0, 0.0], end_m = [10.0, 0.0] }\n";
-        let v: VehicleConfig = toml::from_str(base).unwrap();
-        assert_eq!(v.guidance, GuidanceKind::Ilos);
-        assert_eq!(v.ilos_sigma(), 0.1);
+        let v = vehicle(&format!("guidance = {{ law = \"ilos\" }}\n{LINE}")).unwrap();
+        let GuidanceConfig::Ilos(ilos) = &v.guidance else {
+            panic!("{:?}", v.guidance)
+        };
+        assert_eq!((ilos.sigma, ilos.lookahead_m), (0.1, 8.0));
         assert!(v.validate("vehicle.0", 0.1).is_empty());
         for (sigma, ok) in [
             (0.2, true),
@@ -520,9 +255,68 @@ mod tests {
             (-0.1, false),
             (11.0, false),
         ] {
-            let v: VehicleConfig = toml::from_str(&format!("{base}ilos_sigma = {sigma}")).unwrap();
-            let errors = v.validate("vehicle.0", 0.1);
+            let g = format!("guidance = {{ law = \"ilos\", sigma = {sigma} }}\n{LINE}");
+            let errors = vehicle(&g).unwrap().validate("vehicle.0", 0.1);
             assert_eq!(errors.is_empty(), ok, "sigma {sigma}: {errors:?}");
+            if !ok {
+                assert_eq!(errors[0].path, "vehicle.0.guidance.sigma");
+            }
         }
+    }
+
+    #[test]
+    fn absent_tables_are_a_medusa_on_los_and_a_cmpf_tracker_defaults_to_maurya() {
+        let v = vehicle(LINE).unwrap();
+        assert_eq!(v.model, ModelConfig::Medusa(MedusaConfig::default()));
+        assert_eq!(
+            v.guidance,
+            GuidanceConfig::Los(LosConfig { lookahead_m: 8.0 })
+        );
+        let v = vehicle(&format!("guidance = {{ law = \"cmpf\" }}\n{LINE}")).unwrap();
+        assert_eq!(v.guidance, GuidanceConfig::Cmpf(CmpfConfig::default()));
+        let v = vehicle(&format!(
+            "guidance = {{ law = \"cmpf\", local = {{ law = \"los\", lookahead_m = 3.0 }} }}\n{LINE}"
+        ))
+        .unwrap();
+        let local = LocalLaw::Los(LosConfig { lookahead_m: 3.0 });
+        assert_eq!(v.guidance, GuidanceConfig::Cmpf(CmpfConfig { local }));
+    }
+
+    #[test]
+    fn keys_that_do_not_apply_are_errors() {
+        for (extra, wanted) in [
+            (
+                "guidance = { law = \"maurya\", lookahead_m = 3.0 }",
+                "unknown field `lookahead_m`, expected `omega_n_rad_s` or `zeta`",
+            ),
+            (
+                "model = { type = \"medusa\", max_speed_mps = 2.0 }",
+                "unknown field `max_speed_mps`",
+            ),
+            ("guidance = { law = \"pid\" }", "unknown variant `pid`"),
+            (
+                "path = { type = \"circle\", center_m = [0.0, 0.0] }",
+                "missing field `radius_m`",
+            ),
+            (
+                "path = { type = \"line\", start_m = [0.0, 0.0], end_m = [1.0, 0.0], radius_m = 2.0 }",
+                "unknown field `radius_m`",
+            ),
+        ] {
+            let err = vehicle(extra).unwrap_err().to_string();
+            assert!(err.contains(wanted), "{extra}: {err}");
+        }
+    }
+
+    #[test]
+    fn a_path_is_required_exactly_when_the_law_follows_one() {
+        let e = vehicle("").unwrap().validate("vehicle.0", 0.1);
+        assert_eq!(e[0].path, "vehicle.0.path", "{e:?}");
+        let reference = "guidance = { law = \"reference\", speed_schedule_mps = [[0.0, 1.0]] }\n";
+        assert!(vehicle(reference).unwrap().validate("v", 0.1).is_empty());
+        let e = vehicle(&format!("{reference}{LINE}"))
+            .unwrap()
+            .validate("v", 0.1);
+        assert!(e[0].message.contains("follows no path"), "{e:?}");
     }
 }

@@ -4,7 +4,7 @@
 //! the thrusters' clamps.
 
 use super::{rk4, BodyVelocity, Dynamics, InnerLoopCommand};
-use crate::config::VehicleConfig;
+use crate::config::{MedusaConfig, VehicleConfig};
 use crate::guidance::wrap_angle;
 use crate::lqr::{BrysonLimits, HeadingServo};
 use crate::record::ServoGains;
@@ -175,17 +175,17 @@ pub struct Medusa {
 impl Medusa {
     /// At the configuration's initial pose and surge, with the heading LQR designed for its
     /// normalisation (3.7)–(3.9) about its linearisation speed.
-    pub fn new(cfg: &VehicleConfig) -> Self {
+    pub fn new(cfg: &VehicleConfig, m: &MedusaConfig) -> Self {
         let params = MedusaParams::default();
-        let (psi_max, r_max, v_max, tau_max) = cfg.heading_loop.limits();
+        let (psi_max_deg, r_max_rad_s, v_max_mps, tau_max_nm) = m.limits();
         let limits = BrysonLimits {
-            psi_max_rad: cfg.psi_max_deg.unwrap_or(psi_max).to_radians(),
-            r_max_rad_s: cfg.r_max_rad_s.unwrap_or(r_max),
-            v_max_mps: cfg.v_max_mps.unwrap_or(v_max),
-            tau_max_nm: cfg.tau_max_nm.unwrap_or(tau_max),
+            psi_max_rad: psi_max_deg.to_radians(),
+            r_max_rad_s,
+            v_max_mps,
+            tau_max_nm,
         };
         // Validation keeps the limits positive, so (A, B) stabilisable and Q > 0.
-        let servo = HeadingServo::design(&params, &limits, cfg.linearization_surge_mps)
+        let servo = HeadingServo::design(&params, &limits, m.linearization_surge_mps)
             .expect("the heading LQR has a stabilising solution for positive limits");
         Self {
             params,
@@ -198,8 +198,8 @@ impl Medusa {
             },
             servo,
             thrust: Thrust::default(),
-            max_surge_force_n: cfg.max_surge_force_n,
-            max_yaw_moment_nm: cfg.max_yaw_moment_nm,
+            max_surge_force_n: m.max_surge_force_n,
+            max_yaw_moment_nm: m.max_yaw_moment_nm,
         }
     }
 }

@@ -10,7 +10,7 @@
 pub mod medusa;
 pub mod unicycle;
 
-use crate::config::{VehicleConfig, VehicleModel};
+use crate::config::{ModelConfig, VehicleConfig};
 use crate::record::ServoGains;
 
 /// What the inner loops are asked to hold this tick.
@@ -56,9 +56,9 @@ pub trait Dynamics {
 
 /// The model a vehicle configuration asks for, at its initial state.
 pub fn build(cfg: &VehicleConfig) -> Box<dyn Dynamics> {
-    match cfg.model {
-        VehicleModel::Medusa => Box::new(medusa::Medusa::new(cfg)),
-        VehicleModel::Unicycle => Box::new(unicycle::Unicycle::new(cfg)),
+    match &cfg.model {
+        ModelConfig::Medusa(m) => Box::new(medusa::Medusa::new(cfg, m)),
+        ModelConfig::Unicycle(u) => Box::new(unicycle::Unicycle::new(cfg, u)),
     }
 }
 
@@ -98,7 +98,7 @@ mod tests {
 
     fn config(model: &str) -> VehicleConfig {
         toml::from_str(&format!(
-            "name = \"v\"\nmodel = \"{model}\"\nposition_m = [1.0, 2.0]\nheading_deg = 90.0"
+            "name = \"v\"\nmodel = {{ type = \"{model}\" }}\nposition_m = [1.0, 2.0]\nheading_deg = 90.0"
         ))
         .unwrap()
     }

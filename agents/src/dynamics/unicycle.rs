@@ -3,7 +3,7 @@
 //! 5's direct (surge, yaw rate) command (5.8).
 
 use super::{rk4, BodyVelocity, Dynamics, InnerLoopCommand};
-use crate::config::VehicleConfig;
+use crate::config::{UnicycleConfig, VehicleConfig};
 use crate::guidance::wrap_angle;
 
 /// Pose of a unicycle: position in m, heading in rad (from the x axis, counter-clockwise).
@@ -91,7 +91,7 @@ pub struct Unicycle {
 }
 
 impl Unicycle {
-    pub fn new(cfg: &VehicleConfig) -> Self {
+    pub fn new(cfg: &VehicleConfig, u: &UnicycleConfig) -> Self {
         Self {
             state: UnicycleState {
                 x_m: cfg.position_m[0],
@@ -99,14 +99,14 @@ impl Unicycle {
                 heading_rad: cfg.heading_deg.to_radians(),
             },
             limits: UnicycleLimits {
-                max_speed_mps: cfg.max_speed_mps,
-                max_yaw_rate_rad_s: cfg.max_yaw_rate_rad_s,
+                max_speed_mps: u.max_speed_mps,
+                max_yaw_rate_rad_s: u.max_yaw_rate_rad_s,
             },
             input: UnicycleInput {
                 speed_mps: cfg.initial_speed_mps,
                 yaw_rate_rad_s: 0.0,
             },
-            heading_gain_per_s: cfg.heading_gain_per_s,
+            heading_gain_per_s: u.heading_gain_per_s,
         }
     }
 }

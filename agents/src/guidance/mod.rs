@@ -2,7 +2,7 @@
 //! behind one trait, [`GuidanceLaw`], and the geometry they share.
 //!
 //! To add a law: one new file implementing [`GuidanceLaw`], one variant of
-//! [`crate::config::GuidanceKind`] and one arm of [`make_law`].
+//! [`crate::config::GuidanceConfig`] (with its parameters) and one arm of [`make_law`].
 
 pub mod ilos;
 pub mod los;
@@ -12,7 +12,7 @@ pub use ilos::Ilos;
 pub use los::Los;
 pub use maurya::{Maurya, SpeedSource};
 
-use crate::config::{GuidanceKind, VehicleConfig};
+use crate::config::{GuidanceConfig, LocalLaw, VehicleConfig};
 use crate::path::Projection;
 
 /// The tangent line at the tick's projection on the path, as a guidance law sees it.
@@ -47,15 +47,28 @@ pub trait GuidanceLaw {
 
 /// The law a vehicle configuration asks for (`None`: it follows no path).
 pub fn make_law(cfg: &VehicleConfig) -> Option<Box<dyn GuidanceLaw>> {
-    let maurya = Maurya::new(cfg.maurya_omega_n_rad_s, cfg.maurya_zeta);
-    match cfg.guidance {
-        GuidanceKind::Los => Some(Box::new(Los {
-            lookahead_m: cfg.lookahead_m,
+    match &cfg.guidance {
+        GuidanceConfig::Los(l) => Some(Box::new(Los {
+            lookahead_m: l.lookahead_m,
         })),
-        GuidanceKind::Ilos => Some(Box::new(Ilos::new(cfg.lookahead_m, cfg.ilos_sigma()))),
-        GuidanceKind::Maurya => Some(Box::new(maurya)),
-        GuidanceKind::Cmpf => Some(Box::new(maurya.with_speed(SpeedSource::Path))),
-        GuidanceKind::Reference | GuidanceKind::Encircle => None,
+        GuidanceConfig::Ilos(l) => Some(Box::new(Ilos::new(l.lookahead_m, l.sigma))),
+        GuidanceConfig::Maurya(m) => Some(Box::new(Maurya::new(m.omega_n_rad_s, m.zeta))),
+        GuidanceConfig::Cmpf(c) => Some(local_law(&c.local)),
+        GuidanceConfig::Reference(_) | GuidanceConfig::Encircle(_) => None,
+    }
+}
+
+/// A tracker's law in its moving frame {VP} and on its approach line: P. Maurya's dividing
+/// by the path's speed (in {VP} the vehicle moves at the local speed (6.8)), or LOS, which
+/// needs no speed.
+fn local_law(local: &LocalLaw) -> Box<dyn GuidanceLaw> {
+    match local {
+        LocalLaw::Maurya(m) => {
+            Box::new(Maurya::new(m.omega_n_rad_s, m.zeta).with_speed(SpeedSource::Path))
+        }
+        LocalLaw::Los(l) => Box::new(Los {
+            lookahead_m: l.lookahead_m,
+        }),
     }
 }
 

@@ -12,7 +12,7 @@ mod steering;
 pub use crate::coordination::CoordinationSetup;
 pub use stats::{BandStats, RunStats};
 
-use crate::config::{FaultConfig, FaultKind, GuidanceKind, VehicleConfig, WorldConfig};
+use crate::config::{FaultConfig, FaultKind, VehicleConfig, WorldConfig};
 use crate::coordination::{Coordinator, GammaMap};
 use crate::dynamics::{self, Dynamics, InnerLoopCommand};
 use crate::estimator::CurrentFilter;
@@ -80,11 +80,7 @@ impl Vehicle {
         faults: Vec<FaultConfig>,
         run: RunSetup,
     ) -> Self {
-        let path = (!matches!(
-            cfg.guidance,
-            GuidanceKind::Reference | GuidanceKind::Encircle
-        ))
-        .then(|| cfg.path.build(cfg.speed_mps));
+        let path = cfg.path.as_ref().map(|p| p.build(cfg.speed_mps));
         let closed = matches!(path, Some(Path::Circle { .. }) | Some(Path::Ellipse { .. }));
         let map = GammaMap {
             scale_m: cfg.gamma_scale_m(),
@@ -210,7 +206,7 @@ impl Vehicle {
     /// The true cross-track error for the figures (in the frame a tracker follows), counted
     /// in the run's statistics.
     fn truth_on_path(&mut self, t_s: f64, frame: Option<Frame>) -> Option<Projection> {
-        let truth = if self.cfg.guidance == GuidanceKind::Cmpf {
+        let truth = if self.cfg.guidance.is_cmpf() {
             frame.and_then(|f| self.true_projection(Some(&f)))
         } else {
             self.true_projection(None)
@@ -402,13 +398,13 @@ impl NodeLogic for Vehicle {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{PathConfig, PathKind};
+    use crate::config::{CirclePath, PathConfig};
 
     fn unicycle_on_circle(compensate: bool, current: [f64; 2]) -> (f64, f64) {
         let text = r#"
             name = "u"
-            model = "unicycle"
-            guidance = "maurya"
+            model = { type = "unicycle" }
+            guidance = { law = "maurya" }
             position_m = [12.0, 0.0]
             heading_deg = 90.0
             speed_mps = 0.5
@@ -416,12 +412,12 @@ mod tests {
         "#;
         let mut cfg: VehicleConfig = toml::from_str(text).unwrap();
         cfg.current_compensation = compensate;
-        cfg.path = PathConfig {
-            kind: PathKind::Circle,
-            center_m: Some([0.0, 0.0]),
-            radius_m: Some(10.0),
-            ..Default::default()
-        };
+        cfg.path = Some(PathConfig::Circle(CirclePath {
+            center_m: [0.0, 0.0],
+            radius_m: 10.0,
+            clockwise: false,
+            speeds_mps: None,
+        }));
         let world = WorldConfig {
             current_mps: current,
             ..Default::default()

@@ -4,7 +4,7 @@
 //! (moving-path velocity (6.9), current compensation, a forced-speed fault).
 
 use super::Vehicle;
-use crate::config::{FaultKind, GuidanceKind};
+use crate::config::{FaultKind, GuidanceConfig};
 use crate::guidance::{compensate_current, Line, Tangent};
 use crate::path::Projection;
 use crate::tracker::Guide;
@@ -42,8 +42,8 @@ impl Vehicle {
             _ => None,
         };
         let local_p = frame.map_or(p_m, |f| f.to_local(p_m));
-        let nav = match (self.cfg.guidance, guide) {
-            (GuidanceKind::Cmpf, g) if !matches!(g, Some(Guide::MovingPath(_))) => None,
+        let nav = match (&self.cfg.guidance, guide) {
+            (GuidanceConfig::Cmpf(_), g) if !matches!(g, Some(Guide::MovingPath(_))) => None,
             _ => self
                 .path
                 .as_ref()
@@ -70,7 +70,7 @@ impl Vehicle {
     /// A tracker (ch. 6) steers by the target's frame: positions are taken in it.
     fn moving_guide(&mut self, t_s: f64, p_m: [f64; 2]) -> Option<Guide> {
         let tr = self.tracker.as_mut()?;
-        if self.cfg.guidance != GuidanceKind::Cmpf {
+        if !self.cfg.guidance.is_cmpf() {
             return None;
         }
         let g = tr.guide(t_s, p_m);
@@ -94,8 +94,8 @@ impl Vehicle {
         guide: Option<Guide>,
     ) -> (f64, f64) {
         let heading = self.body.heading_rad();
-        match self.cfg.guidance {
-            GuidanceKind::Cmpf => match (guide, &mut self.law) {
+        match &self.cfg.guidance {
+            GuidanceConfig::Cmpf(_) => match (guide, &mut self.law) {
                 (Some(Guide::Approach { from_m, to_m }), Some(law)) => {
                     // Path following along the line from the formation centre to the target.
                     let line = Line {
@@ -116,12 +116,12 @@ impl Vehicle {
                 }
                 _ => (heading, 0.0),
             },
-            GuidanceKind::Encircle => (heading, 0.0),
-            _ => (
-                schedule(&self.cfg.heading_schedule_deg, t_s)
+            GuidanceConfig::Reference(r) => (
+                schedule(&r.heading_schedule_deg, t_s)
                     .map_or(self.cfg.heading_deg.to_radians(), f64::to_radians),
-                schedule(&self.cfg.speed_schedule_mps, t_s).unwrap_or(self.cfg.speed_mps),
+                schedule(&r.speed_schedule_mps, t_s).unwrap_or(self.cfg.speed_mps),
             ),
+            _ => (heading, 0.0),
         }
     }
 
