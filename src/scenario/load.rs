@@ -149,6 +149,50 @@ fn apply_override(doc: &mut toml_edit::DocumentMut, o: &Override) -> Result<(), 
     Ok(())
 }
 
+/// For "unknown field `k`" in the table at `span`: the span of the key `k` (written inline or
+/// as a dotted key, before the next table header), where toml names only the table.
+fn key_span(text: &str, message: &str, span: Range<usize>) -> Range<usize> {
+    let Some(key) = message
+        .strip_prefix("unknown field `")
+        .and_then(|m| m.split('`').next())
+    else {
+        return span;
+    };
+    let rest = &text[span.start.min(text.len())..];
+    let hay = &rest[..rest.find("\n[").unwrap_or(rest.len())];
+    let ident = |c: char| c.is_alphanumeric() || c == '_' || c == '-';
+    let mut from = 0;
+    while let Some(i) = hay[from..].find(key) {
+        let at = from + i;
+        let alone = !hay[..at].chars().next_back().is_some_and(ident);
+        if alone && hay[at + key.len()..].trim_start().starts_with('=') {
+            return span.start + at..span.start + at + key.len();
+        }
+        from = at + key.len();
+    }
+    span
+}
+
+/// Serde's words for a tagged table given as something else (`model = "unicycle"`), in the
+/// scenario's terms.
+fn explain(message: &str) -> String {
+    const TAGGED: [(&str, &str); 4] = [
+        ("ModelConfig", "a table tagged by `type`, e.g. { type = \"medusa\" }"),
+        (
+            "GuidanceConfig",
+            "a table tagged by `law`, e.g. { law = \"los\", lookahead_m = 8.0 }",
+        ),
+        ("LocalLaw", "a table tagged by `law`, e.g. { law = \"maurya\" }"),
+        (
+            "PathConfig",
+            "a table tagged by `type`, e.g. { type = \"circle\", center_m = [0.0, 0.0], radius_m = 5.0 }",
+        ),
+    ];
+    TAGGED.iter().fold(message.to_string(), |m, (name, what)| {
+        m.replace(&format!("internally tagged enum {name}"), what)
+    })
+}
+
 /// A modem preset fills every `[channel]` field that neither the file nor the command line set.
 fn apply_modem_preset(doc: &mut toml_edit::DocumentMut) -> Result<(), String> {
     let Some(name) = doc
@@ -215,11 +259,9 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
         }
     };
     let mut scenario: Scenario = toml::from_str(&merged).map_err(|e: toml::de::Error| {
-        ScenarioError(format!(
-            "{}: {}",
-            where_(e.span(), None),
-            e.message().trim()
-        ))
+        let message = e.message().trim();
+        let span = e.span().map(|s| key_span(&merged, message, s));
+        ScenarioError(format!("{}: {}", where_(span, None), explain(message)))
     })?;
     let errors = scenario.validate();
     if !errors.is_empty() {

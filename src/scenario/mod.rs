@@ -113,4 +113,115 @@ path = { type = "line", start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
             .0;
         assert!(e.contains("index 5 is out of range"), "{e}");
     }
+
+    /// GOOD with the first vehicle's `speed_mps` line (line 10) replaced by `line`.
+    fn with(line: &str) -> String {
+        GOOD.replace("speed_mps = 0.5", line)
+    }
+
+    fn error(text: &str, overrides: &[Override]) -> String {
+        load_str("x.toml", text, overrides).unwrap_err().0
+    }
+
+    #[test]
+    fn a_key_that_does_not_apply_is_an_error_at_its_key() {
+        let e = error(
+            &with("guidance = { law = \"maurya\", lookahead_m = 3.0 }"),
+            &[],
+        );
+        assert_eq!(
+            e,
+            "x.toml:10:30: unknown field `lookahead_m`, expected `omega_n_rad_s` or `zeta`"
+        );
+        let e = error(
+            &with("model = { type = \"medusa\", max_speed_mps = 2.0 }"),
+            &[],
+        );
+        assert!(
+            e.starts_with(
+                "x.toml:10:28: unknown field `max_speed_mps`, expected one of `heading_loop`"
+            ),
+            "{e}"
+        );
+        // Dotted keys: the line of the key itself.
+        let e = error(
+            &with("guidance.law = \"cmpf\"\nguidance.local.law = \"maurya\"\nguidance.local.lookahead_m = 3.0"),
+            &[],
+        );
+        assert!(
+            e.starts_with("x.toml:12:16: unknown field `lookahead_m`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn unknown_laws_missing_path_fields_and_old_spellings_read_well() {
+        let e = error(&with("guidance = { law = \"pid\" }"), &[]);
+        assert!(
+            e.starts_with("x.toml:10:20: unknown variant `pid`, expected one of `los`, `ilos`, `maurya`, `reference`, `cmpf`, `encircle`"),
+            "{e}"
+        );
+        let circle = "path = { type = \"circle\", center_m = [0.0, 0.0] }";
+        let e = error(
+            &GOOD.replace(
+                "path = { type = \"line\", start_m = [0.0, 0.0], end_m = [10.0, 0.0] }",
+                circle,
+            ),
+            &[],
+        );
+        assert_eq!(e, "x.toml:9:8: missing field `radius_m`");
+        let e = error(&with("model = \"unicycle\""), &[]);
+        assert!(
+            e.ends_with("invalid type: string \"unicycle\", expected a table tagged by `type`, e.g. { type = \"medusa\" }"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn set_reaches_into_inline_and_dotted_tables() {
+        let maurya = with("guidance = { law = \"maurya\", zeta = 0.8 }");
+        let l = load_str(
+            "x.toml",
+            &maurya,
+            &[o("vehicle.0.guidance.omega_n_rad_s", "0.1")],
+        )
+        .unwrap();
+        let want = shoal_agents::config::MauryaConfig {
+            omega_n_rad_s: 0.1,
+            zeta: 0.8,
+        };
+        use shoal_agents::config::GuidanceConfig;
+        assert_eq!(
+            l.scenario.vehicles[0].guidance,
+            GuidanceConfig::Maurya(want)
+        );
+        let dotted = with("guidance.law = \"cmpf\"\nguidance.local.law = \"maurya\"");
+        let e = error(
+            &dotted,
+            &[o("vehicle.0.guidance.local.omega_n_rad_s", "20")],
+        );
+        assert!(
+            e.starts_with("--set vehicle.0.guidance.local.omega_n_rad_s=20: vehicle[0].guidance.local.omega_n_rad_s: 20 is out of range"),
+            "{e}"
+        );
+        // A whole table replaced; then a key of the old law no longer applies.
+        let l = load_str(
+            "x.toml",
+            &maurya,
+            &[o(
+                "vehicle.0.guidance",
+                "{ law = \"los\", lookahead_m = 3.0 }",
+            )],
+        )
+        .unwrap();
+        assert_eq!(
+            l.scenario.vehicles[0].guidance,
+            GuidanceConfig::Los(shoal_agents::config::LosConfig { lookahead_m: 3.0 })
+        );
+        let e = error(&maurya, &[o("vehicle.0.guidance.law", "\"los\"")]);
+        assert!(
+            e.contains("unknown field `zeta`, expected `lookahead_m`"),
+            "{e}"
+        );
+    }
 }

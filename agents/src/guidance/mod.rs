@@ -172,3 +172,38 @@ mod law_tests {
         }
     }
 }
+
+#[cfg(test)]
+mod make_law_tests {
+    use super::*;
+
+    fn law(guidance: &str) -> Box<dyn GuidanceLaw> {
+        let text = format!("name = \"v\"\nposition_m = [0.0, 0.0]\nguidance = {guidance}");
+        make_law(&toml::from_str(&text).unwrap()).expect("a path-following law")
+    }
+
+    #[test]
+    fn a_trackers_local_law_is_the_one_configured() {
+        let t = Tangent {
+            course_rad: 0.3,
+            cross_track_error_m: 2.0,
+            speed_mps: 0.4,
+        };
+        // LOS: atan(−e/d) on the tangent, whatever the speeds.
+        let mut los = law("{ law = \"cmpf\", local = { law = \"los\", lookahead_m = 4.0 } }");
+        assert_eq!(los.course(&t, 3.0, 0.1), 0.3 + (-0.5f64).atan());
+        assert_eq!(
+            los.course(&t, 3.0, 0.1),
+            law("{ law = \"los\", lookahead_m = 4.0 }").course(&t, 3.0, 0.1)
+        );
+        // The default: P. Maurya's law dividing by the path's speed, not the surge.
+        let mut maurya = law("{ law = \"cmpf\" }");
+        let mut by_path = Maurya::new(0.09, 0.7).with_speed(SpeedSource::Path);
+        assert_eq!(maurya.course(&t, 3.0, 0.1), by_path.course(&t, 3.0, 0.1));
+        let mut own = law(
+            "{ law = \"cmpf\", local = { law = \"maurya\", omega_n_rad_s = 0.12, zeta = 0.5 } }",
+        );
+        let mut want = Maurya::new(0.12, 0.5).with_speed(SpeedSource::Path);
+        assert_eq!(own.course(&t, 3.0, 0.1), want.course(&t, 3.0, 0.1));
+    }
+}

@@ -163,3 +163,94 @@ impl Vehicle {
 fn schedule(s: &[[f64; 2]], t: f64) -> Option<f64> {
     s.iter().take_while(|e| e[0] <= t).last().map(|e| e[1])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::{RunSetup, Vehicle};
+    use crate::config::{GuidanceConfig, LocalLaw, VehicleConfig, WorldConfig};
+    use crate::message::Message;
+    use crate::node::{NodeLogic, Received};
+    use crate::tracker::TrackingSetup;
+
+    /// One unicycle tracker on a circle of 5 m about a target at rest at the origin that
+    /// it hears every tick: its true cross-track band in {VP} over the last 200 of 600 s.
+    fn lone_tracker(guidance: &str) -> (VehicleConfig, (f64, f64)) {
+        let text = format!(
+            "name = \"v\"\nmodel = {{ type = \"unicycle\", heading_gain_per_s = 5.0 }}\n\
+             guidance = {guidance}\nposition_m = [-3.0, -6.0]\nheading_deg = 90.0\n\
+             speed_mps = 0.5\nbroadcast_period_s = 0.0\n\
+             path = {{ type = \"circle\", center_m = [0.0, 0.0], radius_m = 5.0 }}"
+        );
+        let cfg: VehicleConfig = toml::from_str(&text).unwrap();
+        let tracking = TrackingSetup {
+            config: toml::from_str("target = \"t\"").unwrap(),
+            target_node: 1,
+            frame_rate_rad_s: 0.0,
+            frame_heading0_rad: 0.0,
+            trackers: vec![(0, cfg.position_m)],
+            me: 0,
+            leader: 0,
+            neighbours: vec![],
+            encircles: false,
+            tick_s: 0.1,
+        };
+        let run = RunSetup {
+            index: 0,
+            seed: 1,
+            tick_s: 0.1,
+            substeps: 5,
+            final_window_from_s: 400.0,
+            coordination: None,
+            tracking: Some(tracking),
+        };
+        let mut v = Vehicle::new(&cfg, &WorldConfig::default(), vec![], run);
+        let mut out = Vec::new();
+        for k in 0..6000u64 {
+            let t_s = k as f64 * 0.1;
+            let heard = Received {
+                src: 1,
+                seq: k as u32,
+                t_tx: t_s,
+                t_rx: t_s,
+                message: Message::State {
+                    stamp_s: t_s,
+                    x_m: 0.0,
+                    y_m: 0.0,
+                    heading_rad: 0.0,
+                    speed_mps: 0.0,
+                },
+            };
+            v.step(k, t_s, &[heard], &mut out);
+            out.clear();
+        }
+        assert!(
+            v.stats.band.n >= 1000,
+            "{} samples in the window",
+            v.stats.band.n
+        );
+        (cfg, (v.stats.band.min, v.stats.band.max))
+    }
+
+    #[test]
+    fn a_cmpf_tracker_follows_its_moving_path_with_either_local_law() {
+        let (cfg, (lo, hi)) =
+            lone_tracker("{ law = \"cmpf\", local = { law = \"los\", lookahead_m = 3.0 } }");
+        let GuidanceConfig::Cmpf(c) = &cfg.guidance else {
+            panic!("{:?}", cfg.guidance)
+        };
+        assert!(matches!(c.local, LocalLaw::Los(ref l) if l.lookahead_m == 3.0));
+        assert!(lo.abs() < 0.1 && hi.abs() < 0.1, "LOS: band [{lo}, {hi}]");
+        let (_, (mlo, mhi)) = lone_tracker("{ law = \"cmpf\" }");
+        assert!(
+            mlo.abs() < 0.1 && mhi.abs() < 0.1,
+            "Maurya: band [{mlo}, {mhi}]"
+        );
+        // The local law is really the one configured: LOS on the tangent line keeps a small
+        // steady offset on the circle (about 6 cm here), Maurya's integral removes it.
+        assert!(hi - lo < 1e-3 && lo < -0.03, "LOS: band [{lo}, {hi}]");
+        assert!(
+            mlo.abs() < 1e-3 && mhi.abs() < 1e-3,
+            "Maurya: band [{mlo}, {mhi}]"
+        );
+    }
+}
