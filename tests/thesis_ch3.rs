@@ -217,3 +217,30 @@ fn malfunctions_act_only_in_their_window() {
         "recovered: [{lo}, {hi}]"
     );
 }
+
+#[test]
+fn set_reaches_a_guidance_parameter_inside_its_table() {
+    // Fig. 3.7 differs from Fig. 3.8 by omega_n alone: set it, and the runs are the same.
+    let set = run(
+        "fig3-07-maurya-wn012",
+        &["--set", "vehicle.0.guidance.omega_n_rad_s=0.08"],
+    );
+    let wn008 = run("fig3-08-maurya-wn008", &[]);
+    assert_eq!(set.trace, wn008.trace);
+}
+
+#[test]
+fn a_key_that_does_not_apply_to_the_law_stops_the_run_with_its_location() {
+    let o = std::process::Command::new(common::SHOAL)
+        .arg("check")
+        .arg(common::thesis_scenario("fig3-07-maurya-wn012"))
+        .args(["--set", "vehicle.0.guidance.lookahead_m=3"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("command line --set vehicle.0.guidance.lookahead_m=3: unknown field `lookahead_m`, expected `omega_n_rad_s` or `zeta`"),
+        "{err}"
+    );
+}

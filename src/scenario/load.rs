@@ -152,10 +152,7 @@ fn apply_override(doc: &mut toml_edit::DocumentMut, o: &Override) -> Result<(), 
 /// For "unknown field `k`" in the table at `span`: the span of the key `k` (written inline or
 /// as a dotted key, before the next table header), where toml names only the table.
 fn key_span(text: &str, message: &str, span: Range<usize>) -> Range<usize> {
-    let Some(key) = message
-        .strip_prefix("unknown field `")
-        .and_then(|m| m.split('`').next())
-    else {
+    let Some(key) = unknown_field(message) else {
         return span;
     };
     let rest = &text[span.start.min(text.len())..];
@@ -171,6 +168,13 @@ fn key_span(text: &str, message: &str, span: Range<usize>) -> Range<usize> {
         from = at + key.len();
     }
     span
+}
+
+/// The key an "unknown field `k`, expected ..." message names.
+fn unknown_field(message: &str) -> Option<&str> {
+    message
+        .strip_prefix("unknown field `")
+        .and_then(|m| m.split('`').next())
 }
 
 /// Serde's words for a tagged table given as something else (`model = "unicycle"`), in the
@@ -260,8 +264,18 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
     };
     let mut scenario: Scenario = toml::from_str(&merged).map_err(|e: toml::de::Error| {
         let message = e.message().trim();
-        let span = e.span().map(|s| key_span(&merged, message, s));
-        ScenarioError(format!("{}: {}", where_(span, None), explain(message)))
+        // A key an override added is the override's fault.
+        let set = unknown_field(message).and_then(|k| {
+            overrides
+                .iter()
+                .rev()
+                .find(|o| o.key.rsplit('.').next() == Some(k))
+        });
+        let at = match set {
+            Some(o) => o.origin.clone(),
+            None => where_(e.span().map(|s| key_span(&merged, message, s)), None),
+        };
+        ScenarioError(format!("{at}: {}", explain(message)))
     })?;
     let errors = scenario.validate();
     if !errors.is_empty() {
