@@ -198,7 +198,7 @@ impl DrawnPath {
     }
 }
 
-/// Every vehicle's drawn path (none for `guidance = "reference"`), with the vehicle's name.
+/// Every vehicle's drawn path (none for `guidance.law = "reference"`), with the vehicle's name.
 pub fn drawn_paths(s: &Scenario) -> Vec<(String, DrawnPath)> {
     use shoal_agents::config::PathConfig;
     let names = s.node_names();

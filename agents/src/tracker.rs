@@ -38,7 +38,7 @@ pub struct TrackingSetup {
     pub leader: u32,
     /// Trackers this one hears for the chapter-5 potential (the communication graph).
     pub neighbours: Vec<u32>,
-    /// Chapter 5's law (guidance = "encircle") rather than chapter 6's.
+    /// Chapter 5's law (guidance law "encircle") rather than chapter 6's.
     pub encircles: bool,
     pub tick_s: f64,
 }

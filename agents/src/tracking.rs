@@ -232,7 +232,7 @@ pub fn formation_cross_track_error(errors_m: &[f64]) -> f64 {
     errors_m.iter().fold(0.0, |m, e| m.max(e.abs()))
 }
 
-/// How the trackers steer (guidance = "cmpf" or "encircle").
+/// How the trackers steer (guidance law "cmpf" or "encircle").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackingConfig {
@@ -268,7 +268,7 @@ pub struct TrackingConfig {
     /// The leading (relaying) tracker; absent: the first vehicle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub leader: Option<String>,
-    /// Chapter 5 (guidance = "encircle"): its law and parameters.
+    /// Chapter 5 (guidance law "encircle"): its law and parameters.
     #[serde(default)]
     pub encircle: crate::encircle::EncircleConfig,
 }

@@ -4,7 +4,7 @@
 //! Fossen's PythonVehicleSimulator gives each vehicle its `dynamics(state, input, dt)`).
 //!
 //! To add a vehicle model: one new file with its `dynamics` function and a struct
-//! implementing [`Dynamics`], one variant of [`crate::config::VehicleModel`] and one arm of
+//! implementing [`Dynamics`], one variant of [`crate::config::ModelConfig`] (with its parameters) and one arm of
 //! [`build`].
 
 pub mod medusa;

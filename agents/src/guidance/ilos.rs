@@ -13,7 +13,7 @@
 //! The integral grows slowly far from the path (the denominator), which is the law's
 //! anti-windup. With e in m, y_int' is a pure number and y_int is in s, so sigma·y_int is in
 //! m: sigma is the rate (m/s) at which the integral moves the look-ahead point (the scenario
-//! field `ilos_sigma` keeps the paper's name). The paper's stability conditions bound it by
+//! field `guidance.sigma` keeps the paper's name). The paper's stability conditions bound it by
 //! the vehicle's speed and the current: keep sigma well below the surge speed. At 0.5 m/s
 //! with d_LOS = 8 m, 0.1 settles in about 600 s and 0.2 in about 200 s
 //! (scenarios/ilos-cross-current.toml); larger corrects faster and overshoots more.

@@ -43,7 +43,7 @@ pub struct Vehicle {
     path: Option<Path>,
     body: Box<dyn Dynamics>,
     filter: CurrentFilter,
-    /// The path-following law (none with `guidance = "reference"` or `"encircle"`).
+    /// The path-following law (none with the guidance laws "reference" and "encircle").
     law: Option<Box<dyn GuidanceLaw>>,
     substeps: u32,
     tick_s: f64,
@@ -69,7 +69,7 @@ pub struct RunSetup {
     /// Start of the window over which the steady-state band is taken, s.
     pub final_window_from_s: f64,
     pub coordination: Option<CoordinationSetup>,
-    /// A tracker's mission (guidance = "cmpf" or "encircle").
+    /// A tracker's mission (guidance law "cmpf" or "encircle").
     pub tracking: Option<TrackingSetup>,
 }
 
