@@ -180,13 +180,14 @@ fn unknown_field(message: &str) -> Option<&str> {
 /// Serde's words for a tagged table given as something else (`model = "unicycle"`), in the
 /// scenario's terms.
 fn explain(message: &str) -> String {
-    const TAGGED: [(&str, &str); 4] = [
+    const TAGGED: [(&str, &str); 5] = [
         ("ModelConfig", "a table tagged by `type`, e.g. { type = \"medusa\" }"),
         (
             "GuidanceConfig",
             "a table tagged by `law`, e.g. { law = \"los\", lookahead_m = 8.0 }",
         ),
         ("LocalLaw", "a table tagged by `law`, e.g. { law = \"maurya\" }"),
+        ("Mac", "a table tagged by `type`, e.g. { type = \"tdma\", slot_s = 5.0 }"),
         (
             "PathConfig",
             "a table tagged by `type`, e.g. { type = \"circle\", center_m = [0.0, 0.0], radius_m = 5.0 }",
@@ -250,7 +251,9 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
     let merged = doc.to_string();
     let where_ = |span: Option<Range<usize>>, path: Option<&str>| -> String {
         if let Some(p) = path {
-            if let Some(o) = overrides.iter().rev().find(|o| o.key == p) {
+            // The override that set the field, or a table holding it.
+            let set = |o: &&Override| p == o.key || p.starts_with(&format!("{}.", o.key));
+            if let Some(o) = overrides.iter().rev().find(set) {
                 return o.origin.clone();
             }
         }

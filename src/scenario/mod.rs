@@ -224,4 +224,41 @@ path = { type = "line", start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
             "{e}"
         );
     }
+
+    #[test]
+    fn the_mac_is_a_table_of_its_own_keys_and_presets_still_fill_the_channel() {
+        use shoal_channel::config::{Mac, TdmaConfig};
+        let tdma =
+            "[channel]\nmodem = \"whoi_fsk\"\nmac = { type = \"tdma\", slot_s = 8.0 }\n[sim]";
+        let l = load_str(
+            "x.toml",
+            &GOOD.replace("[sim]", tdma),
+            &[o("channel.mac.order", "[\"b\"]")],
+        )
+        .unwrap();
+        let want = TdmaConfig {
+            slot_s: 8.0,
+            guard_s: 0.3,
+            order: vec!["b".into()],
+        };
+        assert_eq!(l.scenario.channel.mac, Mac::Tdma(want));
+        assert_eq!(l.scenario.channel.bitrate_bps, 80.0, "the preset");
+        let e = error(
+            &GOOD.replace("[sim]", &tdma.replace("slot_s", "backoff_s")),
+            &[],
+        );
+        assert!(
+            e.starts_with("x.toml:5:24: unknown field `backoff_s`, expected one of `slot_s`, `guard_s`, `order`"),
+            "{e}"
+        );
+        // A replaced table's error names the override that replaced it.
+        let e = error(
+            GOOD,
+            &[o("channel.mac", "{ type = \"tdma\", order = [\"q\"] }")],
+        );
+        assert!(
+            e.starts_with("--set channel.mac={ type = \"tdma\", order = [\"q\"] }: channel.mac.order[0]: unknown node \"q\""),
+            "{e}"
+        );
+    }
 }

@@ -400,8 +400,6 @@ fn busy_fleet(mac: crate::config::Mac) -> ChannelStats {
     // propagation over the 1.5 km fleet ends inside its own slot everywhere.
     let cfg = ChannelConfig {
         mac,
-        tdma_slot_s: 2.0,
-        tdma_guard_s: 1.2,
         queue_capacity: 50,
         ..ChannelConfig::default()
     };
@@ -421,11 +419,16 @@ fn drops(st: &ChannelStats, reason: DropReason) -> u64 {
 
 #[test]
 fn tdma_never_collides_and_csma_collides_less_than_aloha() {
-    use crate::config::Mac;
+    use crate::config::{Mac, TdmaConfig};
+    let slots = TdmaConfig {
+        slot_s: 2.0,
+        guard_s: 1.2,
+        order: vec![],
+    };
     let (aloha, csma, tdma) = (
-        busy_fleet(Mac::Aloha),
-        busy_fleet(Mac::Csma),
-        busy_fleet(Mac::Tdma),
+        busy_fleet(Mac::default()),
+        busy_fleet(Mac::Csma(Default::default())),
+        busy_fleet(Mac::Tdma(slots)),
     );
     let bad = |s: &ChannelStats| drops(s, DropReason::Collision) + drops(s, DropReason::HalfDuplex);
     assert!(

@@ -1,8 +1,9 @@
 //! Non-persistent CSMA: listen before talking; while the channel is busy at the candidate
-//! start, back off a uniform random time, at most `csma_max_backoffs` times.
+//! start, back off a uniform random time (up to `mac.backoff_s`), at most `mac.max_backoffs`
+//! times.
 
 use super::{Mac, MacContext, MacDecision, MAC_RNG_STREAM};
-use crate::config::ChannelConfig;
+use crate::config::CsmaConfig;
 use crate::model::stats::DropReason;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -15,12 +16,12 @@ pub struct Csma {
 }
 
 impl Csma {
-    pub fn new(cfg: &ChannelConfig, seed: u64) -> Self {
+    pub fn new(cfg: &CsmaConfig, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(MAC_RNG_STREAM);
         Self {
-            max_backoffs: cfg.csma_max_backoffs,
-            backoff_s: cfg.csma_backoff_s,
+            max_backoffs: cfg.max_backoffs,
+            backoff_s: cfg.backoff_s,
             rng,
         }
     }
@@ -60,10 +61,9 @@ mod tests {
     }
 
     fn csma(max_backoffs: u32, backoff_s: f64) -> Csma {
-        let cfg = ChannelConfig {
-            csma_max_backoffs: max_backoffs,
-            csma_backoff_s: backoff_s,
-            ..ChannelConfig::default()
+        let cfg = CsmaConfig {
+            max_backoffs,
+            backoff_s,
         };
         Csma::new(&cfg, 7)
     }

@@ -22,7 +22,7 @@ use std::collections::VecDeque;
 /// shifts the channel's loss pattern.
 ///
 /// To add a MAC (say an RTS/CTS handshake): add a variant to [`crate::config::Mac`] (its
-/// TOML name and fields in `ChannelConfig`), write `mac/<name>.rs` with a struct that
+/// TOML name, and a struct of its own fields with their checks), write `mac/<name>.rs` with a struct that
 /// implements this trait, and build it in [`from_config`]. From [`MacContext`] it learns who
 /// sends, when the modem is free, how long the packet is on the air and what the sender can
 /// sense ([`Sensing`]: arrivals of sound at the sender and its own transmissions); it answers
@@ -88,10 +88,10 @@ pub enum MacDecision {
 /// The MAC the configuration asks for. `names` are the fleet's nodes in index order; `seed` is
 /// the scenario's.
 pub fn from_config(cfg: &ChannelConfig, names: &[String], seed: u64) -> Box<dyn Mac> {
-    match cfg.mac {
-        MacKind::Aloha => Box::new(aloha::Aloha),
-        MacKind::Tdma => Box::new(tdma::Tdma::new(cfg, names)),
-        MacKind::Csma => Box::new(csma::Csma::new(cfg, seed)),
+    match &cfg.mac {
+        MacKind::Aloha(_) => Box::new(aloha::Aloha),
+        MacKind::Tdma(t) => Box::new(tdma::Tdma::new(t, names)),
+        MacKind::Csma(c) => Box::new(csma::Csma::new(c, seed)),
     }
 }
 

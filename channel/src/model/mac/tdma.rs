@@ -1,23 +1,23 @@
-//! TDMA: a frame of one slot per node (in `tdma_order`, else node order); a node transmits
-//! only inside its own slot, whose last `tdma_guard_s` absorb propagation.
+//! TDMA: a frame of one slot per node (in `mac.order`, else node order); a node transmits
+//! only inside its own slot, whose last `mac.guard_s` absorb propagation.
 
 use super::{Mac, MacContext, MacDecision};
-use crate::config::ChannelConfig;
+use crate::config::TdmaConfig;
 use crate::model::stats::DropReason;
 
 #[derive(Debug, Clone)]
 pub struct Tdma {
     slot_s: f64,
     guard_s: f64,
-    /// Slots in a frame: the fleet's size, or the length of `tdma_order` if longer.
+    /// Slots in a frame: the fleet's size, or the length of `order` if longer.
     slots: usize,
-    /// Slot index of each node; nodes missing from `tdma_order` come after it.
+    /// Slot index of each node; nodes missing from `order` come after it.
     slot_of: Vec<usize>,
 }
 
 impl Tdma {
-    pub fn new(cfg: &ChannelConfig, names: &[String]) -> Self {
-        let order = &cfg.tdma_order;
+    pub fn new(cfg: &TdmaConfig, names: &[String]) -> Self {
+        let order = &cfg.order;
         let slot_of = (0..names.len())
             .map(|i| {
                 if order.is_empty() {
@@ -31,8 +31,8 @@ impl Tdma {
             })
             .collect();
         Self {
-            slot_s: cfg.tdma_slot_s,
-            guard_s: cfg.tdma_guard_s,
+            slot_s: cfg.slot_s,
+            guard_s: cfg.guard_s,
             slots: names.len().max(order.len()),
             slot_of,
         }
@@ -71,11 +71,10 @@ mod tests {
     use std::collections::VecDeque;
 
     fn tdma(order: &[&str]) -> Tdma {
-        let cfg = ChannelConfig {
-            tdma_slot_s: 2.0,
-            tdma_guard_s: 1.0,
-            tdma_order: order.iter().map(|s| s.to_string()).collect(),
-            ..ChannelConfig::default()
+        let cfg = TdmaConfig {
+            slot_s: 2.0,
+            guard_s: 1.0,
+            order: order.iter().map(|s| s.to_string()).collect(),
         };
         let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
         Tdma::new(&cfg, &names)
