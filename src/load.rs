@@ -89,7 +89,7 @@ fn sources(s: &Scenario, i: usize) -> (Vec<(&'static str, usize, f64)>, bool) {
 }
 
 fn encircles(s: &Scenario, i: usize) -> bool {
-    s.vehicles[i].guidance == shoal_agents::config::GuidanceKind::Encircle
+    s.vehicles[i].guidance.is_encircle()
 }
 
 /// What the scenario offers its channel.
@@ -207,15 +207,15 @@ name = "t"
 [[vehicle]]
 name = "a"
 position_m = [0.0, 0.0]
-path = { start_m = [0.0, 0.0], end_m = [10.0, 0.0] }
+path = { type = "line", start_m = [0.0, 0.0], end_m = [10.0, 0.0] }
 [[vehicle]]
 name = "b"
 position_m = [0.0, 5.0]
-path = { start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
+path = { type = "line", start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
 [[vehicle]]
 name = "c"
 position_m = [0.0, 9.0]
-path = { start_m = [0.0, 9.0], end_m = [10.0, 9.0] }
+path = { type = "line", start_m = [0.0, 9.0], end_m = [10.0, 9.0] }
 "#;
 
     #[test]

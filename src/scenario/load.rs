@@ -149,6 +149,55 @@ fn apply_override(doc: &mut toml_edit::DocumentMut, o: &Override) -> Result<(), 
     Ok(())
 }
 
+/// For "unknown field `k`" in the table at `span`: the span of the key `k` (written inline or
+/// as a dotted key, before the next table header), where toml names only the table.
+fn key_span(text: &str, message: &str, span: Range<usize>) -> Range<usize> {
+    let Some(key) = unknown_field(message) else {
+        return span;
+    };
+    let rest = &text[span.start.min(text.len())..];
+    let hay = &rest[..rest.find("\n[").unwrap_or(rest.len())];
+    let ident = |c: char| c.is_alphanumeric() || c == '_' || c == '-';
+    let mut from = 0;
+    while let Some(i) = hay[from..].find(key) {
+        let at = from + i;
+        let alone = !hay[..at].chars().next_back().is_some_and(ident);
+        if alone && hay[at + key.len()..].trim_start().starts_with('=') {
+            return span.start + at..span.start + at + key.len();
+        }
+        from = at + key.len();
+    }
+    span
+}
+
+/// The key an "unknown field `k`, expected ..." message names.
+fn unknown_field(message: &str) -> Option<&str> {
+    message
+        .strip_prefix("unknown field `")
+        .and_then(|m| m.split('`').next())
+}
+
+/// Serde's words for a tagged table given as something else (`model = "unicycle"`), in the
+/// scenario's terms.
+fn explain(message: &str) -> String {
+    const TAGGED: [(&str, &str); 5] = [
+        ("ModelConfig", "a table tagged by `type`, e.g. { type = \"medusa\" }"),
+        (
+            "GuidanceConfig",
+            "a table tagged by `law`, e.g. { law = \"los\", lookahead_m = 8.0 }",
+        ),
+        ("LocalLaw", "a table tagged by `law`, e.g. { law = \"maurya\" }"),
+        ("Mac", "a table tagged by `type`, e.g. { type = \"tdma\", slot_s = 5.0 }"),
+        (
+            "PathConfig",
+            "a table tagged by `type`, e.g. { type = \"circle\", center_m = [0.0, 0.0], radius_m = 5.0 }",
+        ),
+    ];
+    TAGGED.iter().fold(message.to_string(), |m, (name, what)| {
+        m.replace(&format!("internally tagged enum {name}"), what)
+    })
+}
+
 /// A modem preset fills every `[channel]` field that neither the file nor the command line set.
 fn apply_modem_preset(doc: &mut toml_edit::DocumentMut) -> Result<(), String> {
     let Some(name) = doc
@@ -202,7 +251,9 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
     let merged = doc.to_string();
     let where_ = |span: Option<Range<usize>>, path: Option<&str>| -> String {
         if let Some(p) = path {
-            if let Some(o) = overrides.iter().rev().find(|o| o.key == p) {
+            // The override that set the field, or a table holding it.
+            let set = |o: &&Override| p == o.key || p.starts_with(&format!("{}.", o.key));
+            if let Some(o) = overrides.iter().rev().find(set) {
                 return o.origin.clone();
             }
         }
@@ -215,11 +266,19 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
         }
     };
     let mut scenario: Scenario = toml::from_str(&merged).map_err(|e: toml::de::Error| {
-        ScenarioError(format!(
-            "{}: {}",
-            where_(e.span(), None),
-            e.message().trim()
-        ))
+        let message = e.message().trim();
+        // A key an override added is the override's fault.
+        let set = unknown_field(message).and_then(|k| {
+            overrides
+                .iter()
+                .rev()
+                .find(|o| o.key.rsplit('.').next() == Some(k))
+        });
+        let at = match set {
+            Some(o) => o.origin.clone(),
+            None => where_(e.span().map(|s| key_span(&merged, message, s)), None),
+        };
+        ScenarioError(format!("{at}: {}", explain(message)))
     })?;
     let errors = scenario.validate();
     if !errors.is_empty() {

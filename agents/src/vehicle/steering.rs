@@ -4,7 +4,7 @@
 //! (moving-path velocity (6.9), current compensation, a forced-speed fault).
 
 use super::Vehicle;
-use crate::config::{FaultKind, GuidanceKind};
+use crate::config::{FaultKind, GuidanceConfig};
 use crate::guidance::{compensate_current, Line, Tangent};
 use crate::path::Projection;
 use crate::tracker::Guide;
@@ -42,8 +42,8 @@ impl Vehicle {
             _ => None,
         };
         let local_p = frame.map_or(p_m, |f| f.to_local(p_m));
-        let nav = match (self.cfg.guidance, guide) {
-            (GuidanceKind::Cmpf, g) if !matches!(g, Some(Guide::MovingPath(_))) => None,
+        let nav = match (&self.cfg.guidance, guide) {
+            (GuidanceConfig::Cmpf(_), g) if !matches!(g, Some(Guide::MovingPath(_))) => None,
             _ => self
                 .path
                 .as_ref()
@@ -70,7 +70,7 @@ impl Vehicle {
     /// A tracker (ch. 6) steers by the target's frame: positions are taken in it.
     fn moving_guide(&mut self, t_s: f64, p_m: [f64; 2]) -> Option<Guide> {
         let tr = self.tracker.as_mut()?;
-        if self.cfg.guidance != GuidanceKind::Cmpf {
+        if !self.cfg.guidance.is_cmpf() {
             return None;
         }
         let g = tr.guide(t_s, p_m);
@@ -94,8 +94,8 @@ impl Vehicle {
         guide: Option<Guide>,
     ) -> (f64, f64) {
         let heading = self.body.heading_rad();
-        match self.cfg.guidance {
-            GuidanceKind::Cmpf => match (guide, &mut self.law) {
+        match &self.cfg.guidance {
+            GuidanceConfig::Cmpf(_) => match (guide, &mut self.law) {
                 (Some(Guide::Approach { from_m, to_m }), Some(law)) => {
                     // Path following along the line from the formation centre to the target.
                     let line = Line {
@@ -116,12 +116,12 @@ impl Vehicle {
                 }
                 _ => (heading, 0.0),
             },
-            GuidanceKind::Encircle => (heading, 0.0),
-            _ => (
-                schedule(&self.cfg.heading_schedule_deg, t_s)
+            GuidanceConfig::Reference(r) => (
+                schedule(&r.heading_schedule_deg, t_s)
                     .map_or(self.cfg.heading_deg.to_radians(), f64::to_radians),
-                schedule(&self.cfg.speed_schedule_mps, t_s).unwrap_or(self.cfg.speed_mps),
+                schedule(&r.speed_schedule_mps, t_s).unwrap_or(self.cfg.speed_mps),
             ),
+            _ => (heading, 0.0),
         }
     }
 
@@ -162,4 +162,95 @@ impl Vehicle {
 /// The value of the newest step at or before `t` of a [time, value] schedule.
 fn schedule(s: &[[f64; 2]], t: f64) -> Option<f64> {
     s.iter().take_while(|e| e[0] <= t).last().map(|e| e[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{RunSetup, Vehicle};
+    use crate::config::{GuidanceConfig, LocalLaw, VehicleConfig, WorldConfig};
+    use crate::message::Message;
+    use crate::node::{NodeLogic, Received};
+    use crate::tracker::TrackingSetup;
+
+    /// One unicycle tracker on a circle of 5 m about a target at rest at the origin that
+    /// it hears every tick: its true cross-track band in {VP} over the last 200 of 600 s.
+    fn lone_tracker(guidance: &str) -> (VehicleConfig, (f64, f64)) {
+        let text = format!(
+            "name = \"v\"\nmodel = {{ type = \"unicycle\", heading_gain_per_s = 5.0 }}\n\
+             guidance = {guidance}\nposition_m = [-3.0, -6.0]\nheading_deg = 90.0\n\
+             speed_mps = 0.5\nbroadcast_period_s = 0.0\n\
+             path = {{ type = \"circle\", center_m = [0.0, 0.0], radius_m = 5.0 }}"
+        );
+        let cfg: VehicleConfig = toml::from_str(&text).unwrap();
+        let tracking = TrackingSetup {
+            config: toml::from_str("target = \"t\"").unwrap(),
+            target_node: 1,
+            frame_rate_rad_s: 0.0,
+            frame_heading0_rad: 0.0,
+            trackers: vec![(0, cfg.position_m)],
+            me: 0,
+            leader: 0,
+            neighbours: vec![],
+            encircles: false,
+            tick_s: 0.1,
+        };
+        let run = RunSetup {
+            index: 0,
+            seed: 1,
+            tick_s: 0.1,
+            substeps: 5,
+            final_window_from_s: 400.0,
+            coordination: None,
+            tracking: Some(tracking),
+        };
+        let mut v = Vehicle::new(&cfg, &WorldConfig::default(), vec![], run);
+        let mut out = Vec::new();
+        for k in 0..6000u64 {
+            let t_s = k as f64 * 0.1;
+            let heard = Received {
+                src: 1,
+                seq: k as u32,
+                t_tx: t_s,
+                t_rx: t_s,
+                message: Message::State {
+                    stamp_s: t_s,
+                    x_m: 0.0,
+                    y_m: 0.0,
+                    heading_rad: 0.0,
+                    speed_mps: 0.0,
+                },
+            };
+            v.step(k, t_s, &[heard], &mut out);
+            out.clear();
+        }
+        assert!(
+            v.stats.band.n >= 1000,
+            "{} samples in the window",
+            v.stats.band.n
+        );
+        (cfg, (v.stats.band.min, v.stats.band.max))
+    }
+
+    #[test]
+    fn a_cmpf_tracker_follows_its_moving_path_with_either_local_law() {
+        let (cfg, (lo, hi)) =
+            lone_tracker("{ law = \"cmpf\", local = { law = \"los\", lookahead_m = 3.0 } }");
+        let GuidanceConfig::Cmpf(c) = &cfg.guidance else {
+            panic!("{:?}", cfg.guidance)
+        };
+        assert!(matches!(c.local, LocalLaw::Los(ref l) if l.lookahead_m == 3.0));
+        assert!(lo.abs() < 0.1 && hi.abs() < 0.1, "LOS: band [{lo}, {hi}]");
+        let (_, (mlo, mhi)) = lone_tracker("{ law = \"cmpf\" }");
+        assert!(
+            mlo.abs() < 0.1 && mhi.abs() < 0.1,
+            "Maurya: band [{mlo}, {mhi}]"
+        );
+        // The local law is really the one configured: LOS on the tangent line keeps a small
+        // steady offset on the circle (about 6 cm here), Maurya's integral removes it.
+        assert!(hi - lo < 1e-3 && lo < -0.03, "LOS: band [{lo}, {hi}]");
+        assert!(
+            mlo.abs() < 1e-3 && mhi.abs() < 1e-3,
+            "Maurya: band [{mlo}, {mhi}]"
+        );
+    }
 }

@@ -3,7 +3,7 @@
 //! 1500 m/s, ticks of 0.1 s; a 41-byte packet is on the air (8·41 + 64)/500 = 0.784 s.
 
 use super::*;
-use crate::config::{GraphKind, Mac as MacKind, OutageConfig};
+use crate::config::{GraphKind, Mac as MacKind, OutageConfig, TdmaConfig};
 
 const DT: f64 = 0.1;
 const AIR_41: f64 = 0.784;
@@ -101,11 +101,15 @@ fn tdma_partial_order_gives_every_node_its_own_slot() {
     // slot 2 and n2 at 3 of a 3-slot frame, i.e. n0's slot of the next frame, 6 s).
     // All hand at 0: t_tx 0, 2, 4. Line 300 m apart: n1 hears n0 from 0.2 to 0.984 and n2
     // from 4.2 to 4.984; nothing overlaps, so all six attempts are delivered.
+    let tdma = |order: &[&str]| {
+        MacKind::Tdma(TdmaConfig {
+            slot_s: 2.0,
+            guard_s: 1.0,
+            order: order.iter().map(|n| n.to_string()).collect(),
+        })
+    };
     let cfg = ChannelConfig {
-        mac: MacKind::Tdma,
-        tdma_slot_s: 2.0,
-        tdma_guard_s: 1.0,
-        tdma_order: vec!["n0".into()],
+        mac: tdma(&["n0"]),
         ..ChannelConfig::default()
     };
     let pos = [[0.0, 0.0], [300.0, 0.0], [600.0, 0.0]];
@@ -122,13 +126,13 @@ fn tdma_partial_order_gives_every_node_its_own_slot() {
     assert!(close(at1[0].3, 0.2 + AIR_41) && close(at1[1].3, 4.2 + AIR_41));
     // A node listed twice would need two slots: validation says where.
     let twice = ChannelConfig {
-        tdma_order: vec!["n0".into(), "n1".into(), "n0".into()],
+        mac: tdma(&["n0", "n1", "n0"]),
         ..cfg
     };
     let all: Vec<String> = (0..3).map(|i| format!("n{i}")).collect();
     let e = twice.validate(&all);
     assert_eq!(e.len(), 1);
-    assert_eq!(e[0].path, "channel.tdma_order.2");
+    assert_eq!(e[0].path, "channel.mac.order.2");
 }
 
 #[test]

@@ -1,10 +1,10 @@
 //! TDMA: a frame of exactly one slot per node; a node transmits only inside its own slot,
-//! whose last `tdma_guard_s` absorb propagation. Nodes listed in `tdma_order` take the first
+//! whose last `mac.guard_s` absorb propagation. Nodes listed in `mac.order` take the first
 //! slots in that order; the others take the following slots in scenario order (an empty
 //! order is scenario order).
 
 use super::{Mac, MacContext, MacDecision};
-use crate::config::ChannelConfig;
+use crate::config::TdmaConfig;
 use crate::model::stats::DropReason;
 
 #[derive(Debug, Clone)]
@@ -18,12 +18,12 @@ pub struct Tdma {
 }
 
 impl Tdma {
-    pub fn new(cfg: &ChannelConfig, names: &[String]) -> Self {
+    pub fn new(cfg: &TdmaConfig, names: &[String]) -> Self {
         let n = names.len();
         let mut slot_of = vec![usize::MAX; n];
         let mut next = 0;
         let listed = cfg
-            .tdma_order
+            .order
             .iter()
             .filter_map(|m| names.iter().position(|x| x == m));
         for i in listed.chain(0..n) {
@@ -33,8 +33,8 @@ impl Tdma {
             }
         }
         Self {
-            slot_s: cfg.tdma_slot_s,
-            guard_s: cfg.tdma_guard_s,
+            slot_s: cfg.slot_s,
+            guard_s: cfg.guard_s,
             slots: n,
             slot_of,
         }
@@ -73,11 +73,10 @@ mod tests {
     use std::collections::VecDeque;
 
     fn tdma(order: &[&str]) -> Tdma {
-        let cfg = ChannelConfig {
-            tdma_slot_s: 2.0,
-            tdma_guard_s: 1.0,
-            tdma_order: order.iter().map(|s| s.to_string()).collect(),
-            ..ChannelConfig::default()
+        let cfg = TdmaConfig {
+            slot_s: 2.0,
+            guard_s: 1.0,
+            order: order.iter().map(|s| s.to_string()).collect(),
         };
         let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
         Tdma::new(&cfg, &names)
