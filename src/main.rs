@@ -237,6 +237,16 @@ fn main() {
     // iceoryx2 warns on stderr that it uses its default configuration: that is intended.
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     let cli = Cli::parse();
+    if matches!(
+        cli.command,
+        Cmd::Check { .. } | Cmd::Reproduce { .. } | Cmd::Link(_)
+    ) {
+        // Commands that only print end quietly when their reader goes (`shoal check x | head`),
+        // as Unix tools do; the others keep Rust's default (a write error, not a signal), so
+        // that the live view's server survives a closed browser tab.
+        // SAFETY: restoring the default disposition of one signal before any thread starts.
+        unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+    }
     let code = match cli.command {
         Cmd::Run(args) => run_scenario(args),
         Cmd::Check {
