@@ -162,6 +162,19 @@ pub fn vehicle_graph(s: &Scenario) -> Vec<Vec<bool>> {
         .collect()
 }
 
+/// The graph the coordination runs on: among the coordinated vehicles only (trackers, when
+/// the mission tracks a target), `adj[a][b]` by their rank among them.
+pub fn coordination_graph(s: &Scenario) -> Vec<Vec<bool>> {
+    let adj = vehicle_graph(s);
+    let members: Vec<usize> = (0..s.vehicles.len())
+        .filter(|&i| coordinated(s, i))
+        .collect();
+    members
+        .iter()
+        .map(|&a| members.iter().map(|&b| adj[a][b]).collect())
+        .collect()
+}
+
 /// File names inside a run's output folder.
 pub fn trace_file(name: &str) -> String {
     format!("trace-{name}.csv")

@@ -199,10 +199,10 @@ fn load_or_exit(path: &std::path::Path, o: &Overrides) -> scenario::Loaded {
         std::process::exit(shoal_runtime::exit::BAD_INPUT)
     });
     if l.scenario.coordination.is_some()
-        && !shoal_agents::coordination::connected(&fleet::vehicle_graph(&l.scenario))
+        && !shoal_agents::coordination::connected(&fleet::coordination_graph(&l.scenario))
     {
         eprintln!(
-            "warning: {}: the communication graph among the vehicles is disconnected: they cannot reach consensus (summary: coordination.graph_connected = false)",
+            "warning: {}: the communication graph among the coordinated vehicles is disconnected: they cannot reach consensus (summary: coordination.graph_connected = false)",
             path.display()
         );
     }

@@ -209,7 +209,11 @@ impl NodeRunner {
         for (f, p) in &self.faults {
             if f.kind == FaultKind::GarbagePackets && t >= f.from_s && t < f.to_s && p.fires(tick) {
                 let len = self.rng.random_range(1..=40);
-                packets.push((0..len).map(|_| self.rng.random::<u8>()).collect());
+                let mut bytes: Vec<u8> = (0..len).map(|_| self.rng.random::<u8>()).collect();
+                // A corrupted stack: never a message. 0xFF opens a 16-byte variant index in
+                // bincode's varint encoding, so no Message tag can follow.
+                bytes[0] = 0xFF;
+                packets.push(bytes);
                 *self.broadcasts_by_kind.entry("fault").or_default() += 1;
             }
         }

@@ -48,7 +48,8 @@ pub struct ChannelConfig {
     pub preamble_s: f64,
     /// Receiver processing time added to every delivery, s.
     pub processing_s: f64,
-    /// Longest payload the modem accepts, bytes; longer packets are dropped as `too_long`.
+    /// Longest payload the modem accepts, bytes, at most 1024 (a packet's frame); longer
+    /// packets are dropped at the sender as `too_long`.
     pub max_payload_bytes: u32,
     /// Measured airtime per payload size, [[bytes, seconds], ...] (interpolated, extrapolated
     /// from the last two points); replaces (8·bytes + header_bits)/bitrate when not empty.

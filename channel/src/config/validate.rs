@@ -76,11 +76,13 @@ impl ChannelConfig {
                 ("processing_s", self.processing_s, 0.0, 60.0, false),
             ],
         );
-        if !(1..=65_536).contains(&self.max_payload_bytes) {
+        // A frame holds at most MAX_PACKET_BYTES: a modem may refuse less, never accept more.
+        let most = shoal_base::codec::MAX_PACKET_BYTES as u32;
+        if !(1..=most).contains(&self.max_payload_bytes) {
             e.push(FieldError::new(
                 "channel.max_payload_bytes",
                 format!(
-                    "{} is out of range: allowed [1, 65536]",
+                    "{} is out of range: allowed [1, {most}]",
                     self.max_payload_bytes
                 ),
             ));

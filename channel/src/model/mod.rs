@@ -225,7 +225,15 @@ impl LinkModel {
     fn transmit(&mut self, src: usize, seq: u32, t: f64, start: f64, airtime: f64, bytes: &[u8]) {
         let len = bytes.len();
         let end = start + airtime;
-        self.modems[src].push(start, end);
+        self.modems[src].push(
+            end,
+            queue::Queued {
+                start,
+                seq,
+                t_handed: t,
+                bytes: len,
+            },
+        );
         self.stats.as_sender[src].transmitted += 1;
         let malformed = len == 0 || len > MAX_PACKET_BYTES;
         if malformed {
@@ -278,39 +286,33 @@ impl LinkModel {
 
     /// Drop every packet of `src` still waiting (not started) at `t`: a newer one replaces them.
     fn supersede_waiting(&mut self, src: usize, t: f64) {
-        while let Some(start) = self.modems[src].pop_waiting(t) {
+        while let Some(q) = self.modems[src].pop_waiting(t) {
             self.stats.as_sender[src].transmitted -= 1;
             self.stats.as_sender[src]
                 .sender_drops
                 .add(DropReason::Superseded);
             let s32 = src as u32;
-            let mut info = None;
-            self.pending.retain(|a| {
-                let hit = a.src == s32 && a.t_tx == start;
-                if hit {
-                    info = Some((a.seq, a.t_handed, a.bytes.len()));
-                }
-                !hit
-            });
-            for q in &mut self.arrivals {
-                q.retain(|x| !(x.src == s32 && x.t_tx == start));
+            self.pending.retain(|a| !(a.src == s32 && a.t_tx == q.start));
+            for arrivals in &mut self.arrivals {
+                arrivals.retain(|x| !(x.src == s32 && x.t_tx == q.start));
             }
-            if let Some((seq, t_handed, len)) = info {
-                let key = RowKey::handed(self.ingested_until);
-                self.records.push((
-                    key,
-                    PacketRecord {
-                        t_handed,
-                        t_tx: None,
-                        src: s32,
-                        dst: None,
-                        seq,
-                        bytes: len as u32,
-                        t_rx: None,
-                        reason: Some(DropReason::Superseded),
-                    },
-                ));
-            }
+            // Recorded from the modem's own account of the packet, whether or not any linked
+            // node was to hear it; the row stands where the drop was decided (when the newer
+            // packet came).
+            let key = RowKey::handed(self.ingested_until);
+            self.records.push((
+                key,
+                PacketRecord {
+                    t_handed: q.t_handed,
+                    t_tx: None,
+                    src: s32,
+                    dst: None,
+                    seq: q.seq,
+                    bytes: q.bytes as u32,
+                    t_rx: None,
+                    reason: Some(DropReason::Superseded),
+                },
+            ));
         }
     }
 

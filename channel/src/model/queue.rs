@@ -9,6 +9,18 @@ use std::collections::VecDeque;
 #[derive(Debug, Clone, Default)]
 pub(super) struct Modem {
     tx: VecDeque<(f64, f64)>,
+    /// Per transmission in `tx`: the packet's sequence number, when it was handed and its
+    /// size, so that one taken back from the queue can be recorded whoever heard it.
+    packets: VecDeque<Queued>,
+}
+
+/// What the modem knows of a packet it holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Queued {
+    pub start: f64,
+    pub seq: u32,
+    pub t_handed: f64,
+    pub bytes: usize,
 }
 
 impl Modem {
@@ -24,18 +36,19 @@ impl Modem {
         self.tx.back().map_or(t, |&(_, e)| e.max(t))
     }
 
-    pub(super) fn push(&mut self, start: f64, end: f64) {
-        self.tx.push_back((start, end));
+    pub(super) fn push(&mut self, end: f64, packet: Queued) {
+        self.tx.push_back((packet.start, end));
+        self.packets.push_back(packet);
     }
 
-    /// Take back the newest transmission still waiting at `t` (not started), if any: its start.
-    pub(super) fn pop_waiting(&mut self, t: f64) -> Option<f64> {
+    /// Take back the newest transmission still waiting at `t` (not started), if any.
+    pub(super) fn pop_waiting(&mut self, t: f64) -> Option<Queued> {
         let &(start, _) = self.tx.back()?;
         if start <= t {
             return None;
         }
         self.tx.pop_back();
-        Some(start)
+        self.packets.pop_back()
     }
 
     /// The transmissions [start, end) still remembered, oldest first.
@@ -48,6 +61,7 @@ impl Modem {
     pub(super) fn prune(&mut self, horizon: f64) {
         while self.tx.len() > 1 && self.tx.front().is_some_and(|&(_, e)| e < horizon) {
             self.tx.pop_front();
+            self.packets.pop_front();
         }
     }
 }
@@ -59,18 +73,24 @@ mod tests {
     #[test]
     fn fifo_with_capacity_and_newest_first_take_back() {
         let mut m = Modem::default();
+        let q = |start: f64, seq: u32| Queued {
+            start,
+            seq,
+            t_handed: 0.0,
+            bytes: 41,
+        };
         assert_eq!(m.free_at(1.0), 1.0);
         assert!(!m.is_full(0.0, 0), "an idle modem sends at once");
-        m.push(0.0, 1.0);
-        m.push(1.0, 2.0);
-        m.push(2.0, 3.0);
+        m.push(1.0, q(0.0, 0));
+        m.push(2.0, q(1.0, 1));
+        m.push(3.0, q(2.0, 2));
         assert_eq!(m.free_at(0.5), 3.0);
         assert!(m.is_full(0.5, 2) && !m.is_full(0.5, 3));
         assert!(!m.is_full(1.5, 2), "one left waiting");
-        assert_eq!(m.pop_waiting(0.5), Some(2.0));
-        assert_eq!(m.pop_waiting(0.5), Some(1.0));
+        assert_eq!(m.pop_waiting(0.5), Some(q(2.0, 2)));
+        assert_eq!(m.pop_waiting(0.5), Some(q(1.0, 1)));
         assert_eq!(m.pop_waiting(0.5), None, "the first is on the air");
-        m.push(1.0, 2.0);
+        m.push(2.0, q(1.0, 3));
         m.prune(10.0);
         assert_eq!(m.transmissions().collect::<Vec<_>>(), vec![(1.0, 2.0)]);
     }

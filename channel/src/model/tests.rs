@@ -519,3 +519,32 @@ fn newest_queue_policy_supersedes_waiting_packets() {
     assert_eq!(delivered, vec![0, 4], "the first and the newest");
     assert_eq!(recs.len(), 2 + 3);
 }
+
+#[test]
+fn superseded_packets_are_recorded_even_when_nobody_was_to_hear_them() {
+    // Node 0 is linked to nobody (an empty edge list): five packets at tick 0, the first on the
+    // air at 0 (0.784 s), each later one replacing the one waiting. Nothing is received, but
+    // the three superseded packets (seq 1, 2, 3) are rows of packets.csv all the same.
+    let cfg = ChannelConfig {
+        queue_policy: crate::config::QueuePolicy::Newest,
+        graph: crate::config::GraphKind::Edges,
+        edges: vec![],
+        ..ChannelConfig::default()
+    };
+    let (m, recs) = run_static(&cfg, &[[0.0, 0.0], [10.0, 0.0]], 100, &|k| {
+        if k == 0 {
+            (0..5).map(|i| (0, state_packet(i as f64))).collect()
+        } else {
+            vec![]
+        }
+    });
+    let s = &m.stats().as_sender[0];
+    assert_eq!(s.sender_drops.get(DropReason::Superseded), 3);
+    let superseded: Vec<(u32, f64, u32)> = recs
+        .iter()
+        .filter(|r| r.reason == Some(DropReason::Superseded))
+        .map(|r| (r.seq, r.t_handed, r.bytes))
+        .collect();
+    assert_eq!(superseded, vec![(1, 0.0, 41), (2, 0.0, 41), (3, 0.0, 41)]);
+    assert_eq!(recs.len(), 3, "no reception attempts: node 0 is linked to nobody");
+}
