@@ -2,10 +2,10 @@
 //! silent mixing with what an earlier run left.
 //!
 //! A run (or a sweep) claims its folder before it writes anything: the folder is created if
-//! need be; a lock file `.shoal.lock` (created exclusively, holding the owner's pid) refuses a
-//! second writer while the first is alive (a lock whose owner is gone is stale and taken over);
+//! need be; an exclusive `flock` on `.shoal.lock` (which holds the owner's pid) refuses a
+//! second writer while the first lives, and the kernel releases it however the first ends;
 //! and a folder that already holds files is refused unless the user asked to `--force`, which
-//! empties it first. The lock is removed when the claim is dropped.
+//! empties it first. The lock file is removed when the claim is dropped.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -13,14 +13,18 @@ use std::path::{Path, PathBuf};
 /// Name of the lock file inside a claimed folder.
 pub const LOCK_FILE: &str = ".shoal.lock";
 
-/// A folder this process owns until the claim is dropped.
+/// A folder this process owns until the claim is dropped: it holds an exclusive `flock` on
+/// the lock file, which the kernel releases however the process ends (no stale locks).
 #[derive(Debug)]
 pub struct Claim {
     lock: PathBuf,
+    _file: std::fs::File,
 }
 
 impl Drop for Claim {
     fn drop(&mut self) {
+        // Unlink while still holding the lock: a waiter that opened this file finds it gone
+        // (another inode at the path, or none) and tries again.
         let _ = std::fs::remove_file(&self.lock);
     }
 }
@@ -45,8 +49,8 @@ pub fn claim(dir: &Path, force: bool) -> Result<Claim, ClaimError> {
     }
     std::fs::create_dir_all(dir).map_err(|e| ClaimError(format!("--out {shown}: {e}")))?;
     let lock = dir.join(LOCK_FILE);
-    take_lock(&lock, dir)?;
-    let claim = Claim { lock };
+    let file = take_lock(&lock, dir)?;
+    let claim = Claim { lock, _file: file };
     let left = entries(dir)?;
     if !left.is_empty() {
         if !force {
@@ -70,53 +74,49 @@ pub fn claim(dir: &Path, force: bool) -> Result<Claim, ClaimError> {
     Ok(claim)
 }
 
-/// Create the lock exclusively; a lock whose owner is no longer alive is taken over.
-fn take_lock(lock: &Path, dir: &Path) -> Result<(), ClaimError> {
-    for _ in 0..2 {
-        match std::fs::OpenOptions::new()
+/// Lock the folder: open (or create) its lock file, take an exclusive `flock` without
+/// waiting, and make sure the file is still the one at the path (a claim that ended may have
+/// unlinked it in between). The owner's pid is written for the message a second run gets.
+fn take_lock(lock: &Path, dir: &Path) -> Result<std::fs::File, ClaimError> {
+    use std::os::unix::fs::MetadataExt;
+    use std::os::unix::io::AsRawFd;
+    let io = |e: std::io::Error| ClaimError(format!("{}: {e}", lock.display()));
+    for _ in 0..100 {
+        let mut f = std::fs::OpenOptions::new()
+            .read(true)
             .write(true)
-            .create_new(true)
+            .create(true)
+            .truncate(false)
             .open(lock)
-        {
-            Ok(mut f) => {
-                let _ = writeln!(f, "{}", std::process::id());
-                return Ok(());
-            }
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                let owner = std::fs::read_to_string(lock)
-                    .ok()
-                    .and_then(|t| t.trim().parse::<i32>().ok());
-                if let Some(pid) = owner.filter(|&p| alive(p)) {
-                    return Err(ClaimError(format!(
-                        "--out {}: in use by another shoal run (pid {pid}); give another --out",
-                        dir.display()
-                    )));
+            .map_err(io)?;
+        // SAFETY: flock on a descriptor we own.
+        if unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            let owner = std::fs::read_to_string(lock).unwrap_or_default();
+            let owner = owner.trim();
+            return Err(ClaimError(format!(
+                "--out {}: in use by another shoal run{}; give another --out",
+                dir.display(),
+                if owner.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (pid {owner})")
                 }
-                // Stale: its owner is gone.
-                let _ = std::fs::remove_file(lock);
-            }
-            Err(e) => return Err(ClaimError(format!("{}: {e}", lock.display()))),
+            )));
         }
+        let same = std::fs::metadata(lock)
+            .map(|m| m.ino() == f.metadata().map(|n| n.ino()).unwrap_or(0))
+            .unwrap_or(false);
+        if !same {
+            continue;
+        }
+        f.set_len(0).map_err(io)?;
+        writeln!(f, "{}", std::process::id()).map_err(io)?;
+        return Ok(f);
     }
     Err(ClaimError(format!(
         "--out {}: could not take its lock",
         dir.display()
     )))
-}
-
-/// Is process `pid` alive (and not a zombie)?
-fn alive(pid: i32) -> bool {
-    // SAFETY: signal 0 only checks that the process exists and may be signalled.
-    let exists = pid > 0 && unsafe { libc::kill(pid, 0) } == 0;
-    exists
-        && std::fs::read_to_string(format!("/proc/{pid}/stat"))
-            .map(|s| {
-                s.rsplit(')')
-                    .next()
-                    .map(|r| r.trim_start())
-                    .is_some_and(|r| !r.starts_with('Z'))
-            })
-            .unwrap_or(true)
 }
 
 fn entries(dir: &Path) -> Result<Vec<PathBuf>, ClaimError> {
@@ -195,8 +195,8 @@ mod tests {
         assert!(again.0.contains("in use by another shoal run"), "{again}");
         drop(first);
         assert!(!d.join(LOCK_FILE).exists(), "the lock goes with its claim");
-        // A lock left by a process that is gone (pid 0 is never a run's).
-        std::fs::write(d.join(LOCK_FILE), "0\n").unwrap();
+        // A lock file left by a process that is gone holds no flock: free to take.
+        std::fs::write(d.join(LOCK_FILE), "12345\n").unwrap();
         drop(claim(&d, false).unwrap());
         std::fs::remove_dir_all(&d).unwrap();
     }

@@ -11,6 +11,8 @@ use serde_json::json;
 use shoal_base::codec as wire;
 use shoal_runtime::frames::{Downlink, Uplink};
 use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 fn max_rss_kib() -> i64 {
@@ -21,7 +23,8 @@ fn max_rss_kib() -> i64 {
 }
 
 /// Step the fleet window by window through the frames' byte encoding; `after` runs after each
-/// window (with its start tick) to write or discard what the window produced.
+/// window (with its start tick) to write or discard what the window produced, and says
+/// whether to go on (false: stop here, e.g. on a signal).
 fn drive(
     core: &mut shoal_runtime::emulator::EmulatorCore,
     runners: &mut [shoal_runtime::NodeRunner],
@@ -29,7 +32,7 @@ fn drive(
         &mut shoal_runtime::emulator::EmulatorCore,
         &mut [shoal_runtime::NodeRunner],
         u64,
-    ) -> Result<(), String>,
+    ) -> Result<bool, String>,
 ) -> Result<(), String> {
     while let Some(grant) = core.next_grant() {
         let mut uplinks = Vec::with_capacity(runners.len());
@@ -41,7 +44,9 @@ fn drive(
             uplinks.push(Some(up));
         }
         core.complete(&uplinks);
-        after(core, runners, grant.window_start)?;
+        if !after(core, runners, grant.window_start)? {
+            break;
+        }
     }
     Ok(())
 }
@@ -58,7 +63,7 @@ pub fn simulate(s: &crate::scenario::Scenario) -> Result<Vec<shoal_runtime::Node
             r.take_trace();
         }
         core.take_csv();
-        Ok(())
+        Ok(true)
     })?;
     core.finish(true);
     Ok(runners.iter().map(|r| r.summary()).collect())
@@ -88,6 +93,15 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let mut csv = std::io::BufWriter::new(
         std::fs::File::create(out.join("packets.csv")).map_err(io("packets.csv"))?,
     );
+    // SIGINT and SIGTERM end the run at the next window, with its outputs so far (as the
+    // multi-process launcher does).
+    let sigint = Arc::new(AtomicBool::new(false));
+    let sigterm = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGINT, sigint.clone())
+        .map_err(|e| e.to_string())?;
+    signal_hook::flag::register(signal_hook::consts::SIGTERM, sigterm.clone())
+        .map_err(|e| e.to_string())?;
+    let signalled = || sigint.load(Ordering::Relaxed) || sigterm.load(Ordering::Relaxed);
     drive(&mut core, &mut runners, |core, runners, window_start| {
         pacer.wait_until(window_start as f64 * s.sim.tick_s);
         for (i, r) in runners.iter_mut().enumerate() {
@@ -96,9 +110,17 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
                 .map_err(io("trace"))?;
         }
         csv.write_all(core.take_csv().as_bytes())
-            .map_err(io("packets.csv"))
+            .map_err(io("packets.csv"))?;
+        Ok(!signalled())
     })?;
-    let part = core.finish(true);
+    let code = if sigterm.load(Ordering::Relaxed) {
+        shoal_runtime::exit::SIGTERM
+    } else if sigint.load(Ordering::Relaxed) {
+        shoal_runtime::exit::SIGINT
+    } else {
+        shoal_runtime::exit::OK
+    };
+    let part = core.finish(code == shoal_runtime::exit::OK);
     csv.write_all(core.take_csv().as_bytes())
         .map_err(io("packets.csv"))?;
     csv.flush().map_err(io("packets.csv"))?;
@@ -136,5 +158,5 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         print!("{}", report::table(&summary));
         println!("outputs in {}", out.display());
     }
-    Ok(shoal_runtime::exit::OK)
+    Ok(code)
 }

@@ -369,6 +369,38 @@ fn sigint_and_sigterm_stop_every_child_promptly() {
 }
 
 #[test]
+fn an_interrupted_in_process_run_keeps_its_outputs() {
+    for (sig, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143)] {
+        let d = tmp(&format!("inproc-signal{sig}"));
+        let f = write(&d, "s.toml", &scenario(0.5, 600.0));
+        let out = d.join("out");
+        let mut child = Command::new(SHOAL)
+            .arg("run")
+            .arg(&f)
+            .args(["--in-process", "-q", "--realtime=50", "--out"])
+            .arg(&out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(800));
+        unsafe { libc::kill(child.id() as i32, sig) };
+        let status = wait_exit(&mut child, Duration::from_secs(6)).expect("shoal run ends");
+        assert_eq!(status.code(), Some(code));
+        let s = summary(&out);
+        assert_eq!(s["completed"], false);
+        let ticks = s["ticks_run"].as_u64().unwrap();
+        assert!(ticks > 0 && ticks < 6000, "{ticks} ticks");
+        // The traces hold every tick run, the header first.
+        let trace = std::fs::read_to_string(out.join("trace-v0.csv")).unwrap();
+        assert_eq!(trace.lines().count() as u64, ticks + 1);
+        assert!(std::fs::read_to_string(out.join("packets.csv"))
+            .unwrap()
+            .starts_with("t_handed_s"));
+    }
+}
+
+#[test]
 fn a_dead_emulator_ends_every_node() {
     let d = tmp("emulator");
     let f = write(&d, "s.toml", &scenario(0.5, 600.0));

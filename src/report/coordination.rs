@@ -121,7 +121,9 @@ pub fn coordination_report(data: &RunData, s: &Scenario, threshold: f64) -> Coor
         })
         .collect();
     CoordinationReport {
-        graph_connected: shoal_agents::coordination::connected(&crate::fleet::coordination_graph(s)),
+        graph_connected: shoal_agents::coordination::connected(&crate::fleet::coordination_graph(
+            s,
+        )),
         formation_threshold: threshold,
         time_to_formation_s: formation,
         zeta_bound_final_window: (count > 0).then(|| bound.iter().cloned().fold(0.0, f64::max)),

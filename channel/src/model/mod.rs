@@ -292,7 +292,8 @@ impl LinkModel {
                 .sender_drops
                 .add(DropReason::Superseded);
             let s32 = src as u32;
-            self.pending.retain(|a| !(a.src == s32 && a.t_tx == q.start));
+            self.pending
+                .retain(|a| !(a.src == s32 && a.t_tx == q.start));
             for arrivals in &mut self.arrivals {
                 arrivals.retain(|x| !(x.src == s32 && x.t_tx == q.start));
             }

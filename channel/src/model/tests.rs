@@ -546,5 +546,9 @@ fn superseded_packets_are_recorded_even_when_nobody_was_to_hear_them() {
         .map(|r| (r.seq, r.t_handed, r.bytes))
         .collect();
     assert_eq!(superseded, vec![(1, 0.0, 41), (2, 0.0, 41), (3, 0.0, 41)]);
-    assert_eq!(recs.len(), 3, "no reception attempts: node 0 is linked to nobody");
+    assert_eq!(
+        recs.len(),
+        3,
+        "no reception attempts: node 0 is linked to nobody"
+    );
 }
