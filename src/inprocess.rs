@@ -69,6 +69,55 @@ pub fn simulate(s: &crate::scenario::Scenario) -> Result<Vec<shoal_runtime::Node
     Ok(runners.iter().map(|r| r.summary()).collect())
 }
 
+/// SIGINT and SIGTERM end the run at the next window, with its outputs so far (as the
+/// multi-process launcher does).
+struct Signals {
+    sigint: Arc<AtomicBool>,
+    sigterm: Arc<AtomicBool>,
+}
+
+impl Signals {
+    fn register() -> Result<Self, String> {
+        let s = Self {
+            sigint: Arc::new(AtomicBool::new(false)),
+            sigterm: Arc::new(AtomicBool::new(false)),
+        };
+        signal_hook::flag::register(signal_hook::consts::SIGINT, s.sigint.clone())
+            .map_err(|e| e.to_string())?;
+        signal_hook::flag::register(signal_hook::consts::SIGTERM, s.sigterm.clone())
+            .map_err(|e| e.to_string())?;
+        Ok(s)
+    }
+    /// The exit code of the signal that arrived, if one did.
+    fn code(&self) -> Option<i32> {
+        if self.sigterm.load(Ordering::Relaxed) {
+            Some(shoal_runtime::exit::SIGTERM)
+        } else if self.sigint.load(Ordering::Relaxed) {
+            Some(shoal_runtime::exit::SIGINT)
+        } else {
+            None
+        }
+    }
+}
+
+/// `processes.json` of an in-process run: one process did everything.
+fn write_processes_json(opts: &RunOptions, wall0: Instant) -> Result<(), String> {
+    let out = &opts.out;
+    let processes = json!({
+        "mode": "in-process",
+        "launcher_pid": std::process::id(),
+        "realtime": opts.realtime,
+        "out": out.display().to_string(),
+        "wall_s": wall0.elapsed().as_secs_f64(),
+        "processes": [{ "name": "shoal", "role": "all", "pid": std::process::id(), "max_rss_kib": max_rss_kib() }],
+    });
+    std::fs::write(
+        out.join("processes.json"),
+        serde_json::to_string_pretty(&processes).expect("json") + "\n",
+    )
+    .map_err(|e| format!("processes.json: {e}"))
+}
+
 pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let s = &loaded.scenario;
     let out = &opts.out;
@@ -93,15 +142,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let mut csv = std::io::BufWriter::new(
         std::fs::File::create(out.join("packets.csv")).map_err(io("packets.csv"))?,
     );
-    // SIGINT and SIGTERM end the run at the next window, with its outputs so far (as the
-    // multi-process launcher does).
-    let sigint = Arc::new(AtomicBool::new(false));
-    let sigterm = Arc::new(AtomicBool::new(false));
-    signal_hook::flag::register(signal_hook::consts::SIGINT, sigint.clone())
-        .map_err(|e| e.to_string())?;
-    signal_hook::flag::register(signal_hook::consts::SIGTERM, sigterm.clone())
-        .map_err(|e| e.to_string())?;
-    let signalled = || sigint.load(Ordering::Relaxed) || sigterm.load(Ordering::Relaxed);
+    let signals = Signals::register()?;
     drive(&mut core, &mut runners, |core, runners, window_start| {
         pacer.wait_until(window_start as f64 * s.sim.tick_s);
         for (i, r) in runners.iter_mut().enumerate() {
@@ -111,15 +152,9 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         }
         csv.write_all(core.take_csv().as_bytes())
             .map_err(io("packets.csv"))?;
-        Ok(!signalled())
+        Ok(signals.code().is_none())
     })?;
-    let code = if sigterm.load(Ordering::Relaxed) {
-        shoal_runtime::exit::SIGTERM
-    } else if sigint.load(Ordering::Relaxed) {
-        shoal_runtime::exit::SIGINT
-    } else {
-        shoal_runtime::exit::OK
-    };
+    let code = signals.code().unwrap_or(shoal_runtime::exit::OK);
     let part = core.finish(code == shoal_runtime::exit::OK);
     csv.write_all(core.take_csv().as_bytes())
         .map_err(io("packets.csv"))?;
@@ -141,19 +176,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         packets: core.take_records(),
     };
     let summary = crate::run::write_outputs(out, s, &[], &parts, &data, opts)?;
-    let processes = json!({
-        "mode": "in-process",
-        "launcher_pid": std::process::id(),
-        "realtime": opts.realtime,
-        "out": out.display().to_string(),
-        "wall_s": wall0.elapsed().as_secs_f64(),
-        "processes": [{ "name": "shoal", "role": "all", "pid": std::process::id(), "max_rss_kib": max_rss_kib() }],
-    });
-    std::fs::write(
-        out.join("processes.json"),
-        serde_json::to_string_pretty(&processes).expect("json") + "\n",
-    )
-    .map_err(io("processes.json"))?;
+    write_processes_json(opts, wall0)?;
     if !opts.quiet {
         print!("{}", report::table(&summary));
         println!("outputs in {}", out.display());

@@ -2,6 +2,7 @@
 //! located at the file's line and column (or at the override that set the field).
 
 use super::model::Scenario;
+use shoal_base::FieldError;
 use std::ops::Range;
 use std::path::Path;
 
@@ -249,6 +250,8 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
     }
     apply_modem_preset(&mut doc).map_err(|m| ScenarioError(format!("{file}: {m}")))?;
     let merged = doc.to_string();
+    // Overrides and the preset add lines: a place in `merged` is told as the user's line.
+    let lines = std::cell::OnceCell::new();
     let where_ = |span: Option<Range<usize>>, path: Option<&str>| -> String {
         if let Some(p) = path {
             // The override that set the field, or a table holding it.
@@ -260,7 +263,10 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
         match span {
             Some(s) => {
                 let (l, c) = line_col(&merged, s.start);
-                format!("{file}:{l}:{c}")
+                match lines.get_or_init(|| line_map(&merged, text)).get(l - 1) {
+                    Some(Some(l0)) => format!("{file}:{}:{c}", l0 + 1),
+                    _ => format!("{file} (a value the modem preset filled in)"),
+                }
             }
             None => file.to_string(),
         }
@@ -282,24 +288,7 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
     })?;
     let errors = scenario.validate();
     if !errors.is_empty() {
-        let lines: Vec<String> = errors
-            .iter()
-            .map(|fe| {
-                let (span, exists) = locate(&merged, &fe.path);
-                let note = if exists {
-                    ""
-                } else {
-                    " (value not written in the file: a default, or a missing field)"
-                };
-                format!(
-                    "{}: {}: {}{note}",
-                    where_(span, Some(&fe.path)),
-                    display_path(&fe.path),
-                    fe.message
-                )
-            })
-            .collect();
-        return Err(ScenarioError(lines.join("\n")));
+        return Err(located(&errors, &merged, &where_));
     }
     scenario.resolve();
     let body = toml::to_string(&scenario)
@@ -311,4 +300,65 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
         scenario,
         resolved_toml,
     })
+}
+
+/// For each line of `merged` (the file with overrides and preset applied), the line of the
+/// user's `text` it is, if it is one: the longest common subsequence of the two line lists
+/// (toml_edit keeps every untouched line as written; overrides and the preset only replace
+/// or add lines).
+fn line_map(merged: &str, text: &str) -> Vec<Option<usize>> {
+    let a: Vec<&str> = merged.lines().collect();
+    let b: Vec<&str> = text.lines().collect();
+    let (n, m) = (a.len(), b.len());
+    // lcs[i][j]: length of the LCS of a[i..] and b[j..].
+    let mut lcs = vec![vec![0u32; m + 1]; n + 1];
+    for i in (0..n).rev() {
+        for j in (0..m).rev() {
+            lcs[i][j] = if a[i] == b[j] {
+                lcs[i + 1][j + 1] + 1
+            } else {
+                lcs[i + 1][j].max(lcs[i][j + 1])
+            };
+        }
+    }
+    let mut map = vec![None; n];
+    let (mut i, mut j) = (0, 0);
+    while i < n && j < m {
+        if a[i] == b[j] {
+            map[i] = Some(j);
+            i += 1;
+            j += 1;
+        } else if lcs[i + 1][j] >= lcs[i][j + 1] {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
+    map
+}
+
+/// Validation errors, each told where it is: `where_` turns a span of `merged` (or the
+/// override that set the field) into a place the user reads.
+/// Tells where a span of the merged text (or the field at a path) is, for the user.
+type Place<'a> = dyn Fn(Option<Range<usize>>, Option<&str>) -> String + 'a;
+
+fn located(errors: &[FieldError], merged: &str, where_: &Place) -> ScenarioError {
+    let lines: Vec<String> = errors
+        .iter()
+        .map(|fe| {
+            let (span, exists) = locate(merged, &fe.path);
+            let note = if exists {
+                ""
+            } else {
+                " (value not written in the file: a default, or a missing field)"
+            };
+            format!(
+                "{}: {}: {}{note}",
+                where_(span, Some(&fe.path)),
+                display_path(&fe.path),
+                fe.message
+            )
+        })
+        .collect();
+    ScenarioError(lines.join("\n"))
 }

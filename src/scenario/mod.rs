@@ -41,6 +41,22 @@ path = { type = "line", start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
     }
 
     #[test]
+    fn errors_point_at_the_users_line_whatever_the_preset_and_overrides_add() {
+        // The preset and the overrides insert lines into [channel] above the vehicle: the
+        // error is still told at line 12 of the file as written.
+        let text = "name = \"loc\"\n[sim]\nduration_s = 10.0\n[channel]\nmodem = \"whoi_fsk\"\n\n[[vehicle]]\nname = \"a\"\nposition_m = [0.0, 0.0]\npath = { type = \"line\", start_m = [0.0, 0.0], end_m = [10.0, 0.0] }\nbroadcast_period_s = 0.0\nspeed_mps = 7.0\n";
+        let sets = [o("channel.loss", "0.1"), o("channel.jitter_s", "0.2")];
+        let e = load_str("x.toml", text, &sets).unwrap_err().0;
+        assert!(
+            e.starts_with("x.toml:12:1: vehicle[0].speed_mps: 7 is out of range"),
+            "{e}"
+        );
+        let unknown = text.replace("speed_mps = 7.0", "speed_mps = 0.5\nbogus = 1");
+        let e = load_str("x.toml", &unknown, &sets).unwrap_err().0;
+        assert!(e.starts_with("x.toml:13:1: unknown field `bogus`"), "{e}");
+    }
+
+    #[test]
     fn loads_resolves_and_round_trips() {
         let l = load_str(
             "x.toml",
