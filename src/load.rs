@@ -123,8 +123,23 @@ pub fn offered_load(s: &Scenario) -> Load {
 }
 
 /// Warnings a user should read before trusting the run's channel figures.
-pub fn warnings(load: &Load) -> Vec<String> {
+pub fn warnings(load: &Load, s: &Scenario) -> Vec<String> {
+    use shoal_channel::config::Mac;
     let mut w = Vec::new();
+    let max_payload = s.channel.max_payload_bytes as usize;
+    for n in &load.nodes {
+        for x in n.sources.iter().filter(|x| x.bytes > max_payload) {
+            w.push(format!(
+                "{}: every {} message ({} bytes) is longer than the modem takes (channel.max_payload_bytes = {max_payload}): all are dropped at the sender (too_long)",
+                n.name, x.kind, x.bytes
+            ));
+        }
+    }
+    if let Mac::Tdma(t) = &s.channel.mac {
+        w.extend(tdma_warnings(load, t));
+        // Slots keep the modems apart: the ALOHA bounds below do not apply.
+        return w;
+    }
     for n in &load.nodes {
         for x in n.sources.iter().filter(|x| x.airtime_s >= x.period_s) {
             w.push(format!(
@@ -145,6 +160,34 @@ pub fn warnings(load: &Load) -> Vec<String> {
             "the shared medium is offered G = {:.2} (the modems together on the air {:.2} times over; pure ALOHA carries at most 18 % of the time, at G = 0.5): most receptions will collide or meet a transmitting receiver. Lengthen broadcast periods (e.g. vehicle broadcast_period_s = 0 for coordination missions), raise channel.bitrate_bps, or use TDMA",
             load.medium, load.medium
         ));
+    }
+    w
+}
+
+/// Under TDMA a node sends only in its own slot of a frame of one slot per node: a message
+/// longer than the slot's usable part never goes (too_long), and a node offered more packets
+/// per frame than fit its slot fills its queue.
+fn tdma_warnings(load: &Load, t: &shoal_channel::config::TdmaConfig) -> Vec<String> {
+    let mut w = Vec::new();
+    let usable = t.slot_s - t.guard_s;
+    let frame = t.slot_s * load.nodes.len() as f64;
+    for n in &load.nodes {
+        for x in n.sources.iter().filter(|x| x.airtime_s > usable) {
+            w.push(format!(
+                "{}: a {} message is on the air {:.2} s, longer than a TDMA slot's usable {:.2} s (slot_s − guard_s): all are dropped at the sender (too_long)",
+                n.name, x.kind, x.airtime_s, usable
+            ));
+        }
+        let fits: Vec<&Source> = n.sources.iter().filter(|x| x.airtime_s <= usable).collect();
+        let per_frame: f64 = fits.iter().map(|x| frame / x.period_s).sum();
+        let longest = fits.iter().map(|x| x.airtime_s).fold(0.0, f64::max);
+        if longest > 0.0 && per_frame > (usable / longest).floor() {
+            w.push(format!(
+                "{}: {per_frame:.1} packets per TDMA frame of {frame} s, but its slot holds {}: its modem cannot keep up (queue_full drops)",
+                n.name,
+                (usable / longest).floor()
+            ));
+        }
     }
     w
 }
@@ -224,7 +267,7 @@ path = { type = "line", start_m = [0.0, 9.0], end_m = [10.0, 9.0] }
         let l = offered_load(&scenario(THREE));
         assert!((l.nodes[0].busy - 0.784).abs() < 1e-12);
         assert!((l.medium - 3.0 * 0.784).abs() < 1e-12);
-        let w = warnings(&l);
+        let w = warnings(&l, &scenario(THREE));
         assert_eq!(w.len(), 1, "{w:?}");
         assert!(w[0].contains("G = 2.35"), "{}", w[0]);
     }
@@ -238,7 +281,7 @@ path = { type = "line", start_m = [0.0, 9.0], end_m = [10.0, 9.0] }
             )),
         );
         // (41·8 + 64) / 80 = 4.9 s on the air every 1 s.
-        let w = warnings(&offered_load(&s));
+        let w = warnings(&offered_load(&s), &s);
         assert!(
             w.iter()
                 .any(|x| x.starts_with("a: a state message (41 bytes) is on the air 4.90 s")),
@@ -255,6 +298,46 @@ path = { type = "line", start_m = [0.0, 9.0], end_m = [10.0, 9.0] }
         let l = offered_load(&s);
         assert_eq!(l.nodes[0].sources, vec![]);
         let quiet = scenario(&THREE.replace("path = {", "broadcast_period_s = 10.0\npath = {"));
-        assert!(warnings(&offered_load(&quiet)).is_empty());
+        assert!(warnings(&offered_load(&quiet), &quiet).is_empty());
+    }
+
+    #[test]
+    fn payload_limits_and_tdma_slots_are_checked() {
+        // whoi_fsk takes at most 32 bytes: a 41-byte State message never goes.
+        let quiet = THREE.replace("path = {", "broadcast_period_s = 10.0\npath = {");
+        let fsk = scenario(&quiet.replace(
+            "name = \"t\"",
+            "name = \"t\"\n[channel]\nmax_payload_bytes = 32",
+        ));
+        let w = warnings(&offered_load(&fsk), &fsk);
+        assert!(
+            w[0].starts_with("a: every state message (41 bytes) is longer than the modem takes"),
+            "{w:?}"
+        );
+        // TDMA, 1 s slots with 0.3 s guard: 0.7 s usable < 0.784 s on the air.
+        let short = scenario(&quiet.replace(
+            "name = \"t\"",
+            "name = \"t\"\n[channel]\nmac = { type = \"tdma\", slot_s = 1.0, guard_s = 0.3 }",
+        ));
+        let w = warnings(&offered_load(&short), &short);
+        assert_eq!(w.len(), 3, "{w:?}");
+        assert!(
+            w[0].contains("longer than a TDMA slot's usable 0.70 s"),
+            "{w:?}"
+        );
+        // 2 s slots: one packet per 6 s frame fits, but State every 1 s offers 6.
+        let busy = scenario(&THREE.replace(
+            "name = \"t\"",
+            "name = \"t\"\n[channel]\nmac = { type = \"tdma\", slot_s = 2.0, guard_s = 0.3 }",
+        ));
+        let w = warnings(&offered_load(&busy), &busy);
+        assert!(
+            w[0].starts_with("a: 6.0 packets per TDMA frame of 6 s, but its slot holds 2"),
+            "{w:?}"
+        );
+        assert!(
+            !w.iter().any(|x| x.contains("ALOHA")),
+            "no ALOHA bound under TDMA: {w:?}"
+        );
     }
 }

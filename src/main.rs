@@ -286,7 +286,7 @@ fn run_scenario(a: RunArgs) -> i32 {
         .out
         .unwrap_or_else(|| PathBuf::from("runs").join(folder::default_name(&loaded.scenario.name)));
     if !a.quiet {
-        for w in load::warnings(&load::offered_load(&loaded.scenario)) {
+        for w in load::warnings(&load::offered_load(&loaded.scenario), &loaded.scenario) {
             eprintln!("warning: {w}");
         }
     }
@@ -324,7 +324,7 @@ fn check(scenario: &std::path::Path, overrides: &Overrides) -> i32 {
     );
     let load = load::offered_load(s);
     print!("channel load:\n{}", load::describe(&load));
-    for w in load::warnings(&load) {
+    for w in load::warnings(&load, s) {
         println!("warning: {w}");
     }
     0
