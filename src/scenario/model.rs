@@ -16,8 +16,9 @@ pub struct SimConfig {
     /// Physics integration steps per tick (fixed-step RK4).
     pub physics_substeps: u32,
     /// Upper bound on the synchronisation window, ticks. The emulator uses the largest window
-    /// the channel's minimum latency allows, up to this (1 = synchronise every tick, which also
-    /// makes interference decisions exact; see ARCHITECTURE.md).
+    /// the channel and the nodes' promises allow, up to this (1 = synchronise every tick). An
+    /// execution setting: it changes only how often the processes synchronise, never an
+    /// outcome (see ARCHITECTURE.md).
     pub max_sync_window_ticks: u32,
     /// Final part of the mission over which steady-state figures are taken, s.
     pub final_window_s: f64,

@@ -2,9 +2,10 @@
 //!
 //! Time advances in windows of whole ticks. After a window the model *ingests* what every node
 //! did in it (the packets handed to its modem at each tick and its true positions), and before
-//! the next window it *finalises* the reception attempts due in it. Nothing a node sends in a
-//! window can be due inside that same window, as long as the window is no longer than
-//! [`ChannelConfig::min_latency_s`] (see [`safe_window_ticks`]).
+//! the next window it *finalises* the reception attempts due in it. The emulator bounds a
+//! window so that nothing sent in it is due in it ([`safe_window_ticks`] and the nodes'
+//! promises) and so that every reception due in it can be judged exactly
+//! ([`LinkModel::first_blocked_delivery`]): outcomes never depend on the window.
 //!
 //! Parts, in the spirit of ns-3's UAN module (PropModel, NoiseModel, Phy, Mac):
 //! * `propagation`: delay from the distance to the receiver where it is when the sound
