@@ -40,8 +40,15 @@ fn run(scenario: &Path, extra: &[&str]) -> PathBuf {
 
 /// The differences between the two runs of `scenario`, by file.
 fn compare(scenario: &Path) -> Vec<String> {
-    let a = run(scenario, &[]);
-    let b = run(scenario, &["--set", "sim.max_sync_window_ticks=1"]);
+    compare_with(scenario, &[])
+}
+
+/// As [`compare`], both runs with the overrides `sets` (KEY=VALUE).
+fn compare_with(scenario: &Path, sets: &[&str]) -> Vec<String> {
+    let mut extra: Vec<&str> = sets.iter().flat_map(|s| ["--set", s]).collect();
+    let a = run(scenario, &extra);
+    extra.extend(["--set", "sim.max_sync_window_ticks=1"]);
+    let b = run(scenario, &extra);
     let mut diffs = Vec::new();
     let mut files: Vec<String> = std::fs::read_dir(&a)
         .unwrap()
@@ -53,7 +60,7 @@ fn compare(scenario: &Path) -> Vec<String> {
     assert!(files.iter().any(|f| f == "packets.csv"));
     for f in &files {
         if std::fs::read(a.join(f)).unwrap() != std::fs::read(b.join(f)).ok().unwrap_or_default() {
-            diffs.push(format!("{}: {f}", scenario.display()));
+            diffs.push(format!("{} {sets:?}: {f}", scenario.display()));
         }
     }
     let summary = |d: &Path| -> serde_json::Value {
@@ -64,7 +71,7 @@ fn compare(scenario: &Path) -> Vec<String> {
         v
     };
     if summary(&a) != summary(&b) {
-        diffs.push(format!("{}: summary.json", scenario.display()));
+        diffs.push(format!("{} {sets:?}: summary.json", scenario.display()));
     }
     let _ = std::fs::remove_dir_all(&a);
     let _ = std::fs::remove_dir_all(&b);
@@ -97,6 +104,76 @@ fn every_scenario_gives_the_same_outputs_for_any_window() {
             .flat_map(|h| h.join().unwrap())
             .collect()
     });
+    assert!(
+        diffs.is_empty(),
+        "outputs depend on the window:\n{}",
+        diffs.join("\n")
+    );
+}
+
+/// The shipped scenarios use ALOHA, FIFO queues and no modulation, and half of them the ideal
+/// option (one-tick windows anyway): the channel's other parts are checked here, on the
+/// event-triggered ring and the chapter-6 mission known through the channel.
+#[test]
+fn every_mac_queue_policy_and_physical_layer_gives_the_same_outputs_for_any_window() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/thesis");
+    let ring = dir.join("fig4-ring-5-lines.toml");
+    let cmpf = dir.join("fig6-05-cmpf-medusa.toml");
+    let outage = unique_out("exact-outage");
+    std::fs::create_dir_all(&outage).unwrap();
+    let with_outage = outage.join("ring-outage.toml");
+    std::fs::write(
+        &with_outage,
+        std::fs::read_to_string(&ring).unwrap()
+            + "\n[[channel.outage]]\nnode = \"v2\"\nfrom_s = 100.0\nto_s = 160.5\n[[channel.outage]]\nlink = [\"v3\", \"v4\"]\nfrom_s = 50.0\nto_s = 300.0\n",
+    )
+    .unwrap();
+    let cases: Vec<(&Path, Vec<&str>)> = vec![
+        (
+            &ring,
+            vec!["channel.mac={ type = \"csma\", backoff_s = 0.7 }"],
+        ),
+        (
+            &ring,
+            vec!["channel.mac={ type = \"tdma\", slot_s = 1.0, guard_s = 0.1, order = [\"v3\"] }"],
+        ),
+        (
+            &ring,
+            vec![
+                "channel.queue_policy=\"newest\"",
+                "channel.jitter_s=0.5",
+                "channel.extra_delay_s=1.0",
+            ],
+        ),
+        (&ring, vec!["channel.modem=\"nanomodem\""]),
+        (
+            &ring,
+            vec![
+                "channel.loss=0.2",
+                "channel.burst={ p_good_to_bad = 0.1, p_bad_to_good = 0.3 }",
+            ],
+        ),
+        (&with_outage, vec![]),
+        (
+            &cmpf,
+            vec![
+                "tracking.ideal=false",
+                "channel.collisions=true",
+                "sim.duration_s=200",
+            ],
+        ),
+    ];
+    let diffs: Vec<String> = std::thread::scope(|s| {
+        let handles: Vec<_> = cases
+            .iter()
+            .map(|(p, sets)| s.spawn(move || compare_with(p, sets)))
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    let _ = std::fs::remove_dir_all(&outage);
     assert!(
         diffs.is_empty(),
         "outputs depend on the window:\n{}",
