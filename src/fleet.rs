@@ -115,7 +115,12 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
                     .filter(|&&j| adj[index][j])
                     .map(|&j| j as u32)
                     .collect(),
-                phase_s: shoal_agents::node::spread_phase_s(rank, n, c.period_s, s.sim.tick_s),
+                phase_s: shoal_agents::node::spread_phase_s(
+                    rank,
+                    n,
+                    c.first_broadcast_spread_s(),
+                    s.sim.tick_s,
+                ),
             }
         });
     let kind = node_kind(s, index);

@@ -11,7 +11,7 @@
 //! not counted: the load printed is then a lower bound, and says so.
 
 use crate::scenario::Scenario;
-use shoal_agents::coordination::PolicyKind;
+use shoal_agents::coordination::PolicyConfig;
 use shoal_agents::message::{COORDINATION_MESSAGE_BYTES, SHORT_MESSAGE_BYTES, STATE_MESSAGE_BYTES};
 
 /// A periodic source of packets of one node.
@@ -62,12 +62,12 @@ fn sources(s: &Scenario, i: usize) -> (Vec<(&'static str, usize, f64)>, bool) {
             .as_ref()
             .expect("coordinated means [coordination]");
         let b = COORDINATION_MESSAGE_BYTES;
-        match c.policy {
-            PolicyKind::Continuous => v.push(("coordination", b, s.sim.tick_s)),
-            PolicyKind::Periodic => v.push(("coordination", b, c.period_s)),
-            PolicyKind::Event | PolicyKind::Decaying => {
+        match &c.policy {
+            PolicyConfig::Continuous(_) => v.push(("coordination", b, s.sim.tick_s)),
+            PolicyConfig::Periodic(p) => v.push(("coordination", b, p.period_s)),
+            PolicyConfig::Event(_) | PolicyConfig::Decaying(_) => {
                 event = true;
-                v.push(("coordination heartbeat", b, c.max_silence_s));
+                v.push(("coordination heartbeat", b, c.policy.max_silence_s()));
             }
         }
     }

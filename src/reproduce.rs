@@ -108,7 +108,9 @@ fn scenario_for(c: &Case, overrides: &[scenario::Override]) -> Result<Scenario, 
         .as_mut()
         .ok_or("the base has [coordination]")?;
     coord.v_r = 0.6 / scale;
-    coord.k_e = 0.2 / scale;
+    if let shoal_agents::coordination::LawConfig::Tanh(law) = &mut coord.law {
+        law.k_e = 0.2 / scale;
+    }
     let n = s.vehicles.len();
     for (i, v) in s.vehicles.iter_mut().enumerate() {
         let Some(PathConfig::Circle(circle)) = &mut v.path else {

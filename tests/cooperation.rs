@@ -82,7 +82,11 @@ fn ring_mission_reaches_consensus_over_the_acoustic_channel_and_broadcasts_fall_
         .map(|k| {
             run(
                 "fig4-ring-5-lines",
-                &["--set", &format!("coordination.k_c={k}"), "--in-process"],
+                &[
+                    "--set",
+                    &format!("coordination.policy.k_c={k}"),
+                    "--in-process",
+                ],
             )
         })
         .collect();
@@ -104,7 +108,10 @@ fn ring_mission_reaches_consensus_over_the_acoustic_channel_and_broadcasts_fall_
         "fewer broadcasts, larger error"
     );
     // The multi-process fleet gives the same as in-process.
-    let mp = run("fig4-ring-5-lines", &["--set", "coordination.k_c=0.3"]);
+    let mp = run(
+        "fig4-ring-5-lines",
+        &["--set", "coordination.policy.k_c=0.3"],
+    );
     assert_eq!(total_broadcasts(&mp), b[1]);
     assert_eq!(mp["coordination"], runs[1]["coordination"]);
 }
@@ -143,7 +150,7 @@ fn a_sweep_tabulates_the_grid_names_a_threshold_and_repeats_exactly() {
                 "--vary",
                 "channel.bitrate_bps=500",
                 "--vary",
-                "coordination.policy=event",
+                "coordination.policy.type=event",
             ])
             .args([
                 "--seeds",

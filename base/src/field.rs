@@ -45,6 +45,17 @@ pub fn check_finite2(errors: &mut Vec<FieldError>, path: &str, value: [f64; 2]) 
     }
 }
 
+/// Push an error if a positive period is shorter than one tick of `tick_s` (it would round to
+/// no tick and never fire). 0 means "never" and passes.
+pub fn check_tick(errors: &mut Vec<FieldError>, path: &str, period_s: f64, tick_s: f64) {
+    if period_s > 0.0 && period_s < tick_s - 1e-9 {
+        errors.push(FieldError::new(
+            path,
+            format!("{period_s} s is shorter than one tick of {tick_s} s: it would never fire"),
+        ));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -61,5 +72,11 @@ mod tests {
         assert_eq!(e[0].message, "0 is out of range: allowed (0, 1]");
         check_finite2(&mut e, "p", [1.0, f64::INFINITY]);
         assert_eq!(e[2].message, "must be two finite numbers");
+        let mut e = Vec::new();
+        check_tick(&mut e, "p", 0.05, 0.1);
+        check_tick(&mut e, "q", 0.0, 0.1);
+        check_tick(&mut e, "r", 0.1, 0.1);
+        assert_eq!(e.len(), 1);
+        assert!(e[0].message.contains("shorter than one tick of 0.1 s"));
     }
 }

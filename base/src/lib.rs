@@ -6,4 +6,4 @@
 pub mod codec;
 mod field;
 
-pub use field::{check_finite2, check_range, FieldError};
+pub use field::{check_finite2, check_range, check_tick, FieldError};

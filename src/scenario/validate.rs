@@ -22,10 +22,10 @@ impl Scenario {
         }
         e.extend(self.world.validate());
         if let Some(c) = &self.coordination {
-            e.extend(validate_coordination(c));
+            e.extend(c.validate(tick));
         }
         e.extend(self.channel.validate(&names));
-        e.extend(self.validate_tracking(&names));
+        e.extend(self.validate_tracking(&names, tick));
         e
     }
 
@@ -84,7 +84,7 @@ impl Scenario {
         e
     }
 
-    fn validate_tracking(&self, names: &[String]) -> Vec<FieldError> {
+    fn validate_tracking(&self, names: &[String], tick: f64) -> Vec<FieldError> {
         let mut e = Vec::new();
         let trackers: Vec<usize> = (0..self.vehicles.len())
             .filter(|&i| self.is_tracker(i))
@@ -100,6 +100,13 @@ impl Scenario {
             }
             Some(t) => {
                 e.extend(t.validate(names));
+                let mut periodic =
+                    |path: &str, v: f64| shoal_base::check_tick(&mut e, path, v, tick);
+                periodic("tracking.report_interval_s", t.report_interval_s);
+                periodic(
+                    "tracking.encircle.exchange_period_s",
+                    t.encircle.exchange_period_s,
+                );
                 if trackers.is_empty() {
                     e.push(FieldError::new(
                         "tracking",
@@ -162,31 +169,6 @@ fn validate_sim(s: &SimConfig) -> Vec<FieldError> {
                 "{} is out of range: allowed [1, 10000]",
                 s.max_sync_window_ticks
             ),
-        ));
-    }
-    e
-}
-
-fn validate_coordination(c: &shoal_agents::coordination::CoordinationConfig) -> Vec<FieldError> {
-    let mut e = Vec::new();
-    let mut range = |k: &str, v: f64, lo: f64, hi: f64| {
-        shoal_base::check_range(&mut e, &format!("coordination.{k}"), v, lo, hi, false)
-    };
-    range("v_r", c.v_r, 0.0, 100.0);
-    range("k_e", c.k_e, 0.0, 100.0);
-    range("k_c_gain", c.k_c_gain, 0.0, 100.0);
-    range("saturation", c.saturation, 0.0, 100.0);
-    range("k_c", c.k_c, 0.0, 1e6);
-    range("period_s", c.period_s, 0.0, 86_400.0);
-    range("c0", c.c0, 0.0, 1e6);
-    range("c1", c.c1, 0.0, 1e6);
-    range("alpha", c.alpha, 0.0, 100.0);
-    range("max_silence_s", c.max_silence_s, 0.0, 86_400.0);
-    range("formation_threshold", c.formation_threshold, 0.0, 1e6);
-    if c.policy == shoal_agents::coordination::PolicyKind::Periodic && c.period_s <= 0.0 {
-        e.push(FieldError::new(
-            "coordination.period_s",
-            "the periodic policy needs period_s > 0",
         ));
     }
     e

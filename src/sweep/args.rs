@@ -4,9 +4,11 @@ use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct SweepArgs {
-    /// Scenario file (it needs a [coordination] table).
+    /// Scenario file (it needs a [coordination] table with an event policy, or
+    /// `--vary coordination.policy.type=event`).
     pub(super) scenario: PathBuf,
-    /// Event thresholds k_c: `a,b,c` or `start:stop:step` (stop included).
+    /// Event thresholds k_c (the key `coordination.policy.k_c` of an event policy): `a,b,c` or
+    /// `start:stop:step` (stop included).
     #[arg(long, default_value = "0.15")]
     pub(super) kc: String,
     /// Loss probabilities, as for --kc.

@@ -60,7 +60,7 @@ pub(super) type Axis = (String, Vec<String>);
 pub(super) fn axes(a: &SweepArgs) -> Result<Vec<Axis>, String> {
     let mut axes: Vec<Axis> = vec![
         (
-            "coordination.k_c".into(),
+            "coordination.policy.k_c".into(),
             parse_values(&a.kc).map_err(|e| format!("--kc {e}"))?,
         ),
         (

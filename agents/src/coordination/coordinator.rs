@@ -41,7 +41,7 @@ pub struct Coordinator {
     last_along_m: Option<f64>,
     laps: f64,
     last_broadcast_s: f64,
-    /// No broadcast before this: vehicle i of N starts at i·period_s/N, so that a fleet that
+    /// No broadcast before this: vehicle i of N starts at i·first_broadcast_spread_s/N, so that a fleet that
     /// starts together does not talk at once (and collide) forever.
     first_broadcast_s: f64,
     gamma: f64,
@@ -186,7 +186,7 @@ impl Coordinator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::coordination::PolicyKind;
+    use crate::coordination::{ContinuousConfig, PolicyConfig};
 
     fn projection(along_m: f64) -> Projection {
         Projection {
@@ -204,7 +204,7 @@ mod tests {
     fn the_vehicle_ahead_slows_down_and_gamma_unwraps_over_laps() {
         let setup = CoordinationSetup {
             config: CoordinationConfig {
-                policy: PolicyKind::Continuous,
+                policy: PolicyConfig::Continuous(ContinuousConfig {}),
                 ..Default::default()
             },
             neighbours: vec![1],

@@ -3,14 +3,17 @@
 //! discrete-time estimators of the neighbours' path parameters (4.26)–(4.28), and the
 //! communication (trigger) policies, and a vehicle's [`Coordinator`] that runs them. All pure.
 //!
-//! To add a policy: implement [`TriggerPolicy`] in one file, add a variant to
-//! [`PolicyKind`] and one arm to [`make_policy`]; select it with `policy = "name"`.
+//! To add a policy: implement [`TriggerPolicy`], add a variant (and its parameter struct) to
+//! [`PolicyConfig`] and one arm to [`make_policy`]; select it with `policy = { type = "name" }`.
 
+mod config;
 pub mod coordinator;
 
+pub use config::{
+    make_policy, ContinuousConfig, CoordinationConfig, DecayingConfig, EstimatorRate, EventConfig,
+    LawConfig, PeriodicConfig, PolicyConfig, SaturatedConfig, TanhConfig,
+};
 pub use coordinator::{CoordinationSetup, Coordinator, GammaMap};
-
-use serde::{Deserialize, Serialize};
 
 /// Is the undirected graph `adj` connected? (Consensus needs it.)
 pub fn connected(adj: &[Vec<bool>]) -> bool {
@@ -155,135 +158,6 @@ impl TriggerPolicy for WithHeartbeat {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum LawKind {
-    /// (4.22): v_c = −k_e·tanh(zeta).
-    #[default]
-    Tanh,
-    /// (4.10) with saturation: v_c = −sat(k_c_gain·zeta, ±saturation).
-    Saturated,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum PolicyKind {
-    /// Every tick.
-    Continuous,
-    /// Every `period_s`.
-    Periodic,
-    /// (6.14) with threshold `k_c`.
-    #[default]
-    Event,
-    /// c0 + c1·e^(−alpha·t).
-    Decaying,
-}
-
-/// What the estimator (4.26) assumes of a vehicle's rate between messages. (4.26) uses the
-/// Laplacian term, which needs neighbours of neighbours; these are what every party can compute,
-/// so that the sender's estimate of itself evolves exactly as its neighbours' estimate of it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum EstimatorRate {
-    /// gamma_hat' = v_r.
-    #[default]
-    Nominal,
-    /// gamma_hat' = the rate the vehicle reported in its last message.
-    Reported,
-}
-
-/// The `[coordination]` table: present means the vehicles coordinate.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct CoordinationConfig {
-    /// Common rate of the path parameters v_r, gamma units/s (m/s on lines with
-    /// gamma_scale_m = 1; rad/s on circles, where gamma = S/R).
-    pub v_r: f64,
-    pub law: LawKind,
-    /// Bound of the tanh law, gamma units/s.
-    pub k_e: f64,
-    /// Gain of the saturated law, 1/s.
-    pub k_c_gain: f64,
-    /// Saturation of the saturated law, gamma units/s.
-    pub saturation: f64,
-    pub policy: PolicyKind,
-    /// Event threshold k_c of (6.14), gamma units.
-    pub k_c: f64,
-    /// Period of the periodic policy, s; also spreads the first broadcasts of every policy
-    /// (vehicle i of N starts at i·period_s/N).
-    pub period_s: f64,
-    /// Decaying threshold c0 + c1·e^(−alpha·t): gamma units, gamma units, 1/s.
-    pub c0: f64,
-    pub c1: f64,
-    pub alpha: f64,
-    /// Heartbeat: broadcast anyway after this long without a broadcast, s (0 = none).
-    pub max_silence_s: f64,
-    pub estimator_rate: EstimatorRate,
-    /// Propagate a received gamma over its measured age (t_now − stamp) instead of taking it
-    /// as current (the thesis assumes negligible delay).
-    pub timestamps: bool,
-    /// Formation is reached once every |zeta_i| stays below this, gamma units.
-    pub formation_threshold: f64,
-}
-
-impl Default for CoordinationConfig {
-    fn default() -> Self {
-        Self {
-            v_r: 0.5,
-            law: LawKind::Tanh,
-            k_e: 0.2,
-            k_c_gain: 0.1,
-            saturation: 0.3,
-            policy: PolicyKind::Event,
-            k_c: 0.15,
-            period_s: 1.0,
-            c0: 0.001,
-            c1: 5.0,
-            alpha: 1.0,
-            max_silence_s: 0.0,
-            estimator_rate: EstimatorRate::Nominal,
-            timestamps: false,
-            formation_threshold: 0.1,
-        }
-    }
-}
-
-impl CoordinationConfig {
-    pub fn law(&self) -> Box<dyn CoordinationLaw> {
-        match self.law {
-            LawKind::Tanh => Box::new(TanhLaw { k_e: self.k_e }),
-            LawKind::Saturated => Box::new(SaturatedLaw {
-                k_c: self.k_c_gain,
-                limit: self.saturation,
-            }),
-        }
-    }
-}
-
-/// The policy a vehicle runs; `phase_s` spreads periodic broadcasts.
-pub fn make_policy(c: &CoordinationConfig, phase_s: f64, tick_s: f64) -> Box<dyn TriggerPolicy> {
-    let inner: Box<dyn TriggerPolicy> = match c.policy {
-        PolicyKind::Continuous => Box::new(Continuous),
-        PolicyKind::Periodic => Box::new(PeriodicPolicy(crate::node::Periodic::from_seconds(
-            c.period_s, phase_s, tick_s,
-        ))),
-        PolicyKind::Event => Box::new(EventTriggered { k_c: c.k_c }),
-        PolicyKind::Decaying => Box::new(DecayingThreshold {
-            c0: c.c0,
-            c1: c.c1,
-            alpha: c.alpha,
-        }),
-    };
-    if c.max_silence_s > 0.0 {
-        Box::new(WithHeartbeat {
-            inner,
-            max_silence_s: c.max_silence_s,
-        })
-    } else {
-        inner
-    }
-}
-
 /// One vehicle's estimate of one vehicle's path parameter (4.26), reset on news.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Estimate {
@@ -413,8 +287,10 @@ mod tests {
     #[test]
     fn policies_fire_as_specified() {
         let c = CoordinationConfig {
-            k_c: 0.2,
-            max_silence_s: 5.0,
+            policy: PolicyConfig::Event(EventConfig {
+                k_c: 0.2,
+                max_silence_s: 5.0,
+            }),
             ..Default::default()
         };
         let mut p = make_policy(&c, 0.0, 0.1);
