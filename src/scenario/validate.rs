@@ -18,7 +18,7 @@ impl Scenario {
         };
         e.extend(self.validate_nodes(&names, tick));
         for (i, f) in self.faults.iter().enumerate() {
-            e.extend(f.validate(&format!("fault.{i}"), &names, tick));
+            e.extend(f.validate(&format!("fault.{i}"), &names, self.vehicles.len(), tick));
         }
         e.extend(self.world.validate());
         if let Some(c) = &self.coordination {

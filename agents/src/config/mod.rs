@@ -1,11 +1,13 @@
 //! Scenario-facing configuration of the nodes (`[[vehicle]]`, `[[target]]`, `[[fault]]`).
 //! Units are in every field's name: SI and radians unless the name says `_deg`.
 
+mod fault;
 mod guidance;
 mod model;
 mod path;
 mod validate;
 
+pub use fault::{FaultConfig, FaultKind, FaultSpec};
 pub use guidance::{
     CmpfConfig, EncircleConfig, GuidanceConfig, IlosConfig, LocalLaw, LosConfig, MauryaConfig,
     ReferenceConfig,
@@ -194,49 +196,4 @@ fn default_target_velocity() -> [f64; 2] {
 }
 fn default_target_period() -> f64 {
     2.0
-}
-
-/// What a `[[fault]]` does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FaultKind {
-    /// The node hands its modem 1 to 40 random bytes once per `period_s` (a corrupted stack):
-    /// the channel delivers them like any packet and each receiver counts a decode error.
-    GarbagePackets,
-    /// The vehicle's speed reference is forced to `speed_mps` (Fig. 4.7's malfunction).
-    ForcedSpeed,
-    /// The heading reference is offset by `offset_deg` (a compass fault, Figs. 6.14–6.15).
-    HeadingOffset,
-}
-
-/// One `[[fault]]`, active over [from_s, to_s).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FaultConfig {
-    pub kind: FaultKind,
-    /// Node the fault affects.
-    pub node: String,
-    /// Start, s.
-    pub from_s: f64,
-    /// End (exclusive), s.
-    pub to_s: f64,
-    /// Period of the faulty action, s (garbage_packets).
-    #[serde(default = "default_fault_period")]
-    pub period_s: f64,
-    /// Forced speed, m/s (forced_speed).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub speed_mps: Option<f64>,
-    /// Heading offset, degrees (heading_offset).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub offset_deg: Option<f64>,
-}
-
-impl FaultConfig {
-    pub fn active(&self, t_s: f64) -> bool {
-        t_s >= self.from_s && t_s < self.to_s
-    }
-}
-
-fn default_fault_period() -> f64 {
-    1.0
 }

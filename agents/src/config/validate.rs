@@ -18,14 +18,7 @@ fn period_and_phase(
         86_400.0,
         false,
     );
-    if period > 0.0 && period < tick_s {
-        e.push(FieldError::new(
-            format!("{p}.broadcast_period_s"),
-            format!(
-                "{period} is shorter than the tick ({tick_s} s): allowed 0 or [{tick_s}, 86400]"
-            ),
-        ));
-    }
+    shoal_base::check_tick(e, &format!("{p}.broadcast_period_s"), period, tick_s);
     if let Some(ph) = phase {
         range(
             e,
@@ -191,41 +184,6 @@ impl TargetConfig {
         if let Some(a) = &self.speed_adjust {
             e.extend(a.validate(&format!("{p}.speed_adjust")));
         }
-        e
-    }
-}
-
-impl FaultConfig {
-    pub fn validate(&self, p: &str, names: &[String], tick_s: f64) -> Vec<FieldError> {
-        let mut e = Vec::new();
-        if !names.contains(&self.node) {
-            e.push(FieldError::new(
-                format!("{p}.node"),
-                format!("unknown node {:?}; nodes are {names:?}", self.node),
-            ));
-        }
-        range(
-            &mut e,
-            format!("{p}.from_s"),
-            self.from_s,
-            0.0,
-            f64::MAX,
-            false,
-        );
-        if self.to_s.partial_cmp(&self.from_s) != Some(std::cmp::Ordering::Greater) {
-            e.push(FieldError::new(
-                format!("{p}.to_s"),
-                format!("must be greater than from_s = {}", self.from_s),
-            ));
-        }
-        range(
-            &mut e,
-            format!("{p}.period_s"),
-            self.period_s,
-            tick_s,
-            86_400.0,
-            false,
-        );
         e
     }
 }
