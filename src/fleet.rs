@@ -96,7 +96,7 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
         .filter(|f| f.node == names[index])
         .cloned()
         .collect();
-    let final_from = (s.sim.duration_s - s.sim.final_window_s).max(0.0);
+    let final_from = s.final_window_from_s();
     let coordination = s
         .coordination
         .as_ref()

@@ -1,7 +1,7 @@
 //! Heading LQR: the linear model (3.4), Bryson's rule (3.7)–(3.9), the algebraic Riccati
 //! equation (3.12) solved in code, and the servo (3.13). No gain is hard-coded.
 
-use crate::dynamics::medusa::MedusaParams;
+use crate::dynamics::params::MedusaParams;
 use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3};
 
 /// Bryson normalisation of (3.7)–(3.9): the largest acceptable heading error, yaw rate, sway

@@ -112,10 +112,6 @@ impl EmulatorCore {
         self.oracle_sources = sources;
     }
 
-    /// The channel's latency bound in ticks (the window when nobody promises anything).
-    pub fn latency_ticks(&self) -> u64 {
-        self.latency_ticks
-    }
     pub fn names(&self) -> &[String] {
         &self.names
     }

@@ -119,7 +119,7 @@ impl Ports {
     }
 
     fn wait(&self) -> Result<Wake, String> {
-        transport::wait_on(&self.node, &self.listener, LIVENESS_CHECK)
+        transport::wait_on(&self.listener, LIVENESS_CHECK)
     }
 }
 
@@ -177,7 +177,7 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
     let mut exit = exit::OK;
     loop {
         // Signals are also seen in every wait; check here too, for windows without one.
-        if let Some(w) = transport::signalled(&ports.node) {
+        if let Some(w) = transport::signalled() {
             exit = exit_code(w);
             break;
         }

@@ -38,7 +38,8 @@ pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
 /// The node's iceoryx2 ports: frames to and from the emulator, the wake-ups both ways, and
 /// the odometry for the live view.
 struct Ports {
-    node: Node<ipc::Service>,
+    /// The iceoryx2 node the ports belong to, held for as long as they are used.
+    _node: Node<ipc::Service>,
     publisher: transport::FramePublisher,
     subscriber: transport::FrameSubscriber,
     listener: transport::WakeListener,
@@ -72,7 +73,7 @@ impl Ports {
             None
         };
         Ok(Self {
-            node,
+            _node: node,
             publisher,
             subscriber,
             listener,
@@ -158,7 +159,7 @@ fn lockstep(
                 _ => {}
             }
         }
-        match transport::wait_on(&ports.node, &ports.listener, LIVENESS_CHECK)? {
+        match transport::wait_on(&ports.listener, LIVENESS_CHECK)? {
             Wake::Terminate => return Ok(exit::SIGTERM),
             Wake::Interrupt => return Ok(exit::SIGINT),
             Wake::Ready => continue,

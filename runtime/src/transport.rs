@@ -194,7 +194,7 @@ pub enum Wake {
 
 /// Has SIGINT or SIGTERM reached this process? (iceoryx2 installs the handlers.) A plain
 /// atomic read: `Node::wait(0)` would cost a nanosleep, up to the 50 µs timer slack.
-pub fn signalled(_node: &Node<ipc::Service>) -> Option<Wake> {
+pub fn signalled() -> Option<Wake> {
     use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
     match SignalHandler::last_signal() {
         Some(NonFatalFetchableSignal::Terminate) => Some(Wake::Terminate),
@@ -211,7 +211,6 @@ pub fn signalled(_node: &Node<ipc::Service>) -> Option<Wake> {
 /// WaitSet then never fires again for that listener (every later wait runs into its timeout),
 /// whereas the listener's own wait takes its fast path on that state and recovers.
 pub fn wait_on(
-    node: &Node<ipc::Service>,
     listener: &WakeListener,
     timeout: std::time::Duration,
 ) -> Result<Wake, TransportError> {
@@ -220,7 +219,7 @@ pub fn wait_on(
         Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
         Err(e) => return Err(format!("wait: {e:?}")),
     }
-    if let Some(w) = signalled(node) {
+    if let Some(w) = signalled() {
         return Ok(w);
     }
     Ok(if fired { Wake::Ready } else { Wake::Timeout })

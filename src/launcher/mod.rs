@@ -96,7 +96,7 @@ fn deaths(children: &Children, signalled: bool) -> Vec<(String, String)> {
         .iter()
         .filter(|p| {
             p.exit_code() != Some(0)
-                && !(signalled && matches!(p.exit_code(), Some(130) | Some(143)))
+                && !(signalled && matches!(p.exit_code(), Some(exit::SIGINT) | Some(exit::SIGTERM)))
         })
         .map(|p| (p.name.clone(), p.how()))
         .collect()
@@ -143,7 +143,10 @@ fn exit_code(
     deaths: &[(String, String)],
 ) -> i32 {
     let emulator_ok = emulator.exit_code() == Some(0);
-    let emulator_signalled = matches!(emulator.exit_code(), Some(130) | Some(143));
+    let emulator_signalled = matches!(
+        emulator.exit_code(),
+        Some(exit::SIGINT) | Some(exit::SIGTERM)
+    );
     if let Some(code) = signal_exit {
         eprintln!(
             "shoal: interrupted; children stopped, partial outputs in {}",

@@ -70,7 +70,7 @@ pub fn coordination_report(data: &RunData, s: &Scenario, threshold: f64) -> Coor
         zeta_series(data, s).into_iter().unzip();
     let n = zetas.len();
     let ticks = zetas.iter().map(|g| g.len()).min().unwrap_or(0);
-    let final_from = s.sim.duration_s - s.sim.final_window_s;
+    let final_from = s.final_window_from_s();
     let mut bound = vec![0.0f64; n];
     let mut sum_sq = vec![0.0f64; n];
     let mut count = 0u64;

@@ -115,7 +115,7 @@ pub fn tracking_report(
     let traces = TrackingTraces::read(data, s)?;
     let distances = traces.distances();
     let (times, target) = (&traces.times_s, &traces.target_m);
-    let final_from = s.sim.duration_s - s.sim.final_window_s;
+    let final_from = s.final_window_from_s();
     let mut per = BTreeMap::new();
     for tr in &traces.trackers {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);

@@ -6,10 +6,8 @@ mod model;
 mod validate;
 
 // Every public item keeps its `crate::scenario::X` path, those no other module names yet too.
-#[allow(unused_imports)]
-pub use load::{display_path, load, load_str, Loaded, Override, ScenarioError};
-#[allow(unused_imports)]
-pub use model::{Scenario, SimConfig, MAX_NODES};
+pub use load::{load, load_str, Loaded, Override};
+pub use model::Scenario;
 
 #[cfg(test)]
 mod tests {

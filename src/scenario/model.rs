@@ -75,6 +75,12 @@ fn default_seed() -> u64 {
 pub const MAX_NODES: usize = 64;
 
 impl Scenario {
+    /// Start of the final window over which the summaries' "final" figures are taken, s:
+    /// `duration_s − final_window_s`, at least 0 (a window longer than the run is all of it).
+    pub fn final_window_from_s(&self) -> f64 {
+        (self.sim.duration_s - self.sim.final_window_s).max(0.0)
+    }
+
     /// Node names in index order: vehicles, then targets.
     pub fn node_names(&self) -> Vec<String> {
         self.vehicles

@@ -8,6 +8,7 @@
 //! [`build`].
 
 pub mod medusa;
+pub mod params;
 pub mod unicycle;
 
 use crate::config::{ModelConfig, VehicleConfig};

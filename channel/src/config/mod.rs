@@ -288,9 +288,16 @@ impl ChannelConfig {
     }
 
     /// The shortest possible time from handing a packet to its delivery, s: a one-byte payload's
-    /// airtime plus the extra delay (distance and jitter only add). The emulator may let nodes
-    /// run this long without synchronising, since nothing they send can arrive sooner.
+    /// airtime plus the extra delay and the receiver's processing (distance and jitter only
+    /// add). The emulator may let nodes run this long without synchronising, since nothing
+    /// they send can arrive sooner.
     pub fn min_latency_s(&self) -> f64 {
-        self.airtime_s(1) + self.extra_delay_s + self.processing_s
+        self.min_latency_for_s(1)
+    }
+
+    /// [`Self::min_latency_s`] for a packet of at least `min_bytes` (a node that promises no
+    /// shorter packet): its airtime, the extra delay and the processing, s.
+    pub fn min_latency_for_s(&self, min_bytes: usize) -> f64 {
+        self.airtime_s(min_bytes.max(1)) + self.extra_delay_s + self.processing_s
     }
 }
