@@ -199,7 +199,7 @@ fn a_sweep_tabulates_the_grid_names_a_threshold_and_repeats_exactly() {
 
 #[test]
 fn sweep_rejects_bad_values_before_running_anything() {
-    let file = common::thesis_scenario("fig4-06-concentric-circles");
+    let file = common::thesis_scenario("fig4-ring-5-lines");
     let o = Command::new(SHOAL)
         .arg("sweep")
         .arg(&file)
@@ -208,4 +208,16 @@ fn sweep_rejects_bad_values_before_running_anything() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("channel.loss: 1.5 is out of range"));
+    // --kc sets the event policy's k_c: a continuous policy has none.
+    let o = Command::new(SHOAL)
+        .arg("sweep")
+        .arg(common::thesis_scenario("fig4-06-concentric-circles"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("the scenario needs policy = { type = \"event\" }"),
+        "{err}"
+    );
 }

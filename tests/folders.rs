@@ -118,6 +118,8 @@ fn a_sweep_owns_its_folder() {
             .arg(shipped("thesis/fig4-05-parallel-lines.toml"))
             .args(["--kc", "0.2", "--seeds", "1", "--in-process"])
             .args(["--vary", "sim.duration_s=20"])
+            // --kc is the event policy's threshold; this scenario's policy is continuous.
+            .args(["--vary", "coordination.policy.type=event"])
             .arg("--out")
             .arg(&out)
             .args(extra)

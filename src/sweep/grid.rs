@@ -117,7 +117,13 @@ pub(super) fn check_points(scenario: &Path, points: &[Point]) -> Result<(), Stri
                 origin: format!("sweep {k}={v}"),
             })
             .collect();
-        crate::scenario::load(scenario, &ov).map_err(|e| e.0)?;
+        crate::scenario::load(scenario, &ov).map_err(|e| {
+            if e.0.starts_with("sweep coordination.policy.k_c=") {
+                format!("{} (--kc sets the event policy's threshold: the scenario needs policy = {{ type = \"event\" }}, or --vary coordination.policy.type=event)", e.0)
+            } else {
+                e.0
+            }
+        })?;
     }
     Ok(())
 }

@@ -11,7 +11,7 @@ use shoal_base::FieldError;
 pub enum GuidanceConfig {
     /// Line of sight (3.15) on the tangent line at the projection.
     Los(LosConfig),
-    /// Integral LOS (Børhaug, Pettersen and Fossen, 2008): LOS with an integral of the
+    /// Integral LOS (Børhaug, Pavlov and Pettersen, CDC 2008): LOS with an integral of the
     /// cross-track error that removes the steady offset a constant current leaves to LOS.
     Ilos(IlosConfig),
     /// P. Maurya's law (3.22) with its integral term.

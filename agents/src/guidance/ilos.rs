@@ -1,4 +1,4 @@
-//! Integral line of sight (ILOS), Børhaug, Pettersen and Fossen, "Integral LOS control for
+//! Integral line of sight (ILOS), Børhaug, Pavlov and Pettersen, "Integral LOS control for
 //! path following of underactuated marine surface vessels in the presence of constant ocean
 //! currents", IEEE CDC 2008.
 //!
