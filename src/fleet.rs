@@ -96,7 +96,7 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
         .filter(|f| f.node == names[index])
         .cloned()
         .collect();
-    let final_from = (s.sim.duration_s - s.sim.final_window_s).max(0.0);
+    let final_from = s.final_window_from_s();
     let coordination = s
         .coordination
         .as_ref()
@@ -115,7 +115,12 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
                     .filter(|&&j| adj[index][j])
                     .map(|&j| j as u32)
                     .collect(),
-                phase_s: shoal_agents::node::spread_phase_s(rank, n, c.period_s, s.sim.tick_s),
+                phase_s: shoal_agents::node::spread_phase_s(
+                    rank,
+                    n,
+                    c.first_broadcast_spread_s(),
+                    s.sim.tick_s,
+                ),
             }
         });
     let kind = node_kind(s, index);

@@ -82,7 +82,11 @@ fn ring_mission_reaches_consensus_over_the_acoustic_channel_and_broadcasts_fall_
         .map(|k| {
             run(
                 "fig4-ring-5-lines",
-                &["--set", &format!("coordination.k_c={k}"), "--in-process"],
+                &[
+                    "--set",
+                    &format!("coordination.policy.k_c={k}"),
+                    "--in-process",
+                ],
             )
         })
         .collect();
@@ -104,7 +108,10 @@ fn ring_mission_reaches_consensus_over_the_acoustic_channel_and_broadcasts_fall_
         "fewer broadcasts, larger error"
     );
     // The multi-process fleet gives the same as in-process.
-    let mp = run("fig4-ring-5-lines", &["--set", "coordination.k_c=0.3"]);
+    let mp = run(
+        "fig4-ring-5-lines",
+        &["--set", "coordination.policy.k_c=0.3"],
+    );
     assert_eq!(total_broadcasts(&mp), b[1]);
     assert_eq!(mp["coordination"], runs[1]["coordination"]);
 }
@@ -143,7 +150,7 @@ fn a_sweep_tabulates_the_grid_names_a_threshold_and_repeats_exactly() {
                 "--vary",
                 "channel.bitrate_bps=500",
                 "--vary",
-                "coordination.policy=event",
+                "coordination.policy.type=event",
             ])
             .args([
                 "--seeds",
@@ -192,7 +199,7 @@ fn a_sweep_tabulates_the_grid_names_a_threshold_and_repeats_exactly() {
 
 #[test]
 fn sweep_rejects_bad_values_before_running_anything() {
-    let file = common::thesis_scenario("fig4-06-concentric-circles");
+    let file = common::thesis_scenario("fig4-ring-5-lines");
     let o = Command::new(SHOAL)
         .arg("sweep")
         .arg(&file)
@@ -201,4 +208,16 @@ fn sweep_rejects_bad_values_before_running_anything() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("channel.loss: 1.5 is out of range"));
+    // --kc sets the event policy's k_c: a continuous policy has none.
+    let o = Command::new(SHOAL)
+        .arg("sweep")
+        .arg(common::thesis_scenario("fig4-06-concentric-circles"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("the scenario needs policy = { type = \"event\" }"),
+        "{err}"
+    );
 }

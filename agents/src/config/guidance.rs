@@ -11,7 +11,7 @@ use shoal_base::FieldError;
 pub enum GuidanceConfig {
     /// Line of sight (3.15) on the tangent line at the projection.
     Los(LosConfig),
-    /// Integral LOS (Børhaug, Pettersen and Fossen, 2008): LOS with an integral of the
+    /// Integral LOS (Børhaug, Pavlov and Pettersen, CDC 2008): LOS with an integral of the
     /// cross-track error that removes the steady offset a constant current leaves to LOS.
     Ilos(IlosConfig),
     /// P. Maurya's law (3.22) with its integral term.
@@ -136,8 +136,10 @@ impl IlosConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MauryaConfig {
-    /// Natural frequency of P. Maurya's law (3.21), rad/s (thesis: 0.08, 0.12; the tables
-    /// are matched with 0.09).
+    /// Natural frequency of P. Maurya's law (3.21), rad/s (thesis: 0.08, 0.12). Default
+    /// 0.09; `shoal reproduce` measures 0.08 as the best fit of Tables 6.1–6.3 (9 of the 13
+    /// rows expected to match within 0.10 m, against 8 at 0.09 and 5 at 0.12), which is why
+    /// the thesis scenarios write 0.08.
     #[serde(default = "default_omega_n")]
     pub omega_n_rad_s: f64,
     /// Damping factor of P. Maurya's law (3.21).
