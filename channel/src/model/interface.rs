@@ -51,9 +51,10 @@ pub fn tick_at_or_after(t: f64, tick_s: f64) -> u64 {
 }
 
 /// Ticks from handing a packet of at least `min_bytes` to its earliest possible delivery:
-/// ceil((airtime + extra delay) / tick), at least 1 (distance and jitter only add).
+/// ceil((airtime + extra delay + processing) / tick), at least 1 (distance and jitter only add).
 pub fn latency_ticks(cfg: &ChannelConfig, tick_s: f64, min_bytes: usize) -> u64 {
-    let ratio = (cfg.airtime_s(min_bytes.max(1)) + cfg.extra_delay_s) / tick_s;
+    // One definition of the earliest delivery: airtime, extra delay and processing.
+    let ratio = cfg.min_latency_for_s(min_bytes) / tick_s;
     ((ratio - 1e-9).ceil().max(1.0)) as u64
 }
 

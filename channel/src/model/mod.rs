@@ -9,7 +9,7 @@
 //!
 //! Parts, in the spirit of ns-3's UAN module (PropModel, NoiseModel, Phy, Mac):
 //! * `propagation`: delay from the distance to the receiver where it is when the sound
-//!   arrives ([`LinkModel::arrival_time`]), range;
+//!   arrives (a fixed point: the receiver is caught where it is when the sound meets it), range;
 //! * `phy`: half-duplex, collisions of overlapping arrivals, SINR and bit errors (airtime,
 //!   levels and noise come from the configuration and [`crate::acoustics`]);
 //! * `losses` (independent and Gilbert–Elliott) and `outages`;
@@ -139,12 +139,6 @@ impl LinkModel {
     /// The node's process died before tick `_tick`: from now on nothing reaches it.
     pub fn mark_dead(&mut self, node: usize) {
         self.dead[node] = true;
-    }
-
-    /// Time the first sound of a transmission from `src_pos` at `t_start` reaches node `dst`,
-    /// and the distance then: the receiver is caught where it is when the sound meets it.
-    pub fn arrival_time(&self, dst: usize, src_pos: [f64; 2], t_start: f64) -> (f64, f64) {
-        self.prop.arrival_time(dst, src_pos, t_start)
     }
 
     /// Ingest one window `[window_start, window_start + ticks)`: `reports[i]` is node i's
