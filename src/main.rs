@@ -38,25 +38,25 @@ struct Cli {
 #[derive(Args, Clone)]
 struct Overrides {
     /// Independent loss probability per reception attempt (channel.loss), in [0, 1].
-    #[arg(long, value_name = "P")]
+    #[arg(long, value_name = "P", allow_negative_numbers = true)]
     loss: Option<String>,
     /// Extra delay added to every reception (channel.extra_delay_s), s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     delay: Option<String>,
     /// Jitter, uniform in [0, S], added to every reception (channel.jitter_s), s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     jitter: Option<String>,
     /// Modem bit rate (channel.bitrate_bps), bit/s.
-    #[arg(long, value_name = "BPS")]
+    #[arg(long, value_name = "BPS", allow_negative_numbers = true)]
     bitrate: Option<String>,
     /// Seed of every random source (seed).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     seed: Option<String>,
     /// Mission length (sim.duration_s), s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     duration: Option<String>,
     /// Set any scenario key, e.g. channel.max_range_m=800 or vehicle.1.speed_mps=0.4.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
     set: Vec<String>,
 }
 

@@ -59,3 +59,21 @@ fn the_shipped_mission_is_not_warned_about() {
     assert!(text.contains("medium: offered load G = 0.588"), "{text}");
     assert!(!text.contains("warning"), "{text}");
 }
+
+#[test]
+fn negative_values_are_values_not_flags() {
+    let o = Command::new(SHOAL)
+        .arg("check")
+        .arg(two_lines())
+        .args(["--loss", "-0.1"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(
+            "command line --loss -0.1: channel.loss: -0.1 is out of range: allowed [0, 1]"
+        ),
+        "{err}"
+    );
+}

@@ -265,7 +265,7 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
                 let (l, c) = line_col(&merged, s.start);
                 match lines.get_or_init(|| line_map(&merged, text)).get(l - 1) {
                     Some(Some(l0)) => format!("{file}:{}:{c}", l0 + 1),
-                    _ => format!("{file} (a value the modem preset filled in)"),
+                    _ => format!("{file} (a value the command line or the modem preset wrote)"),
                 }
             }
             None => file.to_string(),
