@@ -105,6 +105,7 @@ fn write_processes_json(opts: &RunOptions, wall0: Instant) -> Result<(), String>
     let out = &opts.out;
     let processes = json!({
         "mode": "in-process",
+        "provenance": crate::provenance::for_processes(&crate::report::resolved(out)),
         "launcher_pid": std::process::id(),
         "realtime": opts.realtime,
         "out": out.display().to_string(),

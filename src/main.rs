@@ -9,6 +9,7 @@ mod launcher;
 mod link;
 mod load;
 mod plot;
+mod provenance;
 mod replay;
 mod report;
 mod reproduce;

@@ -1,6 +1,7 @@
 //! The channel's outcomes do not depend on the synchronisation window: every shipped scenario,
 //! run in-process with one-tick windows and with the default lookahead, gives the same
-//! packets.csv, traces and summary.json byte for byte (the window count aside).
+//! packets.csv, traces and summary.json byte for byte (the window count and the resolved
+//! scenario's hash aside).
 
 mod common;
 
@@ -67,7 +68,9 @@ fn compare_with(scenario: &Path, sets: &[&str]) -> Vec<String> {
         let mut v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap())
                 .unwrap();
+        // The window count, and the resolved scenario's hash (its window cap differs).
         v.as_object_mut().unwrap().remove("sync_windows");
+        v.as_object_mut().unwrap().remove("provenance");
         v
     };
     if summary(&a) != summary(&b) {

@@ -142,3 +142,31 @@ fn a_sweep_owns_its_folder() {
     );
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn a_run_says_what_made_it() {
+    let out = unique_out("folders-provenance");
+    let o = short_run(Some(&out), &std::env::temp_dir(), &["--seed", "3"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = common::read_summary(&out);
+    assert_eq!(s["provenance"]["shoal_version"], env!("CARGO_PKG_VERSION"));
+    let hash = s["provenance"]["scenario_resolved_fnv1a64"]
+        .as_str()
+        .unwrap();
+    assert_eq!(hash.len(), 16);
+    let p: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("processes.json")).unwrap())
+            .unwrap();
+    assert_eq!(p["provenance"]["scenario_resolved_fnv1a64"], hash);
+    let cmd: Vec<&str> = p["provenance"]["command_line"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_str().unwrap())
+        .collect();
+    assert!(cmd.windows(2).any(|w| w == ["--seed", "3"]), "{cmd:?}");
+    assert!(!p["provenance"]["git_commit"].as_str().unwrap().is_empty());
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -113,6 +113,7 @@ fn write_processes_json(
     let out = &opts.out;
     let processes = json!({
         "mode": "multi-process",
+        "provenance": crate::provenance::for_processes(&crate::report::resolved(out)),
         "launcher_pid": std::process::id(),
         "iceoryx2_prefix": ipc.prefix,
         "iceoryx2_root": ipc.root,

@@ -36,6 +36,7 @@ struct Summary<'a> {
     totals: Value,
     coordination: Option<CoordinationReport>,
     tracking: Option<TrackingReport>,
+    provenance: Value,
 }
 
 /// Write `summary.json` from the parts and the run's series, remove `parts/` (if any), and
@@ -79,6 +80,7 @@ pub fn write_summary(
             .tracking
             .as_ref()
             .and_then(|t| tracking_report(data, s, t)),
+        provenance: crate::provenance::for_summary(&resolved(out)),
     };
     let summary = serde_json::to_value(&summary).expect("a summary is JSON");
     std::fs::write(
@@ -144,4 +146,9 @@ fn dead_nodes(channel: Option<&Value>, process_deaths: &[(String, String)]) -> V
             d
         })
         .collect()
+}
+
+/// The run folder's `scenario.resolved.toml`, which every process of the run read.
+pub fn resolved(out: &Path) -> Vec<u8> {
+    std::fs::read(out.join("scenario.resolved.toml")).unwrap_or_default()
 }
