@@ -77,3 +77,20 @@ fn negative_values_are_values_not_flags() {
         "{err}"
     );
 }
+
+#[test]
+fn a_mission_shorter_than_one_tick_is_refused() {
+    let o = Command::new(SHOAL)
+        .arg("check")
+        .arg(two_lines())
+        .args(["--duration", "1e-9"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "it used to run 0 ticks and exit 0"
+    );
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("command line --duration 1e-9: sim.duration_s: 0.000000001 s is shorter than one tick of 0.1 s"));
+}

@@ -146,7 +146,16 @@ fn validate_sim(s: &SimConfig) -> Vec<FieldError> {
     range("sim.final_window_s", s.final_window_s, 0.0, f64::MAX);
     if s.tick_s > 0.0 && s.duration_s > 0.0 {
         let ticks = s.duration_s / s.tick_s;
-        if (ticks - ticks.round()).abs() > 1e-6 {
+        if ticks.round() < 1.0 {
+            // A mission of no tick would run nothing and exit 0.
+            e.push(FieldError::new(
+                "sim.duration_s",
+                format!(
+                    "{} s is shorter than one tick of {} s",
+                    s.duration_s, s.tick_s
+                ),
+            ));
+        } else if (ticks - ticks.round()).abs() > 1e-6 {
             e.push(FieldError::new(
                 "sim.duration_s",
                 format!(
