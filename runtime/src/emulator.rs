@@ -286,7 +286,6 @@ impl EmulatorCore {
             "latency_bound_ticks": self.latency_ticks,
             "sync_windows": self.windows,
             "dead_nodes": self.deaths.iter().map(|(n, t)| json!({"name": n, "detected_at_s": t})).collect::<Vec<_>>(),
-            "malformed_transmissions": self.model.stats().malformed_transmissions,
             "channel": stats_json(self.model.stats(), &self.names, self.model.adjacency()),
         })
     }

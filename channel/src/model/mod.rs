@@ -230,10 +230,8 @@ impl LinkModel {
             },
         );
         self.stats.as_sender[src].transmitted += 1;
+        // Counted at each receiver as `decode_error`.
         let malformed = len == 0 || len > MAX_PACKET_BYTES;
-        if malformed {
-            self.stats.malformed_transmissions += 1;
-        }
         let src_pos = self.prop.position_at(src, start);
         let payload: Rc<[u8]> = bytes.into();
         for dst in 0..self.n {

@@ -172,8 +172,6 @@ pub struct ChannelStats {
     pub as_receiver: Vec<Counters>,
     /// Per directed link, `links[src][dst]`, receiver-side counters.
     pub links: Vec<Vec<Counters>>,
-    /// Transmissions whose frame was malformed (empty or over 1024 bytes).
-    pub malformed_transmissions: u64,
 }
 
 impl ChannelStats {
@@ -182,7 +180,6 @@ impl ChannelStats {
             as_sender: vec![Counters::default(); n],
             as_receiver: vec![Counters::default(); n],
             links: vec![vec![Counters::default(); n]; n],
-            malformed_transmissions: 0,
         }
     }
 }
