@@ -240,8 +240,13 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
     let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
         let at = e.span().map(|s| line_col(text, s.start));
         let (l, c) = at.unwrap_or((1, 1));
+        let hint = if e.message().contains("number too large") {
+            " (TOML integers stop at 2^63 - 1: write a larger seed as a quoted string)"
+        } else {
+            ""
+        };
         ScenarioError(format!(
-            "{file}:{l}:{c}: TOML syntax error: {}",
+            "{file}:{l}:{c}: TOML syntax error: {}{hint}",
             e.message().trim()
         ))
     })?;
@@ -265,7 +270,19 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
                 let (l, c) = line_col(&merged, s.start);
                 match lines.get_or_init(|| line_map(&merged, text)).get(l - 1) {
                     Some(Some(l0)) => format!("{file}:{}:{c}", l0 + 1),
-                    _ => format!("{file} (a value the command line or the modem preset wrote)"),
+                    // Not a line of the file: the override written on that line, if one is.
+                    _ => overrides
+                        .iter()
+                        .rev()
+                        .find(|o| {
+                            locate(&merged, &o.key)
+                                .0
+                                .is_some_and(|k| line_col(&merged, k.start).0 == l)
+                        })
+                        .map_or_else(
+                            || format!("{file} (a value the modem preset wrote)"),
+                            |o| o.origin.clone(),
+                        ),
                 }
             }
             None => file.to_string(),

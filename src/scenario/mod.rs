@@ -275,4 +275,46 @@ path = { type = "line", start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
             "{e}"
         );
     }
+
+    #[test]
+    fn values_that_do_not_parse_are_told_at_the_override_that_wrote_them() {
+        // Type errors of values an override wrote (no line of the file holds them) name the
+        // override, as range errors do.
+        let e = error(GOOD, &[o("vehicle.1.speed_mps", "true")]);
+        assert!(
+            e.starts_with("--set vehicle.1.speed_mps=true: invalid type: boolean"),
+            "{e}"
+        );
+        let e = error(GOOD, &[o("channel.loss", "abc")]);
+        assert!(
+            e.starts_with("--set channel.loss=abc: invalid type: string"),
+            "{e}"
+        );
+        let e = error(GOOD, &[o("channel.mac.type", "foo")]);
+        assert!(
+            e.starts_with("--set channel.mac.type=foo: unknown variant `foo`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn seeds_cover_the_whole_u64_range_and_round_trip() {
+        let big = u64::MAX.to_string();
+        let l = load_str("x.toml", GOOD, &[o("seed", &big)]).unwrap();
+        assert_eq!(l.scenario.seed, u64::MAX);
+        // TOML integers are i64: the resolved file writes it as a string, and reads it back.
+        assert!(
+            l.resolved_toml.contains(&format!("seed = \"{big}\"")),
+            "{}",
+            l.resolved_toml
+        );
+        let again = load_str("r.toml", &l.resolved_toml, &[]).unwrap();
+        assert_eq!(again.scenario.seed, u64::MAX);
+        let small = load_str("x.toml", GOOD, &[o("seed", "7")]).unwrap();
+        assert!(small.resolved_toml.contains("seed = 7\n"));
+        let e = error(GOOD, &[o("seed", "-1")]);
+        assert!(e.starts_with("--set seed=-1: invalid value: integer `-1`, expected a seed in 0..=18446744073709551615"), "{e}");
+        let e = error(&with("seed = 18446744073709551615"), &[]);
+        assert!(e.contains("quoted"), "{e}");
+    }
 }

@@ -44,8 +44,9 @@ pub struct Scenario {
     pub name: String,
     #[serde(default)]
     pub description: String,
-    /// Seed of every random source of the run.
-    #[serde(default = "default_seed")]
+    /// Seed of every random source of the run: any u64. TOML integers stop at 2^63 − 1, so a
+    /// larger seed is written as a quoted decimal string (`seed = "18446744073709551615"`).
+    #[serde(default = "default_seed", with = "seed_u64")]
     pub seed: u64,
     #[serde(default)]
     pub sim: SimConfig,
@@ -70,6 +71,42 @@ pub struct Scenario {
 
 fn default_seed() -> u64 {
     1
+}
+
+/// A seed over the whole u64 range in TOML, whose integers are i64: an integer up to 2^63 − 1,
+/// or a decimal string for any value (how a larger one is written back when resolved).
+mod seed_u64 {
+    use serde::de::{self, Visitor};
+    use serde::{Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(seed: &u64, s: S) -> Result<S::Ok, S::Error> {
+        match i64::try_from(*seed) {
+            Ok(v) => s.serialize_i64(v),
+            Err(_) => s.serialize_str(&seed.to_string()),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+        struct Seed;
+        impl Visitor<'_> for Seed {
+            type Value = u64;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a seed in 0..=18446744073709551615 (an integer, or a decimal string)")
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<u64, E> {
+                Ok(v)
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<u64, E> {
+                u64::try_from(v).map_err(|_| E::invalid_value(de::Unexpected::Signed(v), &self))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<u64, E> {
+                v.trim()
+                    .parse()
+                    .map_err(|_| E::invalid_value(de::Unexpected::Str(v), &self))
+            }
+        }
+        d.deserialize_any(Seed)
+    }
 }
 
 /// Most nodes a fleet may have (iceoryx2 port limits are sized from this).
