@@ -228,8 +228,9 @@ fn loss_gives_a_delivered_ratio_within_binomial_bounds_and_seed_changes_the_patt
         .sum();
     assert_eq!(
         t["reception_attempts"].as_u64().unwrap(),
-        t["delivered"].as_u64().unwrap() + dropped
+        t["delivered"].as_u64().unwrap() + dropped + t["in_flight_at_end"].as_u64().unwrap()
     );
+    assert!(t["dropped"].get("in_flight").is_none());
 }
 
 #[test]
@@ -751,4 +752,28 @@ fn every_run_draws_its_figures_and_shoal_plot_redraws_them() {
         .map(|n| std::fs::read_to_string(out.join(n)).unwrap())
         .collect();
     assert_eq!(before, after);
+}
+
+#[test]
+fn receptions_in_the_water_at_the_end_are_in_flight_not_drops() {
+    // Broadcasts every 4 s with 3 s of extra delay: the ones handed at 8 s are still in the
+    // water when the 10 s mission ends. A lossless channel: nothing is dropped.
+    let d = tmp("in-flight");
+    let f = write(&d, "s.toml", &scenario(0.0, 10.0));
+    let out = d.join("a");
+    let o = run(&f, &out, &["--delay", "3", "--in-process"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    let t = &s["totals"];
+    assert!(t["in_flight_at_end"].as_u64().unwrap() > 0, "{t}");
+    assert_eq!(t["dropped"], serde_json::json!({}), "{t}");
+    assert_eq!(t["delivered_ratio"], 1.0, "{t}");
+    for n in s["nodes"].as_object().unwrap().values() {
+        assert!(n["in_flight_at_end"].as_u64().unwrap() > 0);
+        assert_eq!(n["delivered_ratio"], 1.0);
+    }
+    // packets.csv still has every attempt, the unfinished ones with reason in_flight.
+    let rows = std::fs::read_to_string(out.join("packets.csv")).unwrap();
+    let in_flight = rows.lines().filter(|l| l.ends_with(",in_flight")).count() as u64;
+    assert_eq!(in_flight, t["in_flight_at_end"].as_u64().unwrap());
 }

@@ -2,7 +2,7 @@
 //! `summary.json`. Pure formatting; the shells write the strings.
 
 use serde_json::{json, Value};
-use shoal_channel::model::{ChannelStats, Counters, DropCounts, PacketRecord};
+use shoal_channel::model::{ChannelStats, Counters, DropCounts, DropReason, PacketRecord};
 use std::fmt::Write;
 
 pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s,outcome,reason\n";
@@ -48,6 +48,16 @@ fn by_name(d: &DropCounts) -> Value {
     )
 }
 
+/// Drops less the `in_flight` ones, and how many those are: a reception still in the water at
+/// the end of the mission (or a packet still queued at its sender) is not a loss, so it is
+/// reported apart, and the delivered ratio is taken over the receptions that were judged.
+fn drops_and_in_flight(d: &DropCounts) -> (Value, u64) {
+    (
+        by_name(&d.without(DropReason::InFlight)),
+        d.get(DropReason::InFlight),
+    )
+}
+
 fn ratio(a: u64, b: u64) -> Value {
     if b == 0 {
         Value::Null
@@ -64,16 +74,20 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
         .map(|(i, n)| {
             let s = &stats.as_sender[i];
             let r = &stats.as_receiver[i];
+            let (sender_drops, queued_at_end) = drops_and_in_flight(&s.sender_drops);
+            let (drops, in_flight) = drops_and_in_flight(&r.drops);
             (
                 n.clone(),
                 json!({
                     "sent": s.handed,
                     "transmitted": s.transmitted,
-                    "dropped_at_sender": by_name(&s.sender_drops),
+                    "dropped_at_sender": sender_drops,
+                    "queued_at_end": queued_at_end,
                     "reception_attempts": r.attempts,
                     "delivered": r.delivered,
-                    "dropped": by_name(&r.drops),
-                    "delivered_ratio": ratio(r.delivered, r.attempts),
+                    "dropped": drops,
+                    "in_flight_at_end": in_flight,
+                    "delivered_ratio": ratio(r.delivered, r.attempts - in_flight),
                 }),
             )
         })
@@ -85,12 +99,14 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
                 continue;
             }
             let l = &stats.links[i][j];
+            let (drops, in_flight) = drops_and_in_flight(&l.drops);
             links.push(json!({
                 "src": a, "dst": b,
                 "attempts": l.attempts,
                 "delivered": l.delivered,
-                "dropped": by_name(&l.drops),
-                "delivered_ratio": ratio(l.delivered, l.attempts),
+                "dropped": drops,
+                "in_flight_at_end": in_flight,
+                "delivered_ratio": ratio(l.delivered, l.attempts - in_flight),
                 "latency_s": latency(l),
             }));
         }
@@ -105,17 +121,21 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
     for c in &stats.as_sender {
         sender_drops += &c.sender_drops;
     }
+    let (sender_drops, queued_at_end) = drops_and_in_flight(&sender_drops);
+    let (dropped, in_flight) = drops_and_in_flight(&dropped);
     json!({
         "nodes": nodes,
         "links": links,
         "totals": {
             "sent": stats.as_sender.iter().map(|c| c.handed).sum::<u64>(),
             "transmitted": stats.as_sender.iter().map(|c| c.transmitted).sum::<u64>(),
-            "dropped_at_sender": by_name(&sender_drops),
+            "dropped_at_sender": sender_drops,
+            "queued_at_end": queued_at_end,
             "reception_attempts": attempts,
             "delivered": delivered,
-            "dropped": by_name(&dropped),
-            "delivered_ratio": ratio(delivered, attempts),
+            "dropped": dropped,
+            "in_flight_at_end": in_flight,
+            "delivered_ratio": ratio(delivered, attempts - in_flight),
         }
     })
 }

@@ -27,19 +27,22 @@ fn node_row(name: &str, n: &Value) -> String {
                 .join(" ")
         })
         .unwrap_or_default();
-    let rx_drop: u64 = n["dropped"]
-        .as_object()
-        .map(|m| m.values().filter_map(|v| v.as_u64()).sum())
-        .unwrap_or(0);
+    let total = |v: &Value| -> u64 {
+        v.as_object()
+            .map(|m| m.values().filter_map(|v| v.as_u64()).sum())
+            .unwrap_or(0)
+    };
     format!(
-        "{:<12} {:<8} {:>6} {:>6} {:>6} {:>8} {:>8} {:>9}  {}{}\n",
+        "{:<12} {:<8} {:>6} {:>6} {:>6} {:>8} {:>8} {:>7} {:>7} {:>9}  {}{}\n",
         name,
         n["kind"].as_str().unwrap_or(""),
         num(&n["sent"]),
         num(&n["broadcasts"]),
         num(&n["broadcasts_by_kind"]["coordination"]),
         num(&n["delivered"]),
-        rx_drop,
+        total(&n["dropped"]),
+        num(&n["in_flight_at_end"]),
+        total(&n["dropped_at_sender"]),
         num(&n["mission"]["cross_track_error_m"]["rms"]),
         drops,
         if n["process"] == "died" {
@@ -53,7 +56,7 @@ fn node_row(name: &str, n: &Value) -> String {
 /// The short table printed at the end of a run.
 pub fn table(summary: &Value) -> String {
     let mut out = format!(
-        "{:<12} {:<8} {:>6} {:>6} {:>6} {:>8} {:>8} {:>9}  {}\n",
+        "{:<12} {:<8} {:>6} {:>6} {:>6} {:>8} {:>8} {:>7} {:>7} {:>9}  {}\n",
         "node",
         "kind",
         "sent",
@@ -61,6 +64,8 @@ pub fn table(summary: &Value) -> String {
         "coord",
         "rx_ok",
         "rx_drop",
+        "in_flt",
+        "tx_drop",
         "xtrack_rms",
         "drops by reason"
     );
@@ -69,10 +74,11 @@ pub fn table(summary: &Value) -> String {
     }
     let t = &summary["totals"];
     out.push_str(&format!(
-        "delivered {} of {} reception attempts (ratio {}); {} synchronisations; completed: {}\n",
+        "delivered {} of {} reception attempts (ratio {} of those judged; {} still in flight at the end); {} synchronisations; completed: {}\n",
         num(&t["delivered"]),
         num(&t["reception_attempts"]),
         num(&t["delivered_ratio"]),
+        num(&t["in_flight_at_end"]),
         num(&summary["sync_windows"]),
         summary["completed"]
     ));

@@ -79,6 +79,11 @@ impl DropCounts {
     pub fn get(&self, reason: DropReason) -> u64 {
         self.0[reason as usize]
     }
+    /// The same counts with `reason`'s set to 0.
+    pub fn without(mut self, reason: DropReason) -> Self {
+        self.0[reason as usize] = 0;
+        self
+    }
     /// All drops, whatever the reason.
     pub fn total(&self) -> u64 {
         self.0.iter().sum()
