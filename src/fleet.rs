@@ -121,6 +121,8 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
                     c.first_broadcast_spread_s(),
                     s.sim.tick_s,
                 ),
+                jitter_seed: s.seed,
+                jitter_stream: shoal_agents::node::coordination_jitter_stream(index),
             }
         });
     let kind = node_kind(s, index);
@@ -143,6 +145,8 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
         Box::new(Target::new(
             &s.targets[index - s.vehicles.len()],
             s.sim.tick_s,
+            s.seed,
+            index,
         ))
     };
     NodeRunner::new(index, names, kind, logic, s.sim.tick_s, s.seed, faults)

@@ -51,7 +51,7 @@ fn sources(s: &Scenario, i: usize) -> (Vec<(&'static str, usize, f64)>, bool) {
     let mut v = Vec::new();
     let mut event = false;
     let state_period = if i < nv {
-        s.vehicles[i].broadcast_period_s
+        s.vehicles[i].state_period_s()
     } else {
         s.targets[i - nv].broadcast_period_s
     };

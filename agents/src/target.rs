@@ -5,7 +5,7 @@
 
 use crate::config::TargetConfig;
 use crate::message::{Message, STATE_MESSAGE_BYTES};
-use crate::node::{NodeLogic, Periodic, Received, Truth};
+use crate::node::{state_jitter_stream, Jitter, NodeLogic, Periodic, Received, Truth};
 use crate::path::Path;
 use crate::record::{Algorithm1Mission, Mission, Record, TargetMission, TargetRecord};
 use crate::tracking::SpeedAdjust;
@@ -35,7 +35,8 @@ pub struct Target {
 }
 
 impl Target {
-    pub fn new(cfg: &TargetConfig, tick_s: f64) -> Self {
+    /// `seed` and `index` (the node's) draw its broadcast jitter, if it has any.
+    pub fn new(cfg: &TargetConfig, tick_s: f64, seed: u64, index: usize) -> Self {
         let nominal = cfg.nominal_speed_mps();
         let mut t = Self {
             position_m: cfg.position_m,
@@ -52,7 +53,13 @@ impl Target {
                 cfg.broadcast_period_s,
                 cfg.broadcast_phase_s.unwrap_or(0.0),
                 tick_s,
-            ),
+            )
+            .with_jitter(Jitter::from_seconds(
+                cfg.broadcast_jitter_s,
+                tick_s,
+                seed,
+                state_jitter_stream(index),
+            )),
             adjust: cfg.speed_adjust.map(SpeedAdjust::new),
             reports_received: 0,
             lowest_speed_mps: nominal,
@@ -183,13 +190,14 @@ mod tests {
             velocity_mps: [0.05, 0.05],
             broadcast_period_s: 0.0,
             broadcast_phase_s: None,
+            broadcast_jitter_s: 0.0,
             speed_mps: path.as_ref().map(|_| 0.5),
             path,
             frame_rate_rad_s: 0.0,
             frame_heading_deg: 0.0,
             speed_adjust: adjust,
         };
-        Target::new(&cfg, 0.1)
+        Target::new(&cfg, 0.1, 1, 0)
     }
 
     #[test]

@@ -159,9 +159,14 @@ impl Scenario {
         let n = self.node_count();
         let tick = self.sim.tick_s;
         let phase = |i: usize, period: f64| shoal_agents::node::spread_phase_s(i, n, period, tick);
+        // A coordinating vehicle's State is off unless the file asks for it.
+        let coordinates: Vec<bool> = (0..self.vehicles.len())
+            .map(|i| crate::fleet::coordinated(self, i))
+            .collect();
         for (i, v) in self.vehicles.iter_mut().enumerate() {
+            v.resolve_state_period(coordinates[i]);
             v.broadcast_phase_s
-                .get_or_insert(phase(i, v.broadcast_period_s));
+                .get_or_insert(phase(i, v.state_period_s()));
         }
         let nv = self.vehicles.len();
         for (i, t) in self.targets.iter_mut().enumerate() {

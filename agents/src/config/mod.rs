@@ -75,13 +75,21 @@ pub struct VehicleConfig {
     pub position_noise_m: f64,
     #[serde(default)]
     pub velocity_noise_mps: f64,
-    /// Period of the state broadcast, s (0 = never broadcast).
-    #[serde(default = "default_broadcast_period")]
-    pub broadcast_period_s: f64,
+    /// Period of the state broadcast, s (0 = never broadcast). When absent: 1 s, or 0 for a
+    /// vehicle that coordinates (its coordination messages carry what its neighbours need, and
+    /// State would take the channel from them and blur the broadcast counts k_c is tuned by);
+    /// the launcher records the value ([`VehicleConfig::resolve_state_period`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub broadcast_period_s: Option<f64>,
     /// Time of the first broadcast within the period, s. When absent, the launcher spreads the
     /// nodes evenly over the period (node i of N at i·period/N) and records the value.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub broadcast_phase_s: Option<f64>,
+    /// Each state broadcast is delayed by a random whole number of ticks up to this, s
+    /// (uniform, seeded: ChaCha8 stream 3000 + node index); 0 = on the period exactly. Keeps
+    /// periodic senders from phase-locking; less than the period.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub broadcast_jitter_s: f64,
     /// Coordination: metres of path per unit of gamma (4.5)–(4.6). Absent: the radius for
     /// circles (gamma = S/R, rad), the mean semi-axis for ellipses, 1 for lines (gamma = S, m).
     /// For non-aligned lines (4.3) use 2·cos(alpha) on the second vehicle.
@@ -111,6 +119,27 @@ fn default_k4() -> f64 {
 }
 fn default_broadcast_period() -> f64 {
     1.0
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+impl VehicleConfig {
+    /// The state broadcast period, s, once resolved (absent: the default of a vehicle that
+    /// does not coordinate).
+    pub fn state_period_s(&self) -> f64 {
+        self.broadcast_period_s
+            .unwrap_or_else(default_broadcast_period)
+    }
+    /// Fill in an absent state broadcast period: 0 for a vehicle that coordinates, else 1 s.
+    pub fn resolve_state_period(&mut self, coordinates: bool) {
+        self.broadcast_period_s.get_or_insert(if coordinates {
+            0.0
+        } else {
+            default_broadcast_period()
+        });
+    }
 }
 
 /// The `[world]` table: the ocean current of (3.23), optionally varying slowly:
@@ -162,6 +191,9 @@ pub struct TargetConfig {
     /// See [`VehicleConfig::broadcast_phase_s`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub broadcast_phase_s: Option<f64>,
+    /// See [`VehicleConfig::broadcast_jitter_s`] (stream 3000 + node index).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub broadcast_jitter_s: f64,
     /// Present: the target moves along this path (line, waypoints, lawn-mower, ...) at
     /// `speed_mps` instead of at `velocity_mps`.
     #[serde(default, skip_serializing_if = "Option::is_none")]

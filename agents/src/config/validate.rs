@@ -8,8 +8,26 @@ fn period_and_phase(
     p: &str,
     period: f64,
     phase: Option<f64>,
+    jitter_s: f64,
     tick_s: f64,
 ) {
+    range(
+        e,
+        format!("{p}.broadcast_jitter_s"),
+        jitter_s,
+        0.0,
+        86_400.0,
+        false,
+    );
+    // Jitter only delays a broadcast; less than a period keeps the broadcasts in order.
+    if period > 0.0 && jitter_s >= period {
+        e.push(FieldError::new(
+            format!("{p}.broadcast_jitter_s"),
+            format!(
+                "{jitter_s} is out of range: it must be less than broadcast_period_s ({period} s)"
+            ),
+        ));
+    }
     range(
         e,
         format!("{p}.broadcast_period_s"),
@@ -92,8 +110,9 @@ impl VehicleConfig {
         period_and_phase(
             &mut e,
             p,
-            self.broadcast_period_s,
+            self.state_period_s(),
             self.broadcast_phase_s,
+            self.broadcast_jitter_s,
             tick_s,
         );
         if let Some(g) = self.gamma_scale {
@@ -151,6 +170,7 @@ impl TargetConfig {
             p,
             self.broadcast_period_s,
             self.broadcast_phase_s,
+            self.broadcast_jitter_s,
             tick_s,
         );
         if let Some(path) = &self.path {

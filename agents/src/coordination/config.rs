@@ -173,6 +173,15 @@ pub struct CoordinationConfig {
     pub timestamps: bool,
     /// Formation is reached once every |zeta_i| stays below this, gamma units.
     pub formation_threshold: f64,
+    /// Each heartbeat (`max_silence_s`) or periodic-policy broadcast is late by a random whole
+    /// number of ticks up to this, s (uniform, seeded: ChaCha8 stream 4000 + node index);
+    /// 0 = exactly on time. Keeps vehicles with one period from phase-locking.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub timing_jitter_s: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for CoordinationConfig {
@@ -185,6 +194,7 @@ impl Default for CoordinationConfig {
             estimator_rate: EstimatorRate::Nominal,
             timestamps: false,
             formation_threshold: 0.1,
+            timing_jitter_s: 0.0,
         }
     }
 }
@@ -226,6 +236,27 @@ impl CoordinationConfig {
             }
         }
         self.policy.validate(&mut e, tick_s);
+        range(
+            &mut e,
+            "timing_jitter_s",
+            self.timing_jitter_s,
+            0.0,
+            86_400.0,
+            false,
+        );
+        let period = match &self.policy {
+            PolicyConfig::Periodic(p) => p.period_s,
+            p => p.max_silence_s(),
+        };
+        if self.timing_jitter_s > 0.0 && period > 0.0 && self.timing_jitter_s >= period {
+            e.push(FieldError::new(
+                "coordination.timing_jitter_s",
+                format!(
+                    "{} is out of range: it must be less than the policy's period or max_silence_s ({period} s)",
+                    self.timing_jitter_s
+                ),
+            ));
+        }
         e
     }
 }
@@ -259,13 +290,19 @@ fn range(e: &mut Vec<FieldError>, k: &str, v: f64, lo: f64, hi: f64, lo_open: bo
     shoal_base::check_range(e, &format!("coordination.{k}"), v, lo, hi, lo_open);
 }
 
-/// The policy a vehicle runs; `phase_s` spreads periodic broadcasts.
-pub fn make_policy(c: &CoordinationConfig, phase_s: f64, tick_s: f64) -> Box<dyn TriggerPolicy> {
+/// The policy a vehicle runs; `phase_s` spreads periodic broadcasts, `jitter` (drawn from
+/// `timing_jitter_s`) delays each periodic broadcast or heartbeat.
+pub fn make_policy(
+    c: &CoordinationConfig,
+    phase_s: f64,
+    tick_s: f64,
+    jitter: crate::node::Jitter,
+) -> Box<dyn TriggerPolicy> {
     let inner: Box<dyn TriggerPolicy> = match &c.policy {
         PolicyConfig::Continuous(_) => Box::new(super::Continuous),
-        PolicyConfig::Periodic(p) => Box::new(PeriodicPolicy(crate::node::Periodic::from_seconds(
-            p.period_s, phase_s, tick_s,
-        ))),
+        PolicyConfig::Periodic(p) => Box::new(PeriodicPolicy(
+            crate::node::Periodic::from_seconds(p.period_s, phase_s, tick_s).with_jitter(jitter),
+        )),
         PolicyConfig::Event(p) => Box::new(EventTriggered { k_c: p.k_c }),
         PolicyConfig::Decaying(p) => Box::new(DecayingThreshold {
             c0: p.c0,
@@ -278,6 +315,9 @@ pub fn make_policy(c: &CoordinationConfig, phase_s: f64, tick_s: f64) -> Box<dyn
         Box::new(WithHeartbeat {
             inner,
             max_silence_s,
+            jitter,
+            tick_s,
+            broadcasts: 0,
         })
     } else {
         inner

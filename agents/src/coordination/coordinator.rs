@@ -18,6 +18,9 @@ pub struct CoordinationSetup {
     pub neighbours: Vec<u32>,
     /// Phase of a periodic policy and time of the first broadcast, s.
     pub phase_s: f64,
+    /// Seed and stream of its timing jitter (`timing_jitter_s`).
+    pub jitter_seed: u64,
+    pub jitter_stream: u64,
 }
 
 /// How a vehicle's path length maps to gamma.
@@ -53,7 +56,17 @@ impl Coordinator {
     pub fn new(setup: CoordinationSetup, map: GammaMap, tick_s: f64) -> Self {
         Self {
             law: setup.config.law(),
-            policy: make_policy(&setup.config, setup.phase_s, tick_s),
+            policy: make_policy(
+                &setup.config,
+                setup.phase_s,
+                tick_s,
+                crate::node::Jitter::from_seconds(
+                    setup.config.timing_jitter_s,
+                    tick_s,
+                    setup.jitter_seed,
+                    setup.jitter_stream,
+                ),
+            ),
             own: Estimate::default(),
             others: setup
                 .neighbours
@@ -209,6 +222,8 @@ mod tests {
             },
             neighbours: vec![1],
             phase_s: 0.0,
+            jitter_seed: 1,
+            jitter_stream: 4000,
         };
         let map = GammaMap {
             scale_m: 10.0,

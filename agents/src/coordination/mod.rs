@@ -147,14 +147,24 @@ impl TriggerPolicy for DecayingThreshold {
     }
 }
 
-/// Any policy, plus a heartbeat: broadcast anyway after `max_silence_s` without one.
+/// Any policy, plus a heartbeat: broadcast anyway after `max_silence_s` without one, each
+/// silence longer by its seeded [`Jitter`] draw (the k-th after the k-th broadcast), so that
+/// vehicles with the same heartbeat do not lock in phase.
 pub struct WithHeartbeat {
     pub inner: Box<dyn TriggerPolicy>,
     pub max_silence_s: f64,
+    pub jitter: crate::node::Jitter,
+    pub tick_s: f64,
+    /// Broadcasts so far (every `fire` that says yes is one).
+    pub broadcasts: u64,
 }
 impl TriggerPolicy for WithHeartbeat {
     fn fire(&mut self, tick: u64, t_s: f64, err: f64, silence_s: f64) -> bool {
-        self.inner.fire(tick, t_s, err, silence_s) || silence_s >= self.max_silence_s - 1e-9
+        let late_s = self.jitter.delay_ticks(self.broadcasts) as f64 * self.tick_s;
+        let fire = self.inner.fire(tick, t_s, err, silence_s)
+            || silence_s >= self.max_silence_s + late_s - 1e-9;
+        self.broadcasts += u64::from(fire);
+        fire
     }
 }
 
@@ -293,7 +303,7 @@ mod tests {
             }),
             ..Default::default()
         };
-        let mut p = make_policy(&c, 0.0, 0.1);
+        let mut p = make_policy(&c, 0.0, 0.1, crate::node::Jitter::default());
         assert!(!p.fire(0, 0.0, 0.1, 1.0) && p.fire(0, 0.0, 0.25, 1.0));
         assert!(p.fire(0, 0.0, 0.0, 5.0), "heartbeat");
         let mut d = DecayingThreshold {

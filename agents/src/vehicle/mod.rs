@@ -20,7 +20,7 @@ use crate::guidance::{make_law, GuidanceLaw};
 use crate::message::{
     Message, COORDINATION_MESSAGE_BYTES, SHORT_MESSAGE_BYTES, STATE_MESSAGE_BYTES,
 };
-use crate::node::{NodeLogic, OracleState, Periodic, Received, Truth};
+use crate::node::{state_jitter_stream, Jitter, NodeLogic, OracleState, Periodic, Received, Truth};
 use crate::path::{Path, Projection};
 use crate::record::{Mission, Record, VehicleMission, VehicleRecord};
 use crate::tracker::{Tracker, TrackingSetup};
@@ -107,10 +107,16 @@ impl Vehicle {
             substeps: run.substeps.max(1),
             tick_s: run.tick_s,
             broadcast: Periodic::from_seconds(
-                cfg.broadcast_period_s,
+                cfg.state_period_s(),
                 cfg.broadcast_phase_s.unwrap_or(0.0),
                 run.tick_s,
-            ),
+            )
+            .with_jitter(Jitter::from_seconds(
+                cfg.broadcast_jitter_s,
+                run.tick_s,
+                run.seed,
+                state_jitter_stream(run.index),
+            )),
             stats: RunStats::new(run.final_window_from_s),
             hint_nav: 0,
             hint_true: 0,
