@@ -1,6 +1,7 @@
 //! `shoal run --in-process`: the same node logic and channel model stepped in one process,
-//! without iceoryx2. Frames still go through their byte encoding, so both modes take exactly
-//! the same code paths; its outputs are byte-identical to the multi-process run's.
+//! without iceoryx2; its outputs are byte-identical to the multi-process run's. The frames are
+//! handed over as values: their byte encoding is lossless (fixed-width floats; the round trip
+//! is tested in `runtime::frames`), so it would only cost time (a fifth of an in-process run).
 
 use crate::fleet;
 use crate::report;
@@ -8,8 +9,6 @@ use crate::run::{node_paths, RunOptions};
 use crate::rundata::{Parts, RunData};
 use crate::scenario::Loaded;
 use serde_json::json;
-use shoal_base::codec as wire;
-use shoal_runtime::frames::{Downlink, Uplink};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -22,7 +21,7 @@ fn max_rss_kib() -> i64 {
     u.ru_maxrss
 }
 
-/// Step the fleet window by window through the frames' byte encoding; `after` runs after each
+/// Step the fleet window by window; `after` runs after each
 /// window (with its start tick) to write or discard what the window produced, and says
 /// whether to go on (false: stop here, e.g. on a signal).
 fn drive(
@@ -36,12 +35,8 @@ fn drive(
 ) -> Result<(), String> {
     while let Some(grant) = core.next_grant() {
         let mut uplinks = Vec::with_capacity(runners.len());
-        for (i, r) in runners.iter_mut().enumerate() {
-            let down: Downlink =
-                wire::decode(&wire::encode(&grant.downlinks[i])).map_err(|e| e.to_string())?;
-            let up = r.run_window(&down);
-            let up: Uplink = wire::decode(&wire::encode(&up)).map_err(|e| e.to_string())?;
-            uplinks.push(Some(up));
+        for (down, r) in grant.downlinks.iter().zip(runners.iter_mut()) {
+            uplinks.push(Some(r.run_window(down)));
         }
         core.complete(&uplinks);
         if !after(core, runners, grant.window_start)? {
