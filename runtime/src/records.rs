@@ -9,25 +9,28 @@ pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s
 
 /// Append `records` as CSV rows; `names` maps node indices to names.
 pub fn packet_rows(records: &[PacketRecord], names: &[String], out: &mut String) {
+    // Written field by field into `out`: no allocation per row.
+    fn opt(out: &mut String, x: Option<f64>) {
+        if let Some(v) = x {
+            let _ = write!(out, "{v}");
+        }
+        out.push(',');
+    }
     for r in records {
-        let opt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},{},{}",
-            r.t_handed,
-            opt(r.t_tx),
-            names[r.src as usize],
-            r.dst.map(|d| names[d as usize].as_str()).unwrap_or("-"),
-            r.seq,
-            r.bytes,
-            opt(r.t_rx),
-            if r.reason.is_none() {
-                "delivered"
-            } else {
-                "dropped"
-            },
-            r.reason.map(|x| x.as_str()).unwrap_or("")
-        );
+        let _ = write!(out, "{},", r.t_handed);
+        opt(out, r.t_tx);
+        out.push_str(&names[r.src as usize]);
+        out.push(',');
+        out.push_str(r.dst.map(|d| names[d as usize].as_str()).unwrap_or("-"));
+        let _ = write!(out, ",{},{},", r.seq, r.bytes);
+        opt(out, r.t_rx);
+        out.push_str(if r.reason.is_none() {
+            "delivered,"
+        } else {
+            "dropped,"
+        });
+        out.push_str(r.reason.map(|x| x.as_str()).unwrap_or(""));
+        out.push('\n');
     }
 }
 
