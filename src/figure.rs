@@ -271,9 +271,11 @@ pub fn palette_js() -> String {
 }
 
 /// A named group of labelled points: (name, [(x, y, label)]).
+#[allow(dead_code)] // The sweep figure now uses `range_point_chart`.
 pub type PointGroup = (String, Vec<(f64, f64, String)>);
 
 /// Labelled points joined by a line per named group.
+#[allow(dead_code)] // The sweep figure now uses `range_point_chart`.
 pub fn point_chart(title: &str, xl: &str, yl: &str, groups: &[PointGroup]) -> String {
     let finite = |p: &&(f64, f64, String)| p.0.is_finite() && p.1.is_finite();
     let mut f = Frame::new(
@@ -296,6 +298,60 @@ pub fn point_chart(title: &str, xl: &str, yl: &str, groups: &[PointGroup]) -> St
             let (px, py) = (f.sx(*x), f.sy(*y));
             let _ = writeln!(s, "<circle cx=\"{px:.1}\" cy=\"{py:.1}\" r=\"3\" fill=\"{c}\"><title>{label}</title></circle><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"{c}\">{label}</text>", px + 4.0, py - 4.0);
         }
+        names.push((name.clone(), c, false));
+    }
+    legend(&mut s, &names);
+    s + "</svg>\n"
+}
+
+/// A point with its spread: (mean, min, max) on each axis, a label drawn beside it and a
+/// tooltip (the sweep figure: one point per grid point, the spread over seeds).
+pub struct RangePoint {
+    pub x: (f64, f64, f64),
+    pub y: (f64, f64, f64),
+    pub label: String,
+    pub tooltip: String,
+}
+
+/// A named curve of points with spreads.
+pub type RangeGroup = (String, Vec<RangePoint>);
+
+/// Labelled mean points joined by a line per named group, with min–max bars on both axes
+/// (drawn only where min and max differ). The sweep's figure; separate from `point_chart`.
+pub fn range_point_chart(title: &str, xl: &str, yl: &str, groups: &[RangeGroup]) -> String {
+    let fin = |p: &&RangePoint| p.x.0.is_finite() && p.y.0.is_finite();
+    let mut f = Frame::new(
+        groups.iter().flat_map(|(_, pts)| {
+            pts.iter()
+                .filter(fin)
+                .flat_map(|p| [(p.x.1, p.y.1), (p.x.2, p.y.2), (p.x.0, p.y.0)])
+        }),
+        false,
+    );
+    // Counts and bounds start at zero.
+    f.x0 = f.x0.min(0.0);
+    f.y0 = f.y0.min(0.0);
+    let mut s = String::new();
+    axes(&mut s, &f, title, xl, yl);
+    let mut names = Vec::new();
+    for (i, (name, pts)) in groups.iter().enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        let _ = writeln!(s, "<g class=\"curve\" data-name=\"{name}\">");
+        let line: Vec<(f64, f64)> = pts.iter().filter(fin).map(|p| (p.x.0, p.y.0)).collect();
+        polyline(&mut s, &f, &line, c, false);
+        for p in pts.iter().filter(fin) {
+            let (px, py) = (f.sx(p.x.0), f.sy(p.y.0));
+            if p.y.2 > p.y.1 && p.y.1.is_finite() && p.y.2.is_finite() {
+                let (a, b) = (f.sy(p.y.1), f.sy(p.y.2));
+                let _ = writeln!(s, "<path class=\"range\" d=\"M{px:.1},{a:.1}V{b:.1}M{:.1},{a:.1}h6M{:.1},{b:.1}h6\" stroke=\"{c}\" fill=\"none\"/>", px - 3.0, px - 3.0);
+            }
+            if p.x.2 > p.x.1 && p.x.1.is_finite() && p.x.2.is_finite() {
+                let (a, b) = (f.sx(p.x.1), f.sx(p.x.2));
+                let _ = writeln!(s, "<path class=\"range\" d=\"M{a:.1},{py:.1}H{b:.1}M{a:.1},{:.1}v6M{b:.1},{:.1}v6\" stroke=\"{c}\" fill=\"none\"/>", py - 3.0, py - 3.0);
+            }
+            let _ = writeln!(s, "<circle cx=\"{px:.1}\" cy=\"{py:.1}\" r=\"3\" fill=\"{c}\"><title>{}</title></circle><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"{c}\">{}</text>", p.tooltip, px + 4.0, py - 4.0, p.label);
+        }
+        let _ = writeln!(s, "</g>");
         names.push((name.clone(), c, false));
     }
     legend(&mut s, &names);

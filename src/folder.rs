@@ -74,6 +74,22 @@ pub fn claim(dir: &Path, force: bool) -> Result<Claim, ClaimError> {
     Ok(claim)
 }
 
+/// Claim `dir` without emptying it or refusing what it holds (a sweep resuming in its own
+/// folder checks the contents itself): only the lock, so a second writer is still refused.
+pub fn claim_to_resume(dir: &Path) -> Result<Claim, ClaimError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(ClaimError(format!(
+            "--out {}: is a file, not a folder",
+            dir.display()
+        )));
+    }
+    std::fs::create_dir_all(dir)
+        .map_err(|e| ClaimError(format!("--out {}: {e}", dir.display())))?;
+    let lock = dir.join(LOCK_FILE);
+    let file = take_lock(&lock, dir)?;
+    Ok(Claim { lock, _file: file })
+}
+
 /// Lock the folder: open (or create) its lock file, take an exclusive `flock` without
 /// waiting, and make sure the file is still the one at the path (a claim that ended may have
 /// unlinked it in between). The owner's pid is written for the message a second run gets.

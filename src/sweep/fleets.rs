@@ -1,12 +1,16 @@
-//! The fleets of a sweep, several at once, each a `shoal run` of its own.
+//! The fleets of a sweep, several at once, each a `shoal run` of its own into
+//! `runs/pPOINT/sSEED`. A lean fleet (the default) keeps only what the sweep's table needs and
+//! what says how it was made (summary.json, scenario.resolved.toml, processes.json); a kept
+//! one keeps its whole run folder (traces, figures, replay).
 
-use super::args::SweepArgs;
 use super::grid::Point;
-use super::table::{figures, Figures};
-use serde_json::Value;
+use super::spec::{Fleet, Spec, DONE};
 use std::path::Path;
 use std::process::Command;
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
+
+/// What a lean fleet keeps of its run folder.
+const LEAN_FILES: [&str; 3] = ["summary.json", "scenario.resolved.toml", "processes.json"];
 
 fn progress_bar(len: usize) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(len as u64);
@@ -19,75 +23,139 @@ fn progress_bar(len: usize) -> indicatif::ProgressBar {
     bar
 }
 
-/// Run every (point, seed) fleet, `--jobs` at once, each as `shoal run` into its own folder
-/// under `out/runs`; the figures in (point, seed) order. The first failure stops the sweep
-/// (fleets already started finish).
+/// How the fleets are executed (never what they compute).
+pub(super) struct Exec {
+    pub(super) jobs: usize,
+    pub(super) in_process: bool,
+}
+
+/// Whether a fleet finished in an earlier attempt (its folder has `done.json`).
+pub(super) fn is_done(out: &Path, f: Fleet) -> bool {
+    f.dir(out).join(DONE).is_file()
+}
+
+/// Run `fleets`, `jobs` at once; `full(f)` says which keep their whole folder. The first
+/// failure stops the sweep (fleets already started finish); fleets that finished stay done,
+/// so a rerun with `--resume` runs only the rest.
 pub(super) fn run_fleets(
-    a: &SweepArgs,
+    spec: &Spec,
     points: &[Point],
+    fleets: &[Fleet],
+    full: &(dyn Fn(Fleet) -> bool + Sync),
+    exec: &Exec,
     out: &Path,
-) -> Result<Vec<Figures>, String> {
+) -> Result<(), String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    let jobs: Vec<(usize, u64)> = (0..points.len())
-        .flat_map(|i| (1..=a.seeds).map(move |s| (i, s)))
-        .collect();
-    let bar = progress_bar(jobs.len());
-    let results: Arc<Mutex<Vec<Option<Figures>>>> = Arc::new(Mutex::new(vec![None; jobs.len()]));
-    let next = Arc::new(Mutex::new(0usize));
-    let failure: Arc<Mutex<Option<String>>> = Arc::new(Mutex::new(None));
+    let bar = progress_bar(fleets.len());
+    let next = Mutex::new(0usize);
+    let failure: Mutex<Option<String>> = Mutex::new(None);
     std::thread::scope(|scope| {
-        for _ in 0..a.jobs.min(jobs.len()) {
+        for _ in 0..exec.jobs.min(fleets.len()) {
             scope.spawn(|| loop {
                 let k = {
                     let mut n = next.lock().unwrap();
-                    if *n >= jobs.len() || failure.lock().unwrap().is_some() {
+                    if *n >= fleets.len() || failure.lock().unwrap().is_some() {
                         return;
                     }
                     *n += 1;
                     *n - 1
                 };
-                let (pi, seed) = jobs[k];
-                let dir = out.join("runs").join(format!("p{pi:04}-s{seed}"));
-                match run_fleet(a, &exe, &points[pi], seed, &dir) {
-                    Some(f) => results.lock().unwrap()[k] = Some(f),
-                    None => {
-                        *failure.lock().unwrap() =
-                            Some(format!("run {} failed (see {})", k, dir.display()))
-                    }
+                let f = fleets[k];
+                if let Err(e) = run_fleet(spec, &exe, &points[f.point], f, full(f), exec, out) {
+                    *failure.lock().unwrap() = Some(e);
                 }
                 bar.inc(1);
             });
         }
     });
     bar.finish_and_clear();
-    if let Some(e) = failure.lock().unwrap().take() {
-        return Err(e);
+    match failure.into_inner().unwrap() {
+        Some(e) => Err(e),
+        None => Ok(()),
     }
-    let results = results.lock().unwrap().clone();
-    Ok(results.into_iter().flatten().collect())
 }
 
-/// One fleet: `shoal run` of the point with this seed into `dir`; its figures, or None if it
-/// failed or wrote no readable summary.
-fn run_fleet(a: &SweepArgs, exe: &Path, point: &Point, seed: u64, dir: &Path) -> Option<Figures> {
+/// One fleet: `shoal run` of the point with this seed into its folder (emptied first), pruned
+/// to the lean files unless `full`, then marked done.
+fn run_fleet(
+    spec: &Spec,
+    exe: &Path,
+    point: &Point,
+    f: Fleet,
+    full: bool,
+    exec: &Exec,
+    out: &Path,
+) -> Result<(), String> {
+    let dir = f.dir(out);
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
     let mut cmd = Command::new(exe);
     cmd.arg("run")
-        .arg(&a.scenario)
+        .arg(&spec.scenario)
         .arg("--out")
-        .arg(dir)
+        .arg(&dir)
         .arg("-q")
         .arg("--seed")
-        .arg(seed.to_string());
+        .arg(f.seed.to_string());
+    for s in &spec.set {
+        cmd.arg("--set").arg(s);
+    }
     for (key, v) in &point.settings {
         cmd.arg("--set").arg(format!("{key}={v}"));
     }
-    if a.in_process {
+    if exec.in_process {
         cmd.arg("--in-process");
     }
-    let ok = cmd.status().map(|s| s.success()).unwrap_or(false);
-    let fig = std::fs::read_to_string(dir.join("summary.json"))
+    if !full {
+        cmd.arg("--no-plots");
+    }
+    let failed = |why: String| {
+        format!(
+            "fleet {} seed {} failed: {why} (see {})",
+            super::spec::point_name(point),
+            f.seed,
+            dir.display()
+        )
+    };
+    let status = cmd.status().map_err(|e| failed(e.to_string()))?;
+    if !status.success() {
+        return Err(failed(status.to_string()));
+    }
+    std::fs::read_to_string(dir.join("summary.json"))
         .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-        .map(|s| figures(&s));
-    fig.filter(|_| ok)
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .ok_or_else(|| failed("no readable summary.json".into()))?;
+    if !full {
+        prune(&dir).map_err(failed)?;
+    }
+    let settings: serde_json::Map<String, serde_json::Value> = point
+        .settings
+        .iter()
+        .map(|(k, v)| (k.clone(), serde_json::Value::from(v.clone())))
+        .collect();
+    let done =
+        serde_json::json!({ "point": f.point, "seed": f.seed, "settings": settings, "full": full });
+    std::fs::write(dir.join(DONE), format!("{done:#}\n")).map_err(|e| failed(e.to_string()))
+}
+
+/// Remove everything but the lean files from a fleet's folder.
+fn prune(dir: &Path) -> Result<(), String> {
+    for e in std::fs::read_dir(dir).map_err(|e| e.to_string())? {
+        let p = e.map_err(|e| e.to_string())?.path();
+        let keep = p
+            .file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| LEAN_FILES.contains(&n));
+        if keep {
+            continue;
+        }
+        let gone = if p.is_dir() {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+        gone.map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    Ok(())
 }

@@ -48,6 +48,7 @@ pub fn parse_values(spec: &str) -> Result<Vec<String>, String> {
 }
 
 /// One grid point.
+#[derive(Clone, Debug, PartialEq)]
 pub(super) struct Point {
     /// (key, value) overrides of this grid point, in axis order.
     pub(super) settings: Vec<(String, String)>,
@@ -105,17 +106,35 @@ pub(super) fn grid(axes: &[Axis]) -> Vec<Point> {
     points
 }
 
-/// Every point must load: check them all before running any.
-pub(super) fn check_points(scenario: &Path, points: &[Point]) -> Result<(), String> {
+/// `--set KEY=VALUE` of a sweep, as (key, value).
+pub(super) fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, String> {
+    sets.iter()
+        .map(|s| {
+            s.split_once('=')
+                .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+                .ok_or_else(|| format!("--set {s}: expected KEY=VALUE"))
+        })
+        .collect()
+}
+
+/// Every point must load (with the sweep's `--set`s first): check them all before running any.
+pub(super) fn check_points(
+    scenario: &Path,
+    sets: &[(String, String)],
+    points: &[Point],
+) -> Result<(), String> {
     for p in points {
-        let ov: Vec<crate::scenario::Override> = p
-            .settings
-            .iter()
-            .map(|(k, v)| crate::scenario::Override {
+        let fixed = sets.iter().map(|(k, v)| crate::scenario::Override {
+            key: k.clone(),
+            value: v.clone(),
+            origin: format!("command line --set {k}={v}"),
+        });
+        let ov: Vec<crate::scenario::Override> = fixed
+            .chain(p.settings.iter().map(|(k, v)| crate::scenario::Override {
                 key: k.clone(),
                 value: v.clone(),
                 origin: format!("sweep {k}={v}"),
-            })
+            }))
             .collect();
         crate::scenario::load(scenario, &ov).map_err(|e| {
             if e.0.starts_with("sweep coordination.policy.k_c=") {
