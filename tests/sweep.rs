@@ -259,7 +259,7 @@ fn the_sweep_figure_draws_one_curve_per_delay_level_with_seed_ranges() {
     // One curve per delay level (loss is fixed: it names no curve), three k_c points each.
     let curves: Vec<&str> = svg.split("<g class=\"curve\"").skip(1).collect();
     assert_eq!(curves.len(), 2, "{svg}");
-    for (curve, name) in curves.iter().zip(["extra_delay_s=0", "extra_delay_s=3"]) {
+    for (curve, name) in curves.iter().zip(["delay=0", "delay=3"]) {
         assert!(
             curve.starts_with(&format!(" data-name=\"{name}\"")),
             "{curve}"
@@ -269,7 +269,7 @@ fn the_sweep_figure_draws_one_curve_per_delay_level_with_seed_ranges() {
         assert_eq!(body.matches("<polyline").count(), 1);
     }
     // A legend entry per curve, a title, and min-max bars where seeds differ (loss 0.2).
-    assert!(svg.contains(">extra_delay_s=0</text>") && svg.contains(">extra_delay_s=3</text>"));
+    assert!(svg.contains(">delay=0</text>") && svg.contains(">delay=3</text>"));
     assert!(svg.contains("Broadcasts against the coordination-error bound"));
     assert!(svg.contains("class=\"range\""), "{svg}");
 }

@@ -363,7 +363,11 @@ fn curve_name(rows: &[Row], p: &Point) -> String {
         .filter(|&i| varies(i))
         .map(|i| {
             let key = &p.settings[i].0;
-            let short = key.rsplit('.').next().unwrap_or(key);
+            // The legend is narrow: the key's last part, and the delay by its flag's name.
+            let short = match key.as_str() {
+                "channel.extra_delay_s" => "delay",
+                _ => key.rsplit('.').next().unwrap_or(key),
+            };
             format!("{short}={}", p.settings[i].1)
         })
         .collect();
