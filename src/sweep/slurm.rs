@@ -82,6 +82,13 @@ pub(super) fn write(a: &SweepArgs, spec: &Spec, out: &Path) -> Result<(), SweepE
             return Err(bad(format!("{flag}: a value without spaces or quotes")));
         }
     }
+    // #SBATCH lines take no quotes: the folder's path must have no spaces.
+    if out.to_string_lossy().chars().any(char::is_whitespace) {
+        return Err(bad(format!(
+            "--out {}: with --slurm, a path without spaces (#SBATCH --output takes no quotes)",
+            out.display()
+        )));
+    }
     let claim = crate::folder::claim(out, a.force).map_err(|e| bad(e.0))?;
     let out = std::fs::canonicalize(out).map_err(|e| failed(format!("{}: {e}", out.display())))?;
     std::fs::create_dir_all(out.join("logs"))
