@@ -273,3 +273,56 @@ fn the_sweep_figure_draws_one_curve_per_delay_level_with_seed_ranges() {
     assert!(svg.contains("Broadcasts against the coordination-error bound"));
     assert!(svg.contains("class=\"range\""), "{svg}");
 }
+
+#[test]
+fn the_slurm_scripts_run_by_hand_give_the_local_table() {
+    // What Slurm would do, without Slurm: each array task is the script with its
+    // SLURM_ARRAY_TASK_ID; the merge job is the merge script.
+    let d = test_dir("sweep-slurm-scripts");
+    let local = d.join("local");
+    ok(&sweep(&[], &local));
+    let cluster = d.join("cluster");
+    let o = sweep(
+        &[
+            "--slurm",
+            "--shards",
+            "3",
+            "--partition",
+            "debug",
+            "--time",
+            "00:10:00",
+        ],
+        &cluster,
+    );
+    ok(&o);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("sbatch --dependency=afterany:$jid"));
+    let array = read(&cluster, "sweep.sbatch");
+    for line in [
+        "#SBATCH --array=0-2",
+        "#SBATCH --partition=debug",
+        "#SBATCH --time=00:10:00",
+        "#SBATCH --cpus-per-task=1",
+    ] {
+        assert!(array.lines().any(|l| l == line), "{line} in\n{array}");
+    }
+    assert!(
+        !cluster.join("runs").exists(),
+        "--slurm runs no fleet itself"
+    );
+    for k in 0..3 {
+        let t = Command::new("bash")
+            .arg(cluster.join("sweep.sbatch"))
+            .env("SLURM_ARRAY_TASK_ID", k.to_string())
+            .env("SLURM_CPUS_PER_TASK", "2")
+            .output()
+            .unwrap();
+        ok(&t);
+    }
+    ok(&Command::new("bash")
+        .arg(cluster.join("merge.sbatch"))
+        .output()
+        .unwrap());
+    for f in ["sweep.csv", "sweep.md", "broadcasts-vs-error.svg"] {
+        assert_eq!(read(&local, f), read(&cluster.join("merged"), f), "{f}");
+    }
+}
