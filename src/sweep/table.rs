@@ -414,7 +414,7 @@ fn plot(rows: &[Row]) -> String {
             rows.first()
                 .map_or("k_c", |r| r.point.settings[0].0.as_str())
         ),
-        "coordination (event-trigger) broadcasts, all vehicles",
+        "coordination (event-trigger) broadcasts, all vehicles (mean; bars: min–max over seeds)",
         "coordination-error bound |zeta| (rad on circles, m on lines)",
         &groups,
     )
