@@ -28,7 +28,7 @@ use std::path::PathBuf;
     name = "shoal",
     version,
     about = "Run fleets of marine vehicles, each its own process, over an emulated acoustic channel",
-    after_help = "Examples:\n  shoal run scenarios/two-lines.toml\n  shoal run scenarios/two-lines.toml --loss 0.3 --delay 1.0 --seed 7\n  shoal run scenarios/two-lines.toml --set channel.bitrate_bps=80 --set vehicle.0.speed_mps=0.7\n  shoal run scenarios/two-lines.toml --realtime=10\n  shoal run scenarios/thesis/fig4-ring-5-lines.toml --view --port 8080\n  shoal plot runs/two-lines-20261214-120000.123-4242\n  shoal check scenarios/two-lines.toml\n  shoal sweep scenarios/thesis/fig4-ring-5-lines.toml --kc 0.1:0.5:0.1 --loss 0,0.1,0.3 --seeds 3 --max-coord-error 0.5\n  shoal link --range 100:3000:500 --preset whoi_fsk\n  shoal run scenarios/thesis/ch7-mission.toml --view\n  shoal reproduce --table 6.1\n  shoal bench --quick\n\nExit codes: 0 ok, 1 failure, 2 bad input, 3 a node died, 4 the emulator died, 130/143 interrupted."
+    after_help = "Examples:\n  shoal run scenarios/two-lines.toml\n  shoal run scenarios/two-lines.toml --loss 0.3 --delay 1.0 --seed 7\n  shoal run scenarios/two-lines.toml --set channel.bitrate_bps=80 --set vehicle.0.speed_mps=0.7\n  shoal run scenarios/two-lines.toml --realtime=10\n  shoal run scenarios/thesis/fig4-ring-5-lines.toml --view --port 8080\n  shoal plot runs/two-lines-20261214-120000.123-4242\n  shoal check scenarios/two-lines.toml\n  shoal sweep scenarios/thesis/fig4-ring-5-lines.toml --kc 0.1:0.5:0.1 --loss 0,0.1,0.3 --seeds 3 --max-coord-error 0.5\n  shoal link --range 100:3000:500 --preset whoi_fsk\n  shoal run scenarios/thesis/ch7-mission.toml --view\n  shoal reproduce --table 6.1\n  shoal bench --quick\n\nExit codes: 0 ok, 1 failure, 2 bad input, 3 a node died, 4 the emulator died, 5 a process stalled and was killed, 130/143 interrupted."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -56,6 +56,10 @@ struct Overrides {
     /// Mission length (sim.duration_s), s.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     duration: Option<String>,
+    /// Stall watchdog (sim.stall_timeout_s): a process without progress this long is killed,
+    /// s of wall time; 0 turns it off.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    stall_timeout: Option<String>,
     /// Set any scenario key, e.g. channel.max_range_m=800 or vehicle.1.speed_mps=0.4.
     #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
     set: Vec<String>,
@@ -71,6 +75,11 @@ impl Overrides {
             ("--bitrate", "channel.bitrate_bps", &self.bitrate),
             ("--seed", "seed", &self.seed),
             ("--duration", "sim.duration_s", &self.duration),
+            (
+                "--stall-timeout",
+                "sim.stall_timeout_s",
+                &self.stall_timeout,
+            ),
         ] {
             if let Some(x) = val {
                 v.push(Override {
@@ -188,6 +197,9 @@ struct ChildArgs {
     realtime: Option<f64>,
     #[arg(long)]
     view: bool,
+    /// The emulator's pid (nodes watch it through a pidfd).
+    #[arg(long)]
+    emulator_pid: Option<i32>,
 }
 
 fn load_or_exit(path: &std::path::Path, o: &Overrides) -> scenario::Loaded {
@@ -392,6 +404,7 @@ fn emulator(c: ChildArgs) -> i32 {
         realtime: c.realtime,
         startup_timeout: std::time::Duration::from_secs(30),
         view: c.view,
+        stall_timeout: s.sim.stall_timeout(),
     };
     shoal_runtime::emulator_process::run_emulator_process(core, shell)
 }
@@ -416,6 +429,7 @@ fn node(index: usize, c: ChildArgs) -> i32 {
         part_path,
         view: c.view,
         tick_s: s.sim.tick_s,
+        emulator_pid: c.emulator_pid,
     };
     shoal_runtime::node_process::run_node_process(runner, shell)
 }

@@ -42,7 +42,8 @@ pub struct EmulatorCore {
     pub(crate) next_tick: u64,
     current: Option<(u64, u32)>,
     alive: Vec<bool>,
-    deaths: Vec<(String, f64)>,
+    /// Nodes found dead: name, simulated time, and "stalled" for a node killed as stalled.
+    deaths: Vec<(String, f64, Option<&'static str>)>,
     csv: String,
     /// With [`EmulatorCore::keep_records`]: every packet row, for an in-process run's summary
     /// and figures.
@@ -194,12 +195,27 @@ impl EmulatorCore {
 
     /// Node `i` died while the current window was running (or before it).
     pub fn node_died(&mut self, i: usize) {
+        self.record_death(i, None);
+    }
+
+    /// Node `i` made no progress for the stall timeout and was killed (issue 12): dead, and
+    /// `dead_nodes` says how.
+    pub fn node_stalled(&mut self, i: usize) {
+        self.record_death(i, Some("stalled"));
+    }
+
+    fn record_death(&mut self, i: usize, how: Option<&'static str>) {
         if self.alive[i] {
             self.alive[i] = false;
             self.model.mark_dead(i);
-            let t = self.current.map_or(self.next_tick, |c| c.0) as f64 * self.tick_s;
-            self.deaths.push((self.names[i].clone(), t));
+            self.deaths
+                .push((self.names[i].clone(), self.current_time_s(), how));
         }
+    }
+
+    /// Simulated time of the window running (or the next one), s.
+    pub fn current_time_s(&self) -> f64 {
+        self.current.map_or(self.next_tick, |c| c.0) as f64 * self.tick_s
     }
 
     /// Every live node has reported the granted window (`None` for dead nodes).
@@ -285,7 +301,13 @@ impl EmulatorCore {
             "ticks_run": self.next_tick,
             "latency_bound_ticks": self.latency_ticks,
             "sync_windows": self.windows,
-            "dead_nodes": self.deaths.iter().map(|(n, t)| json!({"name": n, "detected_at_s": t})).collect::<Vec<_>>(),
+            "dead_nodes": self.deaths.iter().map(|(n, t, how)| {
+                let mut d = json!({"name": n, "detected_at_s": t});
+                if let Some(how) = how {
+                    d["how"] = json!(how);
+                }
+                d
+            }).collect::<Vec<_>>(),
             "channel": stats_json(self.model.stats(), &self.names, self.model.adjacency()),
         })
     }

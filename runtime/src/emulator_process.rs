@@ -5,7 +5,8 @@
 
 use crate::emulator::{EmulatorCore, Grant};
 use crate::exit;
-use crate::frames::{FrameHeader, FrameKind, Uplink};
+use crate::frames::{FrameHeader, FrameKind, Hello, Uplink};
+use crate::liveness::{Progress, StallClock, Watched};
 use crate::pacing::Pacer;
 use crate::transport::{self, RunIpc, Wake};
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -24,10 +25,71 @@ pub struct EmulatorShell {
     pub startup_timeout: Duration,
     /// Publish fleet counters for the live view and take pacing changes from it.
     pub view: bool,
+    /// A node that has not reported a granted window this long after its grant (wall time) is
+    /// killed as stalled and the others go on (None: wait forever).
+    pub stall_timeout: Option<Duration>,
 }
 
 /// How long a wait blocks before the emulator checks that the nodes it waits for are alive.
+/// The check runs only once this much wall time has really passed since the last one (a wait
+/// can return early with no event).
 const LIVENESS_CHECK: Duration = Duration::from_millis(100);
+
+/// The emulator's watch over the nodes' processes, and its own sign of life to the launcher.
+struct Watch {
+    /// Node i's process, from its hello (None: its hello carried no pid).
+    peers: Vec<Option<Watched>>,
+    /// The last liveness check.
+    last_check: Instant,
+    /// The last `alive` line written for the launcher.
+    last_beat: Instant,
+    /// How often to tell the launcher we are alive (None: no watchdog, say nothing).
+    beat_every: Option<Duration>,
+}
+
+impl Watch {
+    fn new(n: usize, stall_timeout: Option<Duration>) -> Self {
+        Self {
+            peers: (0..n).map(|_| None).collect(),
+            last_check: Instant::now(),
+            last_beat: Instant::now(),
+            beat_every: stall_timeout
+                .map(|t| (t / 4).clamp(Duration::from_millis(20), LIVENESS_CHECK * 5)),
+        }
+    }
+
+    /// Has a liveness check's interval passed since the last one? (Then it is due, now.)
+    fn check_due(&mut self) -> bool {
+        let due = self.last_check.elapsed() >= LIVENESS_CHECK;
+        if due {
+            self.last_check = Instant::now();
+        }
+        due
+    }
+
+    /// Tell the launcher we are alive at `tick` (at most every `beat_every`, and whenever we
+    /// are about to pace for `pacing`, which the launcher does not count as a stall).
+    fn beat(&mut self, tick: u64, pacing: Duration) {
+        let Some(every) = self.beat_every else {
+            return;
+        };
+        if pacing.is_zero() && self.last_beat.elapsed() < every {
+            return;
+        }
+        self.last_beat = Instant::now();
+        tell_launcher(Progress::Alive {
+            tick,
+            pacing_s: pacing.as_secs_f64(),
+        });
+    }
+}
+
+/// One progress line on stdout, for the launcher (which reads it after `READY`).
+fn tell_launcher(p: Progress) {
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(p.line().as_bytes());
+    let _ = out.flush();
+}
 
 /// Node's report for the window starting at `window_start`, if it has arrived (decoded, or the
 /// decoding error of a broken one).
@@ -161,7 +223,8 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
     let mut outputs = Outputs::create(&shell.out_dir)?;
     println!("READY");
     let _ = std::io::stdout().flush();
-    if let Some(code) = await_hellos(core, shell, &ports)? {
+    let mut watch = Watch::new(n, shell.stall_timeout);
+    if let Some(code) = await_hellos(core, shell, &ports, &mut watch)? {
         return Ok(code);
     }
     let view_ports = if shell.view {
@@ -192,9 +255,26 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
         if let Some((status, control)) = &view_ports {
             publish_status(core, status, control, &mut pacer, t_now);
         }
+        // Pacing to the wall clock is progress, not a stall: the launcher is told first.
+        watch.beat(grant.window_start, pacer.due_in(t_now));
         pacer.wait_until(t_now);
-        let mut waiting = send_grants(core, &ports, &grant, &mut uplinks)?;
-        if let Some(w) = collect_reports(core, shell, &ports, &grant, &mut uplinks, &mut waiting)? {
+        let mut waiting = match send_grants(core, &ports, &grant, &mut uplinks)? {
+            Ok(waiting) => waiting,
+            Err(w) => {
+                exit = exit_code(w);
+                break;
+            }
+        };
+        let reports = collect_reports(
+            core,
+            shell,
+            &ports,
+            &mut watch,
+            &grant,
+            &mut uplinks,
+            &mut waiting,
+        )?;
+        if let Some(w) = reports {
             exit = exit_code(w);
             break;
         }
@@ -222,22 +302,30 @@ fn await_hellos(
     core: &EmulatorCore,
     shell: &EmulatorShell,
     ports: &Ports,
+    watch: &mut Watch,
 ) -> Result<Option<i32>, String> {
     let n = core.names().len();
     let mut hello = vec![false; n];
+    // Nodes not heard yet: each wake looks only at those (no scan of the whole fleet per hello).
+    let mut pending: Vec<usize> = (0..n).collect();
     let started = Instant::now();
-    while hello.iter().any(|h| !h) {
+    while !pending.is_empty() {
         match ports.wait()? {
             w @ (Wake::Terminate | Wake::Interrupt) => return Ok(Some(exit_code(w))),
             Wake::Ready | Wake::Timeout => {}
         }
-        for (i, seen) in hello.iter_mut().enumerate() {
-            while let Some((h, _)) = transport::receive_frame(&ports.subs[i])? {
+        watch.beat(0, Duration::ZERO);
+        for &i in &pending {
+            while let Some((h, body)) = transport::receive_frame(&ports.subs[i])? {
                 if h.kind == FrameKind::Hello {
-                    *seen = true;
+                    hello[i] = true;
+                    if let Ok(Hello { pid }) = codec::decode::<Hello>(&body) {
+                        watch.peers[i] = Some(Watched::new(pid as i32));
+                    }
                 }
             }
         }
+        pending.retain(|&i| !hello[i]);
         if started.elapsed() > shell.startup_timeout {
             let missing: Vec<&str> = (0..n)
                 .filter(|&i| !hello[i])
@@ -285,13 +373,14 @@ fn publish_status(
     }
 }
 
-/// Send every live node its grant; returns whom to wait for.
+/// Send every live node its grant; returns whom to wait for, or the signal that ended the run
+/// (a node that is gone because the run's signal stopped it is not dead).
 fn send_grants(
     core: &mut EmulatorCore,
     ports: &Ports,
     grant: &Grant,
     uplinks: &mut [Option<Uplink>],
-) -> Result<Vec<bool>, String> {
+) -> Result<Result<Vec<bool>, Wake>, String> {
     let n = uplinks.len();
     let mut waiting = vec![false; n];
     for i in 0..n {
@@ -306,24 +395,33 @@ fn send_grants(
             window_len: grant.window_len,
         };
         if !ports.send(i, header, &codec::encode(&grant.downlinks[i]))? {
+            if let Some(w) = transport::signalled() {
+                return Ok(Err(w));
+            }
             core.node_died(i);
             continue;
         }
         waiting[i] = true;
     }
-    Ok(waiting)
+    Ok(Ok(waiting))
 }
 
 /// Wait for every node in `waiting` to report the granted window, noticing the ones that died.
 /// Returns the signal that ended the wait, if one did.
+///
+/// The wait is event-driven; once a liveness interval has really passed, the emulator tells
+/// the launcher it is alive, checks the processes it waits for (pidfds), and kills as stalled
+/// those that have not reported within the stall timeout of their grant.
 fn collect_reports(
     core: &mut EmulatorCore,
     shell: &EmulatorShell,
     ports: &Ports,
+    watch: &mut Watch,
     grant: &Grant,
     uplinks: &mut [Option<Uplink>],
     waiting: &mut [bool],
 ) -> Result<Option<Wake>, String> {
+    let stall = StallClock::new(shell.stall_timeout);
     while waiting.iter().any(|w| *w) {
         for i in 0..waiting.len() {
             if !waiting[i] {
@@ -345,25 +443,76 @@ fn collect_reports(
         }
         match ports.wait()? {
             w @ (Wake::Terminate | Wake::Interrupt) => return Ok(Some(w)),
-            Wake::Ready => {}
-            Wake::Timeout => notice_dead(core, shell, ports, grant, uplinks, waiting)?,
+            Wake::Ready | Wake::Timeout => {}
+        }
+        if watch.check_due() {
+            watch.beat(grant.window_start, Duration::ZERO);
+            notice_dead(core, shell, ports, watch, grant, uplinks, waiting)?;
+            if stall.expired() {
+                kill_stalled(core, shell, watch, waiting);
+            }
         }
     }
     Ok(None)
 }
 
-/// Nothing new for a while: is everyone we wait for still alive?
+/// Every node still waited for has made no progress for the stall timeout: report it, kill
+/// it, and go on without it.
+fn kill_stalled(
+    core: &mut EmulatorCore,
+    shell: &EmulatorShell,
+    watch: &Watch,
+    waiting: &mut [bool],
+) {
+    let timeout = shell.stall_timeout.unwrap_or_default().as_secs_f64();
+    for i in 0..waiting.len() {
+        if !waiting[i] {
+            continue;
+        }
+        let t_s = core.current_time_s();
+        eprintln!(
+            "shoal emulator: node {} made no progress for {timeout} s of wall time (window at t = {t_s} s): stalled, killed; the others go on",
+            core.names()[i],
+        );
+        tell_launcher(Progress::Stalled { node: i, t_s });
+        if let Some(p) = &watch.peers[i] {
+            p.kill();
+        }
+        core.node_stalled(i);
+        waiting[i] = false;
+    }
+}
+
+/// Nothing new for a while: is everyone we wait for still alive? A process known by its pid is
+/// asked through its pidfd (one poll, no file opened); only nodes whose hello carried no pid
+/// are looked up in iceoryx2's node list.
 fn notice_dead(
     core: &mut EmulatorCore,
     shell: &EmulatorShell,
     ports: &Ports,
+    watch: &Watch,
     grant: &Grant,
     uplinks: &mut [Option<Uplink>],
     waiting: &mut [bool],
 ) -> Result<(), String> {
-    let alive = shell.ipc.alive_node_names();
+    let unknown_pid = (0..waiting.len()).any(|i| waiting[i] && watch.peers[i].is_none());
+    let listed = if unknown_pid {
+        shell.ipc.alive_node_names()
+    } else {
+        Vec::new()
+    };
+    let mut found_dead = false;
     for i in 0..waiting.len() {
-        if waiting[i] && !alive.contains(&transport::node_name(i)) {
+        let gone = waiting[i]
+            && match &watch.peers[i] {
+                Some(p) => p.has_ended(),
+                None => !listed.contains(&transport::node_name(i)),
+            };
+        if gone {
+            // A node the run's signal stopped is not dead: the wait sees the signal next.
+            if transport::signalled().is_some() {
+                return Ok(());
+            }
             // Last look: it may have reported just before it died.
             if let Some(Ok(u)) = take_report(&ports.subs[i], grant.window_start)? {
                 uplinks[i] = Some(u);
@@ -377,9 +526,12 @@ fn notice_dead(
             );
             core.node_died(i);
             waiting[i] = false;
+            found_dead = true;
         }
     }
-    ports.node.try_cleanup_dead_nodes();
+    if found_dead {
+        ports.node.try_cleanup_dead_nodes();
+    }
     Ok(())
 }
 

@@ -11,6 +11,10 @@ pub const NODE_DIED: i32 = 3;
 /// `shoal run`: the channel emulator died and every node was stopped. A node process exits
 /// with it too when it finds the emulator gone.
 pub const EMULATOR_DIED: i32 = 4;
+/// `shoal run`: a process made no progress for `sim.stall_timeout_s` of wall time and was
+/// killed (summary.json `dead_nodes`, how = "stalled"). A stalled node: the others finished the
+/// mission without it. A stalled emulator: every node was stopped.
+pub const STALLED: i32 = 5;
 /// Ended by SIGINT (128 + 2).
 pub const SIGINT: i32 = 130;
 /// Ended by SIGTERM (128 + 15).

@@ -25,6 +25,13 @@ pub enum FrameKind {
     Hello = 4,
 }
 
+/// Body of a hello frame: who the node is, so the emulator can watch its process (a pidfd,
+/// checked when a wait times out) and kill it if it stalls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct Hello {
+    pub pid: u32,
+}
+
 /// Routing header of every frame (iceoryx2 user header): enough to route without decoding.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 #[repr(C)]

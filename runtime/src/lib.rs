@@ -8,6 +8,7 @@ pub mod emulator;
 pub mod emulator_process;
 pub mod exit;
 pub mod frames;
+pub mod liveness;
 pub mod node_process;
 pub mod node_runner;
 pub mod pacing;

@@ -2,7 +2,8 @@
 //! [`NodeRunner`], and writes the node's trace and summary part.
 
 use crate::exit;
-use crate::frames::{Downlink, FrameHeader, FrameKind};
+use crate::frames::{Downlink, FrameHeader, FrameKind, Hello};
+use crate::liveness::Watched;
 use crate::node_runner::NodeRunner;
 use crate::transport::{self, RunIpc, Wake};
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -10,9 +11,11 @@ use iceoryx2::prelude::*;
 use shoal_base::codec;
 use std::io::Write;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-/// How long a node blocks before it checks that the emulator is still alive.
+/// How long a node blocks before it checks that the emulator is still alive. The check runs
+/// only once this much wall time has really passed since the last one (a wait can return early
+/// with no event).
 const LIVENESS_CHECK: Duration = Duration::from_millis(200);
 
 pub struct NodeShell {
@@ -23,6 +26,9 @@ pub struct NodeShell {
     /// Publish odometry for the live view.
     pub view: bool,
     pub tick_s: f64,
+    /// The emulator's pid, when the launcher knows it: its liveness is then one poll of a
+    /// pidfd (else a look at iceoryx2's node list).
+    pub emulator_pid: Option<i32>,
 }
 
 pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
@@ -130,7 +136,10 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
         window_start: 0,
         window_len: 0,
     };
-    if ports.send(hello, &[])? == 0 {
+    let me = Hello {
+        pid: std::process::id(),
+    };
+    if ports.send(hello, &codec::encode(&me))? == 0 {
         return Err("the emulator's subscriber is missing".into());
     }
     let code = lockstep(runner, shell, &ports, &mut outputs)?;
@@ -146,6 +155,8 @@ fn lockstep(
     ports: &Ports,
     outputs: &mut Outputs,
 ) -> Result<i32, String> {
+    let emulator = shell.emulator_pid.map(Watched::new);
+    let mut last_check = Instant::now();
     loop {
         while let Some((h, body)) = transport::receive_frame(&ports.subscriber)? {
             match h.kind {
@@ -165,15 +176,19 @@ fn lockstep(
             Wake::Ready => continue,
             Wake::Timeout => {}
         }
-        if ports.subscriber.has_samples().unwrap_or(true) {
+        if ports.subscriber.has_samples().unwrap_or(true) || last_check.elapsed() < LIVENESS_CHECK {
             continue;
         }
-        if !shell
-            .ipc
-            .alive_node_names()
-            .iter()
-            .any(|n| n == transport::EMULATOR_NODE_NAME)
-        {
+        last_check = Instant::now();
+        let gone = match &emulator {
+            Some(e) => e.has_ended(),
+            None => !shell
+                .ipc
+                .alive_node_names()
+                .iter()
+                .any(|n| n == transport::EMULATOR_NODE_NAME),
+        };
+        if gone {
             eprintln!(
                 "shoal node {}: the channel emulator is gone; ending",
                 runner.index

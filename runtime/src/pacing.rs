@@ -32,13 +32,19 @@ impl Pacer {
             factor: Some(factor),
         };
     }
+    /// How long [`Pacer::wait_until`] would sleep now for simulated time `t_s` (zero unpaced).
+    pub fn due_in(&self, t_s: f64) -> Duration {
+        match self.factor {
+            Some(f) => Duration::from_secs_f64(((t_s - self.sim_anchor_s) / f).max(0.0))
+                .saturating_sub(self.wall_anchor.elapsed()),
+            None => Duration::ZERO,
+        }
+    }
     /// Sleep until simulated time `t_s` is due.
     pub fn wait_until(&self, t_s: f64) {
-        if let Some(f) = self.factor {
-            let due = Duration::from_secs_f64(((t_s - self.sim_anchor_s) / f).max(0.0));
-            if let Some(wait) = due.checked_sub(self.wall_anchor.elapsed()) {
-                std::thread::sleep(wait);
-            }
+        let wait = self.due_in(t_s);
+        if !wait.is_zero() {
+            std::thread::sleep(wait);
         }
     }
 }

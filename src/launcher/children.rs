@@ -1,6 +1,7 @@
 //! The child processes of a run: how they are started, polled, signalled and reaped.
 
 use super::ipc::cleanup_run;
+use shoal_runtime::liveness::Progress;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -68,6 +69,9 @@ impl Proc {
 /// node `i` is `procs[i + 1]`).
 pub(super) struct Children {
     pub(super) procs: Vec<Proc>,
+    /// What the emulator says on its stdout after `READY` (its progress, the nodes it killed
+    /// as stalled), read by a thread until the emulator ends.
+    pub(super) emulator_progress: std::sync::mpsc::Receiver<Progress>,
 }
 
 impl Children {
@@ -163,15 +167,30 @@ pub(super) fn start_emulator(
         .stdout(Stdio::piped())
         .spawn()
         .map_err(|e| format!("cannot start the emulator: {e}"))?;
+    let (tell, emulator_progress) = std::sync::mpsc::channel();
     let mut children = Children {
         procs: vec![started("emulator".into(), "emulator", child.id())],
+        emulator_progress,
     };
     let mut line = String::new();
-    let ready = child
-        .stdout
-        .take()
-        .map(|o| std::io::BufReader::new(o).read_line(&mut line).is_ok() && line.trim() == "READY")
-        .unwrap_or(false);
+    let mut stdout = child.stdout.take().map(std::io::BufReader::new);
+    let ready = stdout
+        .as_mut()
+        .is_some_and(|o| o.read_line(&mut line).is_ok() && line.trim() == "READY");
+    if let Some(o) = stdout.filter(|_| ready) {
+        // The pipe stays open for the emulator's whole life (a closed one would fail its
+        // progress lines); the thread ends with it.
+        std::thread::spawn(move || {
+            for line in o.lines() {
+                let Ok(line) = line else { break };
+                if let Some(p) = Progress::parse(&line) {
+                    if tell.send(p).is_err() {
+                        break;
+                    }
+                }
+            }
+        });
+    }
     if !ready {
         std::thread::sleep(Duration::from_millis(50));
         children.procs[0].poll();
@@ -191,9 +210,14 @@ pub(super) fn start_nodes(
     cmd: &ChildCommand,
     s: &crate::scenario::Scenario,
 ) -> Result<(), String> {
+    let emulator_pid = children.emulator().pid.to_string();
     for (i, name) in s.node_names().iter().enumerate() {
         let index = i.to_string();
-        match cmd.command(&["__node", "--index", &index]).spawn() {
+        match cmd
+            .command(&["__node", "--index", &index])
+            .args(["--emulator-pid", &emulator_pid])
+            .spawn()
+        {
             Ok(c) => {
                 children
                     .procs

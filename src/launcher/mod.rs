@@ -13,6 +13,7 @@ pub use ipc::cleanup_stale;
 use ipc::{cleanup_run, run_ipc};
 use serde_json::json;
 use shoal_runtime::exit;
+use shoal_runtime::liveness::{Progress, StallClock};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -50,47 +51,83 @@ impl Signals {
     }
 }
 
+/// What the stall watchdog found (issue 12): the nodes the emulator killed as stalled, and
+/// whether the emulator itself stalled (then the launcher killed it).
+#[derive(Debug, Default)]
+struct Stalls {
+    nodes: Vec<usize>,
+    emulator: bool,
+}
+
 /// Watch the children until the emulator is done, a signal comes, or the emulator dies; a node
-/// that fails is announced once and the fleet goes on without it. Returns the exit code of a
-/// signal, if one stopped the run (every child has then been sent SIGTERM).
+/// that fails is announced once and the fleet goes on without it. An emulator that shows no
+/// progress (no line on its stdout: it writes one at least every quarter of the timeout, and
+/// says before pacing to the wall clock for how long, which is not a stall) for `stall_timeout`
+/// is killed as stalled; the nodes then find it gone and end. Returns the exit code of a
+/// signal, if one stopped the run (every child has then been sent SIGTERM), and the stalls.
 fn watch(
     children: &mut Children,
     signals: &Signals,
     viewer: Option<&Viewer>,
     quiet: bool,
-) -> Option<i32> {
+    stall_timeout: Option<Duration>,
+) -> (Option<i32>, Stalls) {
     let mut announced = vec![false; children.procs.len()];
+    let mut stalls = Stalls::default();
+    let mut emulator_clock = StallClock::new(stall_timeout);
     loop {
+        while let Ok(p) = children.emulator_progress.try_recv() {
+            match p {
+                Progress::Alive { pacing_s, .. } => {
+                    emulator_clock.progress();
+                    emulator_clock.extend(Duration::from_secs_f64(pacing_s.max(0.0)));
+                }
+                Progress::Stalled { node, .. } => stalls.nodes.push(node),
+            }
+        }
         for (k, p) in children.procs.iter_mut().enumerate() {
             let ended = p.poll();
             if k > 0 && ended && !announced[k] && p.exit_code() != Some(0) {
                 announced[k] = true;
-                if !quiet {
-                    eprintln!(
-                        "shoal: node {} {}; the fleet goes on without it",
-                        p.name,
+                if !quiet && !stalls.emulator {
+                    let how = if stalls.nodes.contains(&(k - 1)) {
+                        "stalled and was killed".to_string()
+                    } else {
                         p.how()
-                    );
+                    };
+                    eprintln!("shoal: node {} {how}; the fleet goes on without it", p.name);
                 }
             }
         }
         if let Some(code) = signals.received() {
             children.signal_all(libc::SIGTERM);
-            return Some(code);
+            return (Some(code), stalls);
+        }
+        if children.emulator().running() && !stalls.emulator && emulator_clock.expired() {
+            eprintln!(
+                "shoal: the channel emulator made no progress for {} s of wall time: stalled, killed; the nodes are stopped",
+                stall_timeout.unwrap_or_default().as_secs_f64()
+            );
+            stalls.emulator = true;
+            children.procs[0].signal_it(libc::SIGKILL);
         }
         if let Some(v) = viewer {
             v.update(children);
         }
         if !children.emulator().running() {
-            return None;
+            return (None, stalls);
         }
         std::thread::sleep(Duration::from_millis(5));
     }
 }
 
 /// The nodes that failed, with how: a node stopped by the signal that stopped the run does
-/// not count.
-fn deaths(children: &Children, signalled: bool) -> Vec<(String, String)> {
+/// not count, nor one stopped because the emulator stalled; a stalled emulator is listed as
+/// ("emulator", "stalled").
+fn deaths(children: &Children, signalled: bool, stalls: &Stalls) -> Vec<(String, String)> {
+    if stalls.emulator {
+        return vec![("emulator".into(), "stalled".into())];
+    }
     children
         .nodes()
         .iter()
@@ -142,6 +179,7 @@ fn exit_code(
     signal_exit: Option<i32>,
     emulator: &Proc,
     deaths: &[(String, String)],
+    stalls: &Stalls,
 ) -> i32 {
     let emulator_ok = emulator.exit_code() == Some(0);
     let emulator_signalled = matches!(
@@ -155,6 +193,13 @@ fn exit_code(
         );
         return code;
     }
+    if stalls.emulator {
+        eprintln!(
+            "shoal: the channel emulator stalled and was killed; partial outputs in {}",
+            out.display()
+        );
+        return exit::STALLED;
+    }
     if !emulator_ok && !emulator_signalled {
         eprintln!(
             "shoal: the channel emulator {}; the fleet was stopped",
@@ -166,7 +211,11 @@ fn exit_code(
         for (n, how) in deaths {
             eprintln!("shoal: node {n} {how}");
         }
-        return exit::NODE_DIED;
+        return if stalls.nodes.is_empty() {
+            exit::NODE_DIED
+        } else {
+            exit::STALLED
+        };
     }
     exit::OK
 }
@@ -199,7 +248,13 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         Some(port) => Some(Viewer::start(port, &ipc, s)?),
         None => None,
     };
-    let signal_exit = watch(&mut children, &signals, viewer.as_ref(), opts.quiet);
+    let (signal_exit, stalls) = watch(
+        &mut children,
+        &signals,
+        viewer.as_ref(),
+        opts.quiet,
+        s.sim.stall_timeout(),
+    );
     // The emulator has ended (or we asked everyone to): nodes end on Stop, on SIGTERM, or on
     // noticing the emulator is gone. Give them a moment, then make sure.
     let grace_s = if signal_exit.is_some() { 2 } else { 5 };
@@ -209,7 +264,12 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     }
     cleanup_run(&ipc);
 
-    let deaths = deaths(&children, signal_exit.is_some());
+    let mut deaths = deaths(&children, signal_exit.is_some(), &stalls);
+    for &i in &stalls.nodes {
+        if let Some(d) = deaths.iter_mut().find(|d| d.0 == children.nodes()[i].name) {
+            d.1 = "stalled".into();
+        }
+    }
     // What the processes wrote, read once for the summary and the figures.
     let parts = crate::rundata::Parts::read(out, s);
     let data = crate::rundata::RunData::read(out, s, &parts);
@@ -220,5 +280,11 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         print!("{}", report::table(&summary));
         println!("outputs in {}", out.display());
     }
-    Ok(exit_code(out, signal_exit, children.emulator(), &deaths))
+    Ok(exit_code(
+        out,
+        signal_exit,
+        children.emulator(),
+        &deaths,
+        &stalls,
+    ))
 }

@@ -132,20 +132,30 @@ const NODE_PART_FIELDS: [&str; 8] = [
     "ticks",
 ];
 
-/// The nodes the emulator found dead, with how the launcher saw them die.
+/// The nodes the emulator found dead, with how the launcher saw them die (a node the emulator
+/// killed as stalled keeps how = "stalled"), then what the launcher found stalled that the
+/// emulator could not list (the emulator itself: no `detected_at_s`).
 fn dead_nodes(channel: Option<&Value>, process_deaths: &[(String, String)]) -> Vec<Value> {
-    channel
+    let mut dead: Vec<Value> = channel
         .and_then(|c| c["dead_nodes"].as_array().cloned())
         .unwrap_or_default()
         .into_iter()
         .map(|mut d| {
             let name = d["name"].as_str().unwrap_or("").to_string();
             if let Some((_, how)) = process_deaths.iter().find(|(n, _)| *n == name) {
-                d["how"] = json!(how);
+                if d["how"].is_null() {
+                    d["how"] = json!(how);
+                }
             }
             d
         })
-        .collect()
+        .collect();
+    for (name, how) in process_deaths {
+        if how == "stalled" && !dead.iter().any(|d| d["name"] == json!(name)) {
+            dead.push(json!({"name": name, "how": how, "detected_at_s": null}));
+        }
+    }
+    dead
 }
 
 /// The run folder's `scenario.resolved.toml`, which every process of the run read.

@@ -22,6 +22,23 @@ pub struct SimConfig {
     pub max_sync_window_ticks: u32,
     /// Final part of the mission over which steady-state figures are taken, s.
     pub final_window_s: f64,
+    /// Stall watchdog, s of wall time: a node that does not report a granted window, or an
+    /// emulator that shows no progress, for this long is killed as stalled (0: off; absent:
+    /// [`DEFAULT_STALL_TIMEOUT_S`]). An execution setting: it never changes an outcome of a
+    /// run that does not stall, and is left out of the resolved scenario unless set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stall_timeout_s: Option<f64>,
+}
+
+/// The stall watchdog's timeout when `sim.stall_timeout_s` is absent, s of wall time.
+pub const DEFAULT_STALL_TIMEOUT_S: f64 = 30.0;
+
+impl SimConfig {
+    /// The stall watchdog's timeout (None: off).
+    pub fn stall_timeout(&self) -> Option<std::time::Duration> {
+        let s = self.stall_timeout_s.unwrap_or(DEFAULT_STALL_TIMEOUT_S);
+        (s > 0.0).then(|| std::time::Duration::from_secs_f64(s))
+    }
 }
 
 impl Default for SimConfig {
@@ -32,6 +49,7 @@ impl Default for SimConfig {
             physics_substeps: 5,
             max_sync_window_ticks: 64,
             final_window_s: 100.0,
+            stall_timeout_s: None,
         }
     }
 }

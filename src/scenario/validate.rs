@@ -144,6 +144,15 @@ fn validate_sim(s: &SimConfig) -> Vec<FieldError> {
     range("sim.tick_s", s.tick_s, 0.0, 10.0);
     range("sim.duration_s", s.duration_s, 0.0, 30.0 * 86_400.0);
     range("sim.final_window_s", s.final_window_s, 0.0, f64::MAX);
+    if let Some(t) = s.stall_timeout_s.filter(|t| *t != 0.0) {
+        // 0 turns the watchdog off; below half a second a busy machine would trip it.
+        if !(0.5..=86_400.0).contains(&t) {
+            e.push(FieldError::new(
+                "sim.stall_timeout_s",
+                format!("{t} is out of range: allowed 0 (off) or [0.5, 86400]"),
+            ));
+        }
+    }
     if s.tick_s > 0.0 && s.duration_s > 0.0 {
         let ticks = s.duration_s / s.tick_s;
         if ticks.round() < 1.0 {

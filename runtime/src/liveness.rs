@@ -1,0 +1,200 @@
+//! Liveness and progress of a run's processes, for the waits of the emulator and the nodes.
+//!
+//! * Liveness (issue 14): a peer whose pid is known is watched through a pidfd, which turns
+//!   readable when the process ends; one `poll(2)` with no timeout tells, no file is opened and
+//!   nothing is listed. Waits check it only once their wait has really timed out by wall time.
+//! * Progress (issue 12): [`StallClock`] is the wall-clock deadline by which a process must
+//!   show progress (a report, a window) or be declared stalled; time spent pacing to the wall
+//!   clock extends it. [`Progress`] is what the emulator tells the launcher on its stdout, so
+//!   that the launcher can tell a stalled emulator from one waiting on a stalled node.
+
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::time::{Duration, Instant};
+
+/// A process watched by pid: through a pidfd where the kernel has them (Linux ≥ 5.3), else
+/// through `kill(pid, 0)`.
+#[derive(Debug)]
+pub struct Watched {
+    pid: i32,
+    pidfd: Option<OwnedFd>,
+}
+
+impl Watched {
+    pub fn new(pid: i32) -> Self {
+        // SAFETY: pidfd_open takes a pid and flags and returns a new file descriptor or -1.
+        let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid, 0) };
+        let pidfd = (fd >= 0).then(|| {
+            // SAFETY: `fd` is a descriptor we just opened and own alone.
+            unsafe { OwnedFd::from_raw_fd(fd as i32) }
+        });
+        Self { pid, pidfd }
+    }
+
+    pub fn pid(&self) -> i32 {
+        self.pid
+    }
+
+    /// Has the process ended (exited or been killed, reaped or not)? A stopped process has not.
+    pub fn has_ended(&self) -> bool {
+        match &self.pidfd {
+            Some(fd) => {
+                let mut p = libc::pollfd {
+                    fd: fd.as_raw_fd(),
+                    events: libc::POLLIN,
+                    revents: 0,
+                };
+                // SAFETY: one valid pollfd, no timeout.
+                let r = unsafe { libc::poll(&mut p, 1, 0) };
+                r > 0 && p.revents != 0
+            }
+            None => {
+                // SAFETY: signal 0 only checks that the pid exists.
+                let r = unsafe { libc::kill(self.pid, 0) };
+                r != 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH)
+            }
+        }
+    }
+
+    /// SIGKILL the process (through its pidfd when there is one, so never another process
+    /// that reused the pid).
+    pub fn kill(&self) {
+        match &self.pidfd {
+            // SAFETY: pidfd_send_signal on our own descriptor, no siginfo, no flags.
+            Some(fd) => unsafe {
+                libc::syscall(
+                    libc::SYS_pidfd_send_signal,
+                    fd.as_raw_fd(),
+                    libc::SIGKILL,
+                    std::ptr::null::<libc::siginfo_t>(),
+                    0,
+                );
+            },
+            // SAFETY: plain kill(2).
+            None => unsafe {
+                libc::kill(self.pid, libc::SIGKILL);
+            },
+        }
+    }
+}
+
+/// The wall-clock deadline by which a process must make progress (None: no watchdog).
+#[derive(Debug, Clone, Copy)]
+pub struct StallClock {
+    timeout: Option<Duration>,
+    deadline: Option<Instant>,
+}
+
+impl StallClock {
+    /// A clock that expires `timeout` after now (never, for None).
+    pub fn new(timeout: Option<Duration>) -> Self {
+        let mut c = Self {
+            timeout,
+            deadline: None,
+        };
+        c.progress();
+        c
+    }
+    /// Progress was made now: the deadline is `timeout` from now.
+    pub fn progress(&mut self) {
+        self.deadline = self.timeout.map(|t| Instant::now() + t);
+    }
+    /// A legitimate wait of `d` (pacing to the wall clock) is not a stall: push the deadline.
+    pub fn extend(&mut self, d: Duration) {
+        if let Some(x) = &mut self.deadline {
+            *x += d;
+        }
+    }
+    pub fn expired(&self) -> bool {
+        self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
+    pub fn timeout(&self) -> Option<Duration> {
+        self.timeout
+    }
+}
+
+/// One line the emulator writes on its stdout for the launcher after `READY`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Progress {
+    /// The emulator is working (at simulated tick `tick`) and is about to pace for
+    /// `pacing_s` s of wall time, which is not a stall.
+    Alive { tick: u64, pacing_s: f64 },
+    /// Node `node` made no progress for the stall timeout (window at `t_s`) and was killed.
+    Stalled { node: usize, t_s: f64 },
+}
+
+impl Progress {
+    pub fn line(&self) -> String {
+        match self {
+            Progress::Alive { tick, pacing_s } => format!("alive {tick} {pacing_s}\n"),
+            Progress::Stalled { node, t_s } => format!("stalled {node} {t_s}\n"),
+        }
+    }
+    pub fn parse(line: &str) -> Option<Self> {
+        let mut w = line.split_whitespace();
+        match (w.next()?, w.next()?, w.next()?) {
+            ("alive", a, b) => Some(Progress::Alive {
+                tick: a.parse().ok()?,
+                pacing_s: b.parse().ok()?,
+            }),
+            ("stalled", a, b) => Some(Progress::Stalled {
+                node: a.parse().ok()?,
+                t_s: b.parse().ok()?,
+            }),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_child_is_alive_while_stopped_and_ended_once_killed() {
+        let mut child = std::process::Command::new("sleep")
+            .arg("30")
+            .spawn()
+            .unwrap();
+        let w = Watched::new(child.id() as i32);
+        assert!(!w.has_ended());
+        // SAFETY: stopping our own child.
+        unsafe { libc::kill(child.id() as i32, libc::SIGSTOP) };
+        std::thread::sleep(Duration::from_millis(50));
+        assert!(!w.has_ended(), "a stopped process is alive");
+        w.kill();
+        let status = child.wait().unwrap();
+        assert_eq!(
+            std::os::unix::process::ExitStatusExt::signal(&status),
+            Some(9)
+        );
+        assert!(w.has_ended());
+    }
+
+    #[test]
+    fn a_stall_clock_expires_after_its_timeout_and_pacing_extends_it() {
+        let mut c = StallClock::new(Some(Duration::from_millis(30)));
+        assert!(!c.expired());
+        c.extend(Duration::from_millis(60));
+        std::thread::sleep(Duration::from_millis(40));
+        assert!(!c.expired(), "the paced time is not a stall");
+        std::thread::sleep(Duration::from_millis(60));
+        assert!(c.expired());
+        c.progress();
+        assert!(!c.expired());
+        assert!(!StallClock::new(None).expired());
+    }
+
+    #[test]
+    fn progress_lines_round_trip() {
+        for p in [
+            Progress::Alive {
+                tick: 42,
+                pacing_s: 0.25,
+            },
+            Progress::Stalled { node: 3, t_s: 12.5 },
+        ] {
+            assert_eq!(Progress::parse(&p.line()), Some(p));
+        }
+        assert_eq!(Progress::parse("READY"), None);
+    }
+}
