@@ -49,6 +49,8 @@ fn scenario(n: usize, duration: f64, tick: f64) -> String {
 
 struct Measured {
     wall_s: f64,
+    /// Multi-process: wall time from launch to tick 0 (every node said hello).
+    first_tick_s: Option<f64>,
     max_node_rss_kib: Option<i64>,
     emulator_rss_kib: Option<i64>,
 }
@@ -85,6 +87,7 @@ fn run_once(exe: &Path, file: &Path, out: &Path, in_process: bool) -> Result<Mea
     };
     Ok(Measured {
         wall_s,
+        first_tick_s: p["first_tick_s"].as_f64(),
         max_node_rss_kib: rss(true),
         emulator_rss_kib: rss(false),
     })
@@ -151,7 +154,7 @@ pub fn run(a: &BenchArgs) -> i32 {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&rows).expect("json"));
     } else {
-        println!("mp = multi-process (wall time of `shoal run`, process start-up included); ip = --in-process; RTF = simulated / wall time; per tick = mp/ip of the marginal cost of a tick (the full mission less a tenth of it: start-up excluded); RSS = peak resident memory (max over node processes)");
+        println!("mp = multi-process (wall time of `shoal run`, process start-up included); ip = --in-process; RTF = simulated / wall time; per tick = mp/ip of the marginal cost of a tick (the full mission less a tenth of it: start-up excluded); RSS = peak resident memory (max over node processes); mp start = wall time from launch to tick 0 (every node process up and said hello), fastest repetition's");
     }
     let _ = std::fs::remove_dir_all(&b.dir);
     0
@@ -162,7 +165,7 @@ impl Bench<'_> {
         let (duration, ticks, repeat) = (self.duration, self.ticks, self.repeat);
         println!("shoal bench: {duration} s missions at a {} s tick ({ticks} ticks), best of {repeat}; {} cores", self.a.tick, std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
         println!(
-            "{:>5} {:>12} {:>10} {:>12} {:>10} {:>9} {:>11} {:>14} {:>13}",
+            "{:>5} {:>12} {:>10} {:>12} {:>10} {:>9} {:>11} {:>14} {:>13} {:>12}",
             "nodes",
             "mp ticks/s",
             "mp RTF",
@@ -171,7 +174,8 @@ impl Bench<'_> {
             "mp/ip",
             "per tick",
             "node RSS MiB",
-            "emu RSS MiB"
+            "emu RSS MiB",
+            "mp start s"
         );
     }
 
@@ -251,12 +255,13 @@ impl Bench<'_> {
                                "max_node_rss_kib": mp.max_node_rss_kib, "emulator_rss_kib": mp.emulator_rss_kib },
             "in_process": { "wall_s": ip.wall_s, "ticks_per_s": ticks / ip.wall_s, "real_time_factor": duration / ip.wall_s, "rss_kib": ip.max_node_rss_kib },
             "multi_over_in_process_time": mp.wall_s / ip.wall_s,
+            "first_tick_s": mp.first_tick_s,
             "startup_s": { "multi_process": mp_tick.map(|t| mp.wall_s - t * ticks), "in_process": ip_tick.map(|t| ip.wall_s - t * ticks) },
             "multi_over_in_process_per_tick": steady_ratio,
         });
         if !self.a.json {
             println!(
-                "{:>5} {:>12.0} {:>9.0}x {:>12.0} {:>9.0}x {:>8.2}x {:>11} {:>14} {:>13}",
+                "{:>5} {:>12.0} {:>9.0}x {:>12.0} {:>9.0}x {:>8.2}x {:>11} {:>14} {:>13} {:>12}",
                 n,
                 ticks / mp.wall_s,
                 duration / mp.wall_s,
@@ -265,7 +270,8 @@ impl Bench<'_> {
                 mp.wall_s / ip.wall_s,
                 steady_ratio.map_or("-".into(), |r| format!("{r:.2}x")),
                 mib(mp.max_node_rss_kib),
-                mib(mp.emulator_rss_kib)
+                mib(mp.emulator_rss_kib),
+                mp.first_tick_s.map_or("-".into(), |t| format!("{t:.3}"))
             );
         }
         row

@@ -227,6 +227,7 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
     if let Some(code) = await_hellos(core, shell, &ports, &mut watch)? {
         return Ok(code);
     }
+    tell_launcher(Progress::Started);
     let view_ports = if shell.view {
         Some((
             transport::status_publisher(&ports.node)?,

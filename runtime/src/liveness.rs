@@ -120,6 +120,8 @@ pub enum Progress {
     Alive { tick: u64, pacing_s: f64 },
     /// Node `node` made no progress for the stall timeout (window at `t_s`) and was killed.
     Stalled { node: usize, t_s: f64 },
+    /// Every node has said hello: tick 0 starts now (the launcher times start-up by it).
+    Started,
 }
 
 impl Progress {
@@ -127,9 +129,13 @@ impl Progress {
         match self {
             Progress::Alive { tick, pacing_s } => format!("alive {tick} {pacing_s}\n"),
             Progress::Stalled { node, t_s } => format!("stalled {node} {t_s}\n"),
+            Progress::Started => "started\n".into(),
         }
     }
     pub fn parse(line: &str) -> Option<Self> {
+        if line.trim() == "started" {
+            return Some(Progress::Started);
+        }
         let mut w = line.split_whitespace();
         match (w.next()?, w.next()?, w.next()?) {
             ("alive", a, b) => Some(Progress::Alive {
@@ -192,6 +198,7 @@ mod tests {
                 pacing_s: 0.25,
             },
             Progress::Stalled { node: 3, t_s: 12.5 },
+            Progress::Started,
         ] {
             assert_eq!(Progress::parse(&p.line()), Some(p));
         }

@@ -55,6 +55,13 @@ impl RunIpc {
         config
             .global
             .set_root_path(&Path::new(root.as_bytes()).map_err(err("iceoryx2 root path"))?);
+        // No scan of every node of the run when a node is created or dropped or a service is
+        // opened (iceoryx2's defaults): each lists and opens every node's files, which made
+        // start-up and shutdown O(N^2) in files. A run's prefix and root are its own and the
+        // launcher removes them; the emulator cleans up after a node it finds dead.
+        config.global.node.cleanup_dead_nodes_on_creation = false;
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
+        config.global.service.cleanup_dead_nodes_on_open = false;
         Ok(config)
     }
 

@@ -72,6 +72,8 @@ pub(super) struct Children {
     /// What the emulator says on its stdout after `READY` (its progress, the nodes it killed
     /// as stalled), read by a thread until the emulator ends.
     pub(super) emulator_progress: std::sync::mpsc::Receiver<Progress>,
+    /// When the emulator said tick 0 starts (every node said hello).
+    pub(super) first_tick: Option<Instant>,
 }
 
 impl Children {
@@ -171,6 +173,7 @@ pub(super) fn start_emulator(
     let mut children = Children {
         procs: vec![started("emulator".into(), "emulator", child.id())],
         emulator_progress,
+        first_tick: None,
     };
     let mut line = String::new();
     let mut stdout = child.stdout.take().map(std::io::BufReader::new);

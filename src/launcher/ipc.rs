@@ -6,8 +6,15 @@ use std::path::{Path, PathBuf};
 const SHM_DIR: &str = "/dev/shm";
 const SHM_TAG: &str = "iox2_shoal_";
 
+/// Where runs' iceoryx2 roots go: beside their shared memory, on tmpfs, when /dev/shm is there
+/// (every node creates and removes files in its run's root: on a disk file system that was
+/// most of the start-up's time), else in the temporary directory.
 fn ipc_root_base() -> PathBuf {
-    std::env::temp_dir().join("shoal-iox2")
+    if Path::new(SHM_DIR).is_dir() {
+        Path::new(SHM_DIR).join("shoal-iox2")
+    } else {
+        std::env::temp_dir().join("shoal-iox2")
+    }
 }
 
 /// This run's iceoryx2 prefix and root: unique per launcher process and run.

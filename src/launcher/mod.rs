@@ -83,6 +83,10 @@ fn watch(
                     emulator_clock.extend(Duration::from_secs_f64(pacing_s.max(0.0)));
                 }
                 Progress::Stalled { node, .. } => stalls.nodes.push(node),
+                Progress::Started => {
+                    emulator_clock.progress();
+                    children.first_tick = Some(Instant::now());
+                }
             }
         }
         for (k, p) in children.procs.iter_mut().enumerate() {
@@ -144,7 +148,7 @@ fn write_processes_json(
     opts: &RunOptions,
     ipc: &shoal_runtime::transport::RunIpc,
     realtime: Option<f64>,
-    wall: f64,
+    wall0: Instant,
     children: &Children,
 ) -> Result<(), String> {
     let out = &opts.out;
@@ -157,7 +161,8 @@ fn write_processes_json(
         "realtime": realtime,
         "view": opts.view.is_some(),
         "out": out.display().to_string(),
-        "wall_s": wall,
+        "wall_s": wall0.elapsed().as_secs_f64(),
+        "first_tick_s": children.first_tick.map(|t| (t - wall0).as_secs_f64()),
         "processes": children.procs.iter().map(|p| json!({
             "name": p.name, "role": p.role, "pid": p.pid,
             "exit_code": p.exit_code(), "signal": p.signal(),
@@ -274,8 +279,7 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let parts = crate::rundata::Parts::read(out, s);
     let data = crate::rundata::RunData::read(out, s, &parts);
     let summary = crate::run::write_outputs(out, s, &deaths, &parts, &data, opts)?;
-    let wall = wall0.elapsed().as_secs_f64();
-    write_processes_json(opts, &ipc, realtime, wall, &children)?;
+    write_processes_json(opts, &ipc, realtime, wall0, &children)?;
     if !opts.quiet {
         print!("{}", report::table(&summary));
         println!("outputs in {}", out.display());

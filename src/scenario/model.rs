@@ -90,9 +90,6 @@ fn default_seed() -> u64 {
     1
 }
 
-/// Most nodes a fleet may have (iceoryx2 port limits are sized from this).
-pub const MAX_NODES: usize = 64;
-
 impl Scenario {
     /// Start of the final window over which the summaries' "final" figures are taken, s:
     /// `duration_s − final_window_s`, at least 0 (a window longer than the run is all of it).

@@ -1,7 +1,7 @@
 //! Validation of a whole scenario: every field in range, node names well formed and unique,
 //! and the tables that go together present together. Errors name the field by its path.
 
-use super::model::{Scenario, SimConfig, MAX_NODES};
+use super::model::{Scenario, SimConfig};
 use shoal_channel::FieldError;
 
 impl Scenario {
@@ -36,12 +36,6 @@ impl Scenario {
             e.push(FieldError::new(
                 "vehicle",
                 "a scenario needs at least one [[vehicle]] or [[target]]",
-            ));
-        }
-        if names.len() > MAX_NODES {
-            e.push(FieldError::new(
-                "vehicle",
-                format!("{} nodes: allowed at most {MAX_NODES}", names.len()),
             ));
         }
         for (i, v) in self.vehicles.iter().enumerate() {
