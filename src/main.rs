@@ -234,9 +234,16 @@ fn die_with_parent() {
     }
 }
 
-/// Children read the resolved scenario the launcher wrote, so every process sees the same one.
+/// Children read the resolved scenario the launcher wrote, so every process sees the same one
+/// (its JSON form, fast to decode; the TOML if that is missing).
 fn child_scenario(out: &std::path::Path) -> scenario::Scenario {
     die_with_parent();
+    if let Some(s) = std::fs::read(out.join(run::CHILD_SCENARIO))
+        .ok()
+        .and_then(|j| serde_json::from_slice::<scenario::Scenario>(&j).ok())
+    {
+        return s;
+    }
     match scenario::load(&out.join("scenario.resolved.toml"), &[]) {
         Ok(l) => l.scenario,
         Err(e) => {

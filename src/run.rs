@@ -39,12 +39,20 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> i32 {
     }
 }
 
-/// The output folder, with `parts/` for the processes and the resolved scenario.
+/// The output folder, with `parts/` for the processes and the resolved scenario; and, for the
+/// child processes, the same resolved scenario as JSON (`parts/scenario.json`, gone with
+/// `parts/`): each child decodes it in well under a millisecond, where parsing and locating
+/// the TOML took tens of milliseconds per process at 128 nodes (start-up O(N²) in CPU).
 fn prepare(loaded: &Loaded, out: &Path) -> Result<(), String> {
     std::fs::create_dir_all(out.join("parts")).map_err(|e| format!("{}: {e}", out.display()))?;
     std::fs::write(out.join("scenario.resolved.toml"), &loaded.resolved_toml)
-        .map_err(|e| format!("scenario.resolved.toml: {e}"))
+        .map_err(|e| format!("scenario.resolved.toml: {e}"))?;
+    let json = serde_json::to_vec(&loaded.scenario).map_err(|e| format!("scenario.json: {e}"))?;
+    std::fs::write(out.join(CHILD_SCENARIO), json).map_err(|e| format!("scenario.json: {e}"))
 }
+
+/// The resolved scenario the child processes read, in the output folder.
+pub const CHILD_SCENARIO: &str = "parts/scenario.json";
 
 /// A node's trace file and its summary part.
 pub fn node_paths(out: &Path, name: &str) -> (PathBuf, PathBuf) {
@@ -72,4 +80,43 @@ pub fn write_outputs(
         }
     }
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scenario::{load, Scenario};
+    use std::path::Path;
+
+    fn shipped(dir: &Path, found: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                shipped(&p, found);
+            } else if p.extension().is_some_and(|x| x == "toml") {
+                found.push(p);
+            }
+        }
+    }
+
+    #[test]
+    fn the_childrens_json_scenario_is_the_resolved_toml_one_for_every_shipped_scenario() {
+        let mut files = Vec::new();
+        shipped(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios"),
+            &mut files,
+        );
+        assert!(files.len() > 5);
+        let dir = std::env::temp_dir().join(format!("shoal-json-scenario-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in files {
+            let loaded = load(&f, &[]).unwrap();
+            let from_json: Scenario =
+                serde_json::from_slice(&serde_json::to_vec(&loaded.scenario).unwrap()).unwrap();
+            let resolved = dir.join("r.toml");
+            std::fs::write(&resolved, &loaded.resolved_toml).unwrap();
+            let from_toml = load(&resolved, &[]).unwrap().scenario;
+            assert_eq!(from_json, from_toml, "{}", f.display());
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
