@@ -466,8 +466,8 @@ fn kill_stalled(
     waiting: &mut [bool],
 ) {
     let timeout = shell.stall_timeout.unwrap_or_default().as_secs_f64();
-    for i in 0..waiting.len() {
-        if !waiting[i] {
+    for (i, still_waiting) in waiting.iter_mut().enumerate() {
+        if !*still_waiting {
             continue;
         }
         let t_s = core.current_time_s();
@@ -480,7 +480,7 @@ fn kill_stalled(
             p.kill();
         }
         core.node_stalled(i);
-        waiting[i] = false;
+        *still_waiting = false;
     }
 }
 
