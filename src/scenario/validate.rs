@@ -1,7 +1,7 @@
 //! Validation of a whole scenario: every field in range, node names well formed and unique,
 //! and the tables that go together present together. Errors name the field by its path.
 
-use super::model::{Scenario, SimConfig, MAX_NODES};
+use super::model::{Scenario, SimConfig};
 use shoal_channel::FieldError;
 
 impl Scenario {
@@ -36,12 +36,6 @@ impl Scenario {
             e.push(FieldError::new(
                 "vehicle",
                 "a scenario needs at least one [[vehicle]] or [[target]]",
-            ));
-        }
-        if names.len() > MAX_NODES {
-            e.push(FieldError::new(
-                "vehicle",
-                format!("{} nodes: allowed at most {MAX_NODES}", names.len()),
             ));
         }
         for (i, v) in self.vehicles.iter().enumerate() {
@@ -144,6 +138,15 @@ fn validate_sim(s: &SimConfig) -> Vec<FieldError> {
     range("sim.tick_s", s.tick_s, 0.0, 10.0);
     range("sim.duration_s", s.duration_s, 0.0, 30.0 * 86_400.0);
     range("sim.final_window_s", s.final_window_s, 0.0, f64::MAX);
+    if let Some(t) = s.stall_timeout_s.filter(|t| *t != 0.0) {
+        // 0 turns the watchdog off; below half a second a busy machine would trip it.
+        if !(0.5..=86_400.0).contains(&t) {
+            e.push(FieldError::new(
+                "sim.stall_timeout_s",
+                format!("{t} is out of range: allowed 0 (off) or [0.5, 86400]"),
+            ));
+        }
+    }
     if s.tick_s > 0.0 && s.duration_s > 0.0 {
         let ticks = s.duration_s / s.tick_s;
         if ticks.round() < 1.0 {
