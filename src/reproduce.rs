@@ -13,6 +13,17 @@ const BASE: &str = include_str!("../scenarios/thesis/fig6-05-cmpf-medusa.toml");
 
 /// The agreement the issue asks of Tables 6.1 (R = 4..10 m) and 6.2, m.
 pub const TOLERANCE_M: f64 = 0.10;
+/// The agreement asked of Table 6.3 (the ellipse), m.
+pub const ELLIPSE_TOLERANCE_M: f64 = 0.25;
+
+/// The tolerance a table's rows are judged by, m.
+fn tolerance_m(table: &str) -> f64 {
+    if table == "6.3" {
+        ELLIPSE_TOLERANCE_M
+    } else {
+        TOLERANCE_M
+    }
+}
 
 #[derive(Debug, Clone)]
 struct Case {
@@ -204,11 +215,12 @@ pub fn run(a: &ReproduceArgs) -> i32 {
         match r.expect("every case ran") {
             Ok((lo, hi)) => {
                 let d = (lo - c.thesis.0, hi - c.thesis.1);
-                let within = d.0.abs() <= TOLERANCE_M && d.1.abs() <= TOLERANCE_M;
+                let tol = tolerance_m(c.table);
+                let within = d.0.abs() <= tol && d.1.abs() <= tol;
                 rows.push(json!({
                     "table": c.table, "condition": c.condition,
                     "thesis_m": [c.thesis.0, c.thesis.1], "shoal_m": [lo, hi],
-                    "difference_m": [d.0, d.1], "within_tolerance": within,
+                    "difference_m": [d.0, d.1], "tolerance_m": tol, "within_tolerance": within,
                     "tolerance_expected": c.expected,
                 }));
             }
@@ -219,14 +231,34 @@ pub fn run(a: &ReproduceArgs) -> i32 {
         }
     }
     let wall = t0.elapsed().as_secs_f64();
+    let parameters = match scenario::load_str(BASE_FILE, BASE, &a.overrides) {
+        Ok(l) => parameters(&l.scenario),
+        Err(e) => json!(e.to_string()),
+    };
+    let worst = worst_per_table(&rows);
     if a.json {
-        let doc = json!({ "tolerance_m": TOLERANCE_M, "wall_s": wall, "jobs": jobs, "rows": rows });
+        let doc = json!({
+            "tolerance_m": TOLERANCE_M, "wall_s": wall, "jobs": jobs,
+            "parameters": parameters, "worst_per_table": worst, "rows": rows,
+        });
         println!("{}", serde_json::to_string_pretty(&doc).expect("json"));
     } else {
         print!("{}", table(&rows));
+        println!();
+        for w in &worst {
+            println!(
+                "Table {}: worst deviation {:.3} m ({}) against {:.2} m over the {} rows expected",
+                w["table"].as_str().unwrap_or(""),
+                w["worst_m"].as_f64().unwrap_or(f64::NAN),
+                w["worst_row"].as_str().unwrap_or(""),
+                w["tolerance_m"].as_f64().unwrap_or(f64::NAN),
+                w["rows"],
+            );
+        }
         println!(
-            "{} runs of the Fig. 6.5 scenario (MEDUSA, thesis heading loop, Maurya omega_n = 0.08 rad/s) in {wall:.1} s on {jobs} threads",
-            rows.len()
+            "{} runs of the Fig. 6.5 scenario in {wall:.1} s on {jobs} threads, with {}",
+            rows.len(),
+            describe(&parameters)
         );
     }
     if failed {
@@ -234,6 +266,119 @@ pub fn run(a: &ReproduceArgs) -> i32 {
     } else {
         shoal_runtime::exit::OK
     }
+}
+
+/// The parameters the runs actually used (the base scenario after `--set`): the local law of
+/// every tracker, its heading loop, the tick and the speeds of the coordination.
+fn parameters(s: &Scenario) -> Value {
+    use shoal_agents::config::{GuidanceConfig, LocalLaw, ModelConfig};
+    let vehicles: Vec<Value> = s
+        .vehicles
+        .iter()
+        .map(|v| {
+            let local = match &v.guidance {
+                GuidanceConfig::Cmpf(c) => match &c.local {
+                    LocalLaw::Maurya(m) => json!({
+                        "law": "maurya", "omega_n_rad_s": m.omega_n_rad_s, "zeta": m.zeta,
+                    }),
+                    LocalLaw::Los(l) => json!({ "law": "los", "lookahead_m": l.lookahead_m }),
+                },
+                other => json!(format!("{other:?}")),
+            };
+            let model = match &v.model {
+                ModelConfig::Medusa(m) => {
+                    let (psi, r, vmax, tau) = m.limits();
+                    json!({
+                        "type": "medusa", "psi_max_deg": psi, "r_max_rad_s": r,
+                        "v_max_mps": vmax, "tau_max_nm": tau,
+                    })
+                }
+                ModelConfig::Unicycle(_) => json!({ "type": "unicycle" }),
+            };
+            json!({ "name": v.name, "local": local, "model": model })
+        })
+        .collect();
+    let coord = s.coordination.as_ref();
+    json!({
+        "tick_s": s.sim.tick_s,
+        "duration_s": s.sim.duration_s,
+        "final_window_s": s.sim.final_window_s,
+        "v_r_mps": coord.map(|c| c.v_r * BASE_RADIUS_M),
+        "vehicles": vehicles,
+    })
+}
+
+/// The radius of the base scenario's circles, m (its speeds are written in rad/s on it).
+const BASE_RADIUS_M: f64 = 5.0;
+
+/// One line for the footer: the local law's parameters (one value if every tracker shares
+/// it) and the heading loop.
+fn describe(p: &Value) -> String {
+    let vehicles = p["vehicles"].as_array().cloned().unwrap_or_default();
+    let field = |f: &dyn Fn(&Value) -> String| {
+        let mut all: Vec<String> = vehicles.iter().map(f).collect();
+        all.dedup();
+        if all.len() == 1 {
+            all.remove(0)
+        } else {
+            format!("[{}]", all.join(", "))
+        }
+    };
+    let local = field(&|v: &Value| {
+        let l = &v["local"];
+        match l["law"].as_str() {
+            Some("maurya") => format!(
+                "P. Maurya omega_n = {} rad/s, zeta = {}",
+                l["omega_n_rad_s"], l["zeta"]
+            ),
+            Some("los") => format!("LOS d = {} m", l["lookahead_m"]),
+            _ => l.to_string(),
+        }
+    });
+    let model = field(&|v: &Value| {
+        let m = &v["model"];
+        match m["type"].as_str() {
+            Some("medusa") => format!(
+                "MEDUSA heading loop psi_max = {} deg, r_max = {} rad/s, v_max = {} m/s, tau_max = {} N m",
+                m["psi_max_deg"], m["r_max_rad_s"], m["v_max_mps"], m["tau_max_nm"]
+            ),
+            _ => m.to_string(),
+        }
+    });
+    format!("{local}; {model}; tick {} s", p["tick_s"])
+}
+
+/// The worst deviation from the thesis per table, over the rows expected to agree.
+fn worst_per_table(rows: &[Value]) -> Vec<Value> {
+    let mut out: Vec<Value> = Vec::new();
+    for t in ["6.1", "6.2", "6.3"] {
+        let mut worst: Option<(f64, &str)> = None;
+        let mut n = 0;
+        for r in rows.iter().filter(|r| r["table"] == t) {
+            let counted = t == "6.3" || r["tolerance_expected"].as_bool() == Some(true);
+            if !counted {
+                continue;
+            }
+            n += 1;
+            let d = &r["difference_m"];
+            let w = d[0]
+                .as_f64()
+                .unwrap_or(f64::NAN)
+                .abs()
+                .max(d[1].as_f64().unwrap_or(f64::NAN).abs());
+            if worst.is_none_or(|(m, _)| w > m) {
+                worst = Some((w, r["condition"].as_str().unwrap_or("")));
+            }
+        }
+        if let Some((w, row)) = worst {
+            let tol = tolerance_m(t);
+            out.push(json!({
+                "table": t, "worst_m": w, "worst_row": row, "tolerance_m": tol,
+                "within_tolerance": w <= tol, "rows": n,
+            }));
+        }
+    }
+    out
 }
 
 fn table(rows: &[Value]) -> String {
@@ -244,7 +389,11 @@ fn table(rows: &[Value]) -> String {
         if t != last {
             s.push_str(&format!(
                 "\nTable {t}: cross-track error convergence region, m\n{:<52} {:>15} {:>15} {:>15}  {}\n",
-                "condition", "thesis", "shoal", "difference", "within 0.10 m"
+                "condition",
+                "thesis",
+                "shoal",
+                "difference",
+                format!("within {:.2} m", tolerance_m(t))
             ));
             last = t;
         }

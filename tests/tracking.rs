@@ -311,7 +311,7 @@ fn chapter_5_trackers_encircle_the_target_spread_uniformly() {
 }
 
 #[test]
-fn reproduce_prints_table_6_1_within_a_decimetre_for_r_4_to_10() {
+fn reproduce_prints_tables_6_1_and_6_2_within_a_decimetre() {
     let o = Command::new(SHOAL)
         .args(["reproduce", "--table", "6.1", "--json"])
         .output()
@@ -320,19 +320,61 @@ fn reproduce_prints_table_6_1_within_a_decimetre_for_r_4_to_10() {
     let doc: Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = doc["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 9);
-    for r in rows {
-        let expected = r["tolerance_expected"].as_bool().unwrap();
-        let d = &r["difference_m"];
-        let worst = d[0]
-            .as_f64()
-            .unwrap()
-            .abs()
-            .max(d[1].as_f64().unwrap().abs());
-        if expected {
-            assert!(worst <= 0.10, "{r}");
+    let check = |rows: &[Value]| {
+        for r in rows {
+            let expected = r["tolerance_expected"].as_bool().unwrap();
+            let d = &r["difference_m"];
+            let worst = d[0]
+                .as_f64()
+                .unwrap()
+                .abs()
+                .max(d[1].as_f64().unwrap().abs());
+            if expected {
+                assert!(worst <= 0.10, "{r}");
+            }
+            assert_eq!(r["within_tolerance"].as_bool().unwrap(), worst <= 0.10);
         }
-        assert_eq!(r["within_tolerance"].as_bool().unwrap(), worst <= 0.10);
+    };
+    check(rows);
+    // The parameters it used are those of the scenario (the chapter-6 calibration)...
+    for v in doc["parameters"]["vehicles"].as_array().unwrap() {
+        assert_eq!(v["local"]["omega_n_rad_s"].as_f64(), Some(0.09), "{v}");
     }
+    let w = &doc["worst_per_table"][0];
+    assert_eq!(w["table"], "6.1");
+    assert!(w["worst_m"].as_f64().unwrap() <= 0.10, "{w}");
+    // ... or those --set gives, and every row of Table 6.2 is within 0.10 m too.
+    let mut args = vec!["reproduce", "--table", "6.2", "--json"];
+    let sets: Vec<String> = (0..3)
+        .map(|i| format!("vehicle.{i}.guidance.local.omega_n_rad_s=0.09"))
+        .collect();
+    for s in &sets {
+        args.extend(["--set", s.as_str()]);
+    }
+    let o = Command::new(SHOAL).args(&args).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = doc["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 5);
+    assert!(rows.iter().all(|r| r["tolerance_expected"] == true));
+    check(rows);
+    let o = Command::new(SHOAL)
+        .args([
+            "reproduce",
+            "--table",
+            "6.2",
+            "--set",
+            "vehicle.1.guidance.local.omega_n_rad_s=0.07",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("omega_n = 0.09 rad/s")
+            && text.contains("0.07")
+            && text.contains("worst deviation"),
+        "{text}"
+    );
     // A bad table is a usage error.
     let o = Command::new(SHOAL)
         .args(["reproduce", "--table", "9.9"])

@@ -136,10 +136,10 @@ impl IlosConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MauryaConfig {
-    /// Natural frequency of P. Maurya's law (3.21), rad/s (thesis: 0.08, 0.12). Default
-    /// 0.09; `shoal reproduce` measures 0.08 as the best fit of Tables 6.1–6.3 (9 of the 13
-    /// rows expected to match within 0.10 m, against 8 at 0.09 and 5 at 0.12), which is why
-    /// the thesis scenarios write 0.08.
+    /// Natural frequency of P. Maurya's law (3.21), rad/s (thesis: 0.08, 0.12, for ch. 3
+    /// only). Default 0.09: a calibration for the chapter-6 MEDUSA scenarios, the only value
+    /// measured by `shoal reproduce` (with u = v_d, section 6.6) that keeps Tables 6.1
+    /// (R = 4..10 m) and 6.2 within 0.10 m (the window is about 0.0875–0.0925).
     #[serde(default = "default_omega_n")]
     pub omega_n_rad_s: f64,
     /// Damping factor of P. Maurya's law (3.21).

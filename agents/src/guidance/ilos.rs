@@ -70,6 +70,7 @@ mod tests {
             course_rad: 0.5,
             cross_track_error_m: 2.0,
             speed_mps: 0.5,
+            ordered_speed_mps: 0.5,
         };
         let mut i = Ilos::new(8.0, 0.1);
         let los = Los { lookahead_m: 8.0 }.course(&t, 0.5, 0.1);
@@ -103,6 +104,7 @@ mod tests {
                 course_rad: 0.0,
                 cross_track_error_m: s.y_m,
                 speed_mps: u,
+                ordered_speed_mps: u,
             };
             let psi_d = law.course(&t, u, dt);
             let input = UnicycleInput {

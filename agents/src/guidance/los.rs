@@ -27,6 +27,7 @@ mod tests {
                 course_rad,
                 cross_track_error_m: e,
                 speed_mps: 0.5,
+                ordered_speed_mps: 0.5,
             },
             0.5,
             0.1,

@@ -7,8 +7,9 @@ use super::{GuidanceLaw, Tangent};
 pub enum SpeedSource {
     /// The vehicle's surge, at least half the path's speed (section 3.5).
     Surge,
-    /// The path's speed: in a moving path's frame the vehicle moves at the local speed (6.8).
-    Path,
+    /// The speed ordered along the path this tick ([`Tangent::ordered_speed_mps`]): in a
+    /// moving path's frame the vehicle moves at the local speed v_d (4.21), (6.8).
+    Ordered,
 }
 
 /// P. Maurya's guidance law (3.22) on the tangent line at the projection (section 3.5):
@@ -57,7 +58,7 @@ impl GuidanceLaw for Maurya {
     fn course(&mut self, t: &Tangent, speed_mps: f64, dt: f64) -> f64 {
         let u = match self.speed {
             SpeedSource::Surge => speed_mps.max(t.speed_mps * 0.5),
-            SpeedSource::Path => t.speed_mps,
+            SpeedSource::Ordered => t.ordered_speed_mps,
         };
         self.heading(t.course_rad, t.cross_track_error_m, u, dt)
     }
@@ -103,6 +104,7 @@ mod tests {
             course_rad: 0.3,
             cross_track_error_m: 1.0,
             speed_mps: 0.5,
+            ordered_speed_mps: 0.5,
         };
         let psi = m.course(&t, 0.5, 1.0);
         assert!((psi - (0.3 + (-0.22f64).asin())).abs() < 1e-12, "{psi}");
@@ -112,8 +114,14 @@ mod tests {
         // The speed divided by: the surge, but at least half the path's speed...
         let slow = Maurya::new(0.1, 0.5).course(&t, 0.1, 1.0);
         assert!((slow - (0.3 + (-0.44f64).asin())).abs() < 1e-12, "{slow}");
-        // ... or the path's own speed whatever the surge (moving-path following).
-        let mut p = Maurya::new(0.1, 0.5).with_speed(SpeedSource::Path);
+        // ... or the ordered speed whatever the surge (moving-path following).
+        let mut p = Maurya::new(0.1, 0.5).with_speed(SpeedSource::Ordered);
         assert!((p.course(&t, 3.0, 1.0) - psi).abs() < 1e-15);
+        let mut slower = Maurya::new(0.1, 0.5).with_speed(SpeedSource::Ordered);
+        let at_v_d = slower.course(&t.ordered_at(0.25), 3.0, 1.0);
+        assert!(
+            (at_v_d - (0.3 + (-0.44f64).asin())).abs() < 1e-12,
+            "{at_v_d}"
+        );
     }
 }

@@ -24,6 +24,10 @@ pub struct Tangent {
     pub cross_track_error_m: f64,
     /// The path's speed there, m/s.
     pub speed_mps: f64,
+    /// The speed the vehicle is ordered to move at along the path this tick, m/s: the
+    /// coordination's local speed v_d = R (v_r + v_c) (4.21) where it coordinates, else the
+    /// path's speed.
+    pub ordered_speed_mps: f64,
 }
 
 impl From<&Projection> for Tangent {
@@ -32,6 +36,17 @@ impl From<&Projection> for Tangent {
             course_rad: p.course_rad,
             cross_track_error_m: p.cross_track_error_m,
             speed_mps: p.speed_mps,
+            ordered_speed_mps: p.speed_mps,
+        }
+    }
+}
+
+impl Tangent {
+    /// The same tangent with the speed ordered along it this tick.
+    pub fn ordered_at(self, ordered_speed_mps: f64) -> Self {
+        Self {
+            ordered_speed_mps,
+            ..self
         }
     }
 }
@@ -59,12 +74,13 @@ pub fn make_law(cfg: &VehicleConfig) -> Option<Box<dyn GuidanceLaw>> {
 }
 
 /// A tracker's law in its moving frame {VP} and on its approach line: P. Maurya's dividing
-/// by the path's speed (in {VP} the vehicle moves at the local speed (6.8)), or LOS, which
-/// needs no speed.
+/// by the ordered speed (section 6.6: in {VP} the vehicle's velocity has the magnitude v_d of
+/// (4.21), and (3.16)–(3.19) close only with u the speed it moves at along the line), or LOS,
+/// which needs no speed.
 fn local_law(local: &LocalLaw) -> Box<dyn GuidanceLaw> {
     match local {
         LocalLaw::Maurya(m) => {
-            Box::new(Maurya::new(m.omega_n_rad_s, m.zeta).with_speed(SpeedSource::Path))
+            Box::new(Maurya::new(m.omega_n_rad_s, m.zeta).with_speed(SpeedSource::Ordered))
         }
         LocalLaw::Los(l) => Box::new(Los {
             lookahead_m: l.lookahead_m,
@@ -188,6 +204,7 @@ mod make_law_tests {
             course_rad: 0.3,
             cross_track_error_m: 2.0,
             speed_mps: 0.4,
+            ordered_speed_mps: 0.4,
         };
         // LOS: atan(−e/d) on the tangent, whatever the speeds.
         let mut los = law("{ law = \"cmpf\", local = { law = \"los\", lookahead_m = 4.0 } }");
@@ -196,14 +213,14 @@ mod make_law_tests {
             los.course(&t, 3.0, 0.1),
             law("{ law = \"los\", lookahead_m = 4.0 }").course(&t, 3.0, 0.1)
         );
-        // The default: P. Maurya's law dividing by the path's speed, not the surge.
+        // The default: P. Maurya's law dividing by the ordered speed, not the surge.
         let mut maurya = law("{ law = \"cmpf\" }");
-        let mut by_path = Maurya::new(0.09, 0.7).with_speed(SpeedSource::Path);
+        let mut by_path = Maurya::new(0.09, 0.7).with_speed(SpeedSource::Ordered);
         assert_eq!(maurya.course(&t, 3.0, 0.1), by_path.course(&t, 3.0, 0.1));
         let mut own = law(
             "{ law = \"cmpf\", local = { law = \"maurya\", omega_n_rad_s = 0.12, zeta = 0.5 } }",
         );
-        let mut want = Maurya::new(0.12, 0.5).with_speed(SpeedSource::Path);
+        let mut want = Maurya::new(0.12, 0.5).with_speed(SpeedSource::Ordered);
         assert_eq!(own.course(&t, 3.0, 0.1), want.course(&t, 3.0, 0.1));
     }
 }

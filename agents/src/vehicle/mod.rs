@@ -307,10 +307,12 @@ impl NodeLogic for Vehicle {
         let current_mps = self.world.current_at(t_s);
         self.current_now_mps = current_mps;
         let p_m = self.navigate(dt);
-        // Guidance: course and speed references from one projection of the measured position,
-        // the speed from the coordination, both carried into the water.
-        let mut g = self.guidance(t_s, dt, p_m);
+        // One projection of the measured position; on it the coordination orders the speed
+        // along the path (4.21), then the guidance law steers at that speed (section 6.6);
+        // both are carried into the water.
+        let mut g = self.project(t_s, p_m);
         let coordination_packet = self.coordinate(tick, t_s, &mut g);
+        self.steer(t_s, dt, p_m, &mut g);
         self.carry_into_water(t_s, &mut g);
         let (direct, tracker_packets) = self.track((tick, t_s, dt), p_m, &mut g);
         // Inner loops.

@@ -14,6 +14,8 @@ use crate::tracking::{self, Frame};
 pub(super) struct Guidance {
     /// The frame a tracker follows ({VP}), if it is following one.
     pub frame: Option<Frame>,
+    /// What a tracker steers by this tick (its moving path, its approach line, standing by).
+    pub guide: Option<Guide>,
     /// The measured position in that frame (in {U} otherwise), m.
     pub local_p: [f64; 2],
     /// The tick's projection on the path, if there is one to follow.
@@ -32,10 +34,11 @@ impl Guidance {
 }
 
 impl Vehicle {
-    /// Guidance at `t_s` from the measured position `p_m`: what the vehicle steers by (a
-    /// tracker's frame, if any), the one projection of the tick (also the source of gamma)
-    /// and the course and speed references before coordination and compensation.
-    pub(super) fn guidance(&mut self, t_s: f64, dt: f64, p_m: [f64; 2]) -> Guidance {
+    /// The tick's one projection of the measured position `p_m` at `t_s` (also the source of
+    /// gamma): what the vehicle steers by (a tracker's frame, if any) and where it is on its
+    /// path. The speed ordered along the path is the path's own until the coordination sets
+    /// its local speed (4.21); the course comes after, from [`Vehicle::steer`].
+    pub(super) fn project(&mut self, t_s: f64, p_m: [f64; 2]) -> Guidance {
         let guide = self.moving_guide(t_s, p_m);
         let frame = match guide {
             Some(Guide::MovingPath(f)) => Some(f),
@@ -49,21 +52,30 @@ impl Vehicle {
                 .as_ref()
                 .map(|path| path.project(local_p, self.hint_nav)),
         };
-        let (course_ref, speed_ref) = match (nav, &mut self.law) {
-            (Some(pr), Some(law)) => {
-                self.hint_nav = pr.segment;
-                let course =
-                    law.course(&Tangent::from(&pr), self.body.body_velocity().surge_mps, dt);
-                (course, pr.speed_mps)
-            }
-            _ => self.off_path_references(t_s, dt, p_m, guide),
-        };
+        if let (Some(pr), Some(_)) = (nav, &self.law) {
+            self.hint_nav = pr.segment;
+        }
         Guidance {
             frame,
+            guide,
             local_p,
             nav,
-            course_ref,
-            speed_ref,
+            course_ref: self.body.heading_rad(),
+            speed_ref: nav.map_or(0.0, |pr| pr.speed_mps),
+        }
+    }
+
+    /// The course reference from the guidance law on the tick's projection, at the speed
+    /// ordered along the path this tick (the coordination's v_d = R (v_r + v_c) (4.21) where
+    /// it coordinates, else the path's speed): section 6.6's local speed, which P. Maurya's law
+    /// (3.22) divides by. With no path to project on, the off-path course and speed.
+    pub(super) fn steer(&mut self, t_s: f64, dt: f64, p_m: [f64; 2], g: &mut Guidance) {
+        match (g.nav, &mut self.law) {
+            (Some(pr), Some(law)) => {
+                let tangent = Tangent::from(&pr).ordered_at(g.speed_ref);
+                g.course_ref = law.course(&tangent, self.body.body_velocity().surge_mps, dt);
+            }
+            _ => (g.course_ref, g.speed_ref) = self.off_path_references(t_s, dt, p_m, g.guide),
         }
     }
 
@@ -110,6 +122,7 @@ impl Vehicle {
                         course_rad: line.course_rad(),
                         cross_track_error_m: line.cross_track_error(p_m),
                         speed_mps: speed,
+                        ordered_speed_mps: speed,
                     };
                     let surge = self.body.body_velocity().surge_mps;
                     (law.course(&tangent, surge, dt), speed)
