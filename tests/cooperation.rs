@@ -52,6 +52,10 @@ fn concentric_circles_align_radially_with_speeds_in_the_ratio_of_the_radii() {
             && c["zeta_bound_final_window"].as_f64().unwrap() < 0.05,
         "{c}"
     );
+    // The vehicle 60° behind closes 60° (1.05 rad to the nearest lap), not 300°: formation
+    // in about 42 s (about 115 s unwrapped).
+    let t = c["time_to_formation_s"].as_f64().unwrap();
+    assert!(t < 60.0, "formation after {t} s");
     let u1 = s["nodes"]["v1"]["mission"]["final_surge_mps"]
         .as_f64()
         .unwrap();
@@ -92,21 +96,31 @@ fn ring_mission_reaches_consensus_over_the_acoustic_channel_and_broadcasts_fall_
         .collect();
     let b: Vec<u64> = runs.iter().map(total_broadcasts).collect();
     assert!(b[0] > b[1] && b[1] > b[2], "broadcasts {b:?}");
-    // k_c = 0.05 and 0.3 reach formation. Over the exact channel (issue 11: one-tick windows
-    // gave this before too) k_c = 1.0 broadcasts too seldom to hold the ring within the 0.5
-    // threshold by the end (zeta bound about 1.1), so it only shows the cost: a larger error.
-    for s in &runs[..2] {
-        assert!(
-            s["coordination"]["time_to_formation_s"].as_f64().is_some(),
-            "{}",
-            s["coordination"]
-        );
+    // Every k_c reaches formation: with the received gammas propagated over their age (the
+    // default), the estimates of vehicles moving at v_r are exact once formed, whatever the
+    // channel's delay, so the ring settles within a decimetre (about 4 cm at k_c = 0.05,
+    // whose many broadcasts collide more; 1e-7 m at 0.3 and 1.0).
+    for s in &runs {
+        let c = &s["coordination"];
+        assert!(c["time_to_formation_s"].as_f64().is_some(), "{c}");
+        assert!(c["zeta_bound_final_window"].as_f64().unwrap() < 0.1, "{c}");
     }
-    let rms = |s: &Value| s["coordination"]["zeta_rms_final_window"].as_f64().unwrap();
-    assert!(
-        rms(&runs[2]) > rms(&runs[1]),
-        "fewer broadcasts, larger error"
+    // Taken as current, the estimates lag by the delivery age: at k_c = 1.0 the ring stays
+    // about 1.1 m apart (issue 13), beyond its 0.5 m threshold.
+    let stale = run(
+        "fig4-ring-5-lines",
+        &[
+            "--set",
+            "coordination.policy.k_c=1.0",
+            "--set",
+            "coordination.timestamps=false",
+            "--in-process",
+        ],
     );
+    let bound = stale["coordination"]["zeta_bound_final_window"]
+        .as_f64()
+        .unwrap();
+    assert!(bound > 0.5, "{}", stale["coordination"]);
     // The multi-process fleet gives the same as in-process.
     let mp = run(
         "fig4-ring-5-lines",
@@ -219,5 +233,86 @@ fn sweep_rejects_bad_values_before_running_anything() {
     assert!(
         err.contains("the scenario needs policy = { type = \"event\" }"),
         "{err}"
+    );
+}
+
+/// Received gammas are propagated over their age by default: on Fig. 6.5, event-triggered at
+/// k_c = 0.15, 3 s of extra delay changes the number of coordination broadcasts by less than
+/// 10 %. Taken as current (`timestamps = false`) the estimates lag and the trigger keeps
+/// firing: the artefact the default removes.
+#[test]
+fn aged_estimates_keep_the_broadcasts_of_fig_6_5_under_delay_as_without_it() {
+    let event = "coordination.policy={type=\"event\",k_c=0.15}";
+    let broadcasts = |extra: &[&str]| {
+        let mut args = vec!["--in-process", "--set", event];
+        args.extend(extra);
+        total_broadcasts(&run("fig6-05-cmpf-medusa", &args)) as f64
+    };
+    let at_0 = broadcasts(&["--delay", "0"]);
+    let at_3 = broadcasts(&["--delay", "3"]);
+    assert!(at_0 > 10.0, "{at_0} broadcasts");
+    assert!(
+        (at_3 - at_0).abs() <= 0.10 * at_0,
+        "{at_3} broadcasts at 3 s of delay against {at_0} at 0 s"
+    );
+    let stale = broadcasts(&["--delay", "3", "--set", "coordination.timestamps=false"]);
+    assert!(stale > 1.5 * at_0, "{stale} without time stamps, {at_0}");
+}
+
+/// The summary's coordination error is the true one (from the true projections), not the
+/// one the vehicles' noisy navigation sees: with 0.3 m of position noise the navigation
+/// gammas disagree by several times the true bound.
+#[test]
+fn the_summarys_zeta_comes_from_the_true_projection_not_the_noisy_navigation() {
+    let mut args = vec!["--in-process".to_string()];
+    for i in 0..3 {
+        args.extend(["--set".into(), format!("vehicle.{i}.position_noise_m=0.3")]);
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = common::run_thesis("fig6-05-cmpf-medusa", &args);
+    let s = common::read_summary(&out);
+    let c = &s["coordination"];
+    let from = c["final_window_from_s"].as_f64().unwrap();
+    let truth = c["zeta_bound_final_window"].as_f64().unwrap();
+    // The navigation gammas' zeta over the same window, to the nearest lap (gamma = S/R).
+    let gammas: Vec<Vec<(f64, f64)>> = ["v1", "v2", "v3"]
+        .iter()
+        .map(|n| {
+            let text = std::fs::read_to_string(out.join(format!("trace-{n}.csv"))).unwrap();
+            let mut lines = text.lines();
+            let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+            let (kt, kg) = (
+                head.iter().position(|c| *c == "t_s").unwrap(),
+                head.iter().position(|c| *c == "gamma").unwrap(),
+            );
+            lines
+                .map(|l| {
+                    let f: Vec<&str> = l.split(',').collect();
+                    (f[kt].parse().unwrap(), f[kg].parse().unwrap())
+                })
+                .collect()
+        })
+        .collect();
+    let _ = std::fs::remove_dir_all(&out);
+    let lap = 2.0 * std::f64::consts::PI;
+    let wrap = |d: f64| d - lap * (d / lap).round();
+    let mut navigation: f64 = 0.0;
+    for k in 0..gammas[0].len() {
+        if gammas[0][k].0 < from {
+            continue;
+        }
+        for a in 0..3 {
+            let z = (0..3)
+                .filter(|&b| b != a)
+                .map(|b| wrap(gammas[a][k].1 - gammas[b][k].1))
+                .sum::<f64>()
+                / 2.0;
+            navigation = navigation.max(z.abs());
+        }
+    }
+    assert!(truth < 0.15, "true bound {truth}");
+    assert!(
+        navigation > 2.0 * truth,
+        "navigation bound {navigation}, true {truth}"
     );
 }

@@ -5,18 +5,47 @@ use crate::rundata::RunData;
 use crate::scenario::Scenario;
 use serde::Serialize;
 
-/// Per vehicle, (t, zeta_i(t)): the true coordination error zeta_i = gamma_i − mean of the
-/// neighbours' gamma_j (4.20), from every vehicle's trace (ground truth, which no vehicle has),
-/// over the ticks every trace has.
-/// The coordination error (4.20) of every coordinated vehicle over time, by name.
+/// The coordination error (4.20) of every coordinated vehicle over time, by name: per vehicle,
+/// (t, zeta_i(t)), zeta_i = gamma_i − mean of the neighbours' gamma_j, each difference to the
+/// nearest lap on a closed path, with every gamma from the vehicle's true projection (the
+/// trace's `along_track_m`, on the path in the frame it follows; ground truth, which no
+/// vehicle has), not from its navigation gamma; NaN where a vehicle has no projection yet
+/// (a tracker on its approach). Over the ticks every trace has.
 pub fn zeta_series(data: &RunData, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
+    use shoal_agents::coordination::{coordination_error, GammaTrack};
+    use shoal_agents::vehicle::gamma_map;
     let adj = crate::fleet::vehicle_graph(s);
     let members: Vec<usize> = (0..s.vehicles.len())
         .filter(|&i| crate::fleet::coordinated(s, i))
         .collect();
+    let maps: Vec<_> = members
+        .iter()
+        .map(|&i| {
+            let cfg = &s.vehicles[i];
+            let path = cfg.path.as_ref().map(|p| p.build(cfg.speed_mps));
+            gamma_map(cfg, path.as_ref())
+        })
+        .collect();
     let gammas: Vec<Vec<(f64, f64)>> = members
         .iter()
-        .map(|&i| data.trace(i).pairs("t_s", "gamma"))
+        .zip(&maps)
+        .map(|(&i, map)| {
+            let mut track = GammaTrack::new(*map);
+            data.trace(i)
+                .pairs("t_s", "along_track_m")
+                .into_iter()
+                .map(|(t, along)| {
+                    (
+                        t,
+                        if along.is_nan() {
+                            f64::NAN
+                        } else {
+                            track.gamma(along)
+                        },
+                    )
+                })
+                .collect()
+        })
         .collect();
     let ticks = gammas.iter().map(|g| g.len()).min().unwrap_or(0);
     (0..members.len())
@@ -27,10 +56,8 @@ pub fn zeta_series(data: &RunData, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>
                         .filter(|&b| adj[members[a]][members[b]])
                         .map(|b| gammas[b][k].1)
                         .collect();
-                    (
-                        gammas[a][k].0,
-                        shoal_agents::coordination::coordination_error(gammas[a][k].1, &nb),
-                    )
+                    let own = gammas[a][k].1;
+                    (gammas[a][k].0, coordination_error(own, &nb, maps[a].lap()))
                 })
                 .collect();
             (s.vehicles[members[a]].name.clone(), series)
@@ -81,11 +108,16 @@ pub fn coordination_report(data: &RunData, s: &Scenario, threshold: f64) -> Coor
         let mut worst = 0.0f64;
         for i in 0..n {
             let z = zetas[i][k].1;
-            worst = worst.max(z.abs());
-            if z.abs() >= threshold {
+            // No projection yet (NaN) is not formation.
+            worst = if z.is_nan() {
+                f64::INFINITY
+            } else {
+                worst.max(z.abs())
+            };
+            if !(z.abs() < threshold) {
                 last_bad_i[i] = Some(t);
             }
-            if t >= final_from {
+            if t >= final_from && !z.is_nan() {
                 bound[i] = bound[i].max(z.abs());
                 sum_sq[i] += z * z;
             }

@@ -168,8 +168,12 @@ pub struct CoordinationConfig {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub first_broadcast_spread_s: Option<f64>,
     pub estimator_rate: EstimatorRate,
-    /// Propagate a received gamma over its measured age (t_now − stamp) instead of taking it
-    /// as current (the thesis assumes negligible delay).
+    /// Propagate a received gamma over its age (t_now − the sender's stamp) at the rate of
+    /// (4.26), so that a neighbour's estimate of vehicle j is j's own estimate of itself
+    /// (the default). `false` takes it as current, as the thesis may (it assumes negligible
+    /// delay): the estimate then lags by the rate times the delivery age, which biases every
+    /// zeta_hat and keeps the trigger (6.14) firing (Fig. 6.5, k_c = 0.15, 3 s of extra delay:
+    /// 259 broadcasts against 106 at 0 s; 109 with time stamps).
     pub timestamps: bool,
     /// Formation is reached once every |zeta_i| stays below this, gamma units.
     pub formation_threshold: f64,
@@ -183,7 +187,7 @@ impl Default for CoordinationConfig {
             policy: PolicyConfig::default(),
             first_broadcast_spread_s: None,
             estimator_rate: EstimatorRate::Nominal,
-            timestamps: false,
+            timestamps: true,
             formation_threshold: 0.1,
         }
     }

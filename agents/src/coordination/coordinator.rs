@@ -31,6 +31,52 @@ pub struct GammaMap {
     pub lap_m: f64,
 }
 
+impl GammaMap {
+    /// gamma units per lap of a closed path (0 on an open one).
+    pub fn lap(&self) -> f64 {
+        if self.lap_m > 0.0 {
+            self.lap_m / self.scale_m
+        } else {
+            0.0
+        }
+    }
+}
+
+/// gamma (4.5)–(4.6) from successive projections' along-path lengths, unwrapped over the laps
+/// of a closed path: the coordinator's from the navigation projection, the report's from the
+/// true one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GammaTrack {
+    map: GammaMap,
+    last_along_m: Option<f64>,
+    laps: f64,
+}
+
+impl GammaTrack {
+    pub fn new(map: GammaMap) -> Self {
+        Self {
+            map,
+            last_along_m: None,
+            laps: 0.0,
+        }
+    }
+
+    /// gamma at along-path length `along` (m); a lap is counted when `along` jumps by more
+    /// than half a lap.
+    pub fn gamma(&mut self, along: f64) -> f64 {
+        let lap_m = self.map.lap_m;
+        if let Some(last) = self.last_along_m {
+            if lap_m > 0.0 && along - last < -lap_m / 2.0 {
+                self.laps += 1.0;
+            } else if lap_m > 0.0 && along - last > lap_m / 2.0 {
+                self.laps -= 1.0;
+            }
+        }
+        self.last_along_m = Some(along);
+        (along + self.laps * lap_m) / self.map.scale_m + self.map.offset
+    }
+}
+
 pub struct Coordinator {
     cfg: CoordinationConfig,
     law: Box<dyn CoordinationLaw>,
@@ -38,8 +84,7 @@ pub struct Coordinator {
     own: Estimate,
     others: Vec<(u32, Estimate)>,
     map: GammaMap,
-    last_along_m: Option<f64>,
-    laps: f64,
+    track: GammaTrack,
     last_broadcast_s: f64,
     /// No broadcast before this: vehicle i of N starts at i·first_broadcast_spread_s/N, so that a fleet that
     /// starts together does not talk at once (and collide) forever.
@@ -61,8 +106,7 @@ impl Coordinator {
                 .map(|j| (*j, Estimate::default()))
                 .collect(),
             map,
-            last_along_m: None,
-            laps: 0.0,
+            track: GammaTrack::new(map),
             last_broadcast_s: f64::NEG_INFINITY,
             first_broadcast_s: setup.phase_s,
             gamma: 0.0,
@@ -95,34 +139,19 @@ impl Coordinator {
     /// scale·(v_r + v_c) (4.21), and the broadcast the trigger policy asks for (resetting the
     /// sender's own estimate, as its neighbours will).
     pub fn step(&mut self, tick: u64, t_s: f64, pr: &Projection) -> (f64, Option<Message>) {
-        self.gamma = self.unwrapped_gamma(pr.along_m);
-        // (4.27)–(4.28) on the estimates of the neighbours heard so far.
+        self.gamma = self.track.gamma(pr.along_m);
+        // (4.27)–(4.28) on the estimates of the neighbours heard so far (to the nearest lap).
         let heard: Vec<f64> = self
             .others
             .iter()
             .filter(|(_, e)| e.heard)
             .map(|(_, e)| e.gamma)
             .collect();
-        self.zeta_hat = coordination_error(self.gamma, &heard);
+        self.zeta_hat = coordination_error(self.gamma, &heard, self.map.lap());
         self.v_c = self.law.correction(self.zeta_hat);
         let rate = self.cfg.v_r + self.v_c;
         let speed_ref = (self.map.scale_m * rate).max(0.0);
         (speed_ref, self.broadcast(tick, t_s, rate))
-    }
-
-    /// gamma from the navigation projection's along-path length, unwrapped over laps of
-    /// closed paths.
-    fn unwrapped_gamma(&mut self, along: f64) -> f64 {
-        let lap_m = self.map.lap_m;
-        if let Some(last) = self.last_along_m {
-            if lap_m > 0.0 && along - last < -lap_m / 2.0 {
-                self.laps += 1.0;
-            } else if lap_m > 0.0 && along - last > lap_m / 2.0 {
-                self.laps -= 1.0;
-            }
-        }
-        self.last_along_m = Some(along);
-        (along + self.laps * lap_m) / self.map.scale_m + self.map.offset
     }
 
     /// (6.14) and friends: broadcast, and reset our own estimate as the neighbours will.
@@ -201,7 +230,7 @@ mod tests {
     }
 
     #[test]
-    fn the_vehicle_ahead_slows_down_and_gamma_unwraps_over_laps() {
+    fn the_vehicle_ahead_slows_down_differences_wrap_and_gamma_unwraps_over_laps() {
         let setup = CoordinationSetup {
             config: CoordinationConfig {
                 policy: PolicyConfig::Continuous(ContinuousConfig {}),
@@ -215,25 +244,35 @@ mod tests {
             offset: 0.0,
             lap_m: 100.0,
         };
-        let mut c = Coordinator::new(setup, map, 0.1);
-        c.hear(
-            &Received {
-                src: 1,
-                seq: 0,
-                t_tx: 0.0,
-                t_rx: 0.0,
-                message: Message::Coordination {
-                    stamp_s: 0.0,
-                    gamma: 0.0,
-                    gamma_rate: 0.5,
+        let heard = |c: &mut Coordinator| {
+            c.hear(
+                &Received {
+                    src: 1,
+                    seq: 0,
+                    t_tx: 0.0,
+                    t_rx: 0.0,
+                    message: Message::Coordination {
+                        stamp_s: 0.0,
+                        gamma: 0.0,
+                        gamma_rate: 0.5,
+                    },
                 },
-            },
-            0.0,
-        );
+                0.0,
+            )
+        };
+        let mut c = Coordinator::new(setup.clone(), map, 0.1);
+        heard(&mut c);
+        let (speed, _) = c.step(0, 0.0, &projection(25.0));
+        // gamma = 2.5 ahead of 0: v_c = −0.2·tanh(2.5), speed 10·(0.5 + v_c).
+        assert!((c.gamma() - 2.5).abs() < 1e-12);
+        assert!((speed - 10.0 * (0.5 - 0.2 * 2.5f64.tanh())).abs() < 1e-12);
+        assert!((c.zeta_hat() - 2.5).abs() < 1e-12);
+        // gamma = 9.5 on a lap of 10 is 0.5 behind, not 9.5 ahead: it speeds up.
+        let mut c = Coordinator::new(setup, map, 0.1);
+        heard(&mut c);
         let (speed, packet) = c.step(0, 0.0, &projection(95.0));
-        // gamma = 9.5 ahead of 0: v_c = −0.2·tanh(9.5), speed 10·(0.5 + v_c).
-        assert!((c.gamma() - 9.5).abs() < 1e-12);
-        assert!((speed - 10.0 * (0.5 - 0.2 * 9.5f64.tanh())).abs() < 1e-12);
+        assert!((c.zeta_hat() + 0.5).abs() < 1e-12, "{}", c.zeta_hat());
+        assert!((speed - 10.0 * (0.5 + 0.2 * 0.5f64.tanh())).abs() < 1e-12);
         assert!(matches!(packet, Some(Message::Coordination { .. })));
         assert_eq!(c.gamma_hat_self(), 9.5);
         // Past the end of the lap: along-path 2 m is gamma 10.2, not 0.2.

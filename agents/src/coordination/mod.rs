@@ -13,7 +13,7 @@ pub use config::{
     make_policy, ContinuousConfig, CoordinationConfig, DecayingConfig, EstimatorRate, EventConfig,
     LawConfig, PeriodicConfig, PolicyConfig, SaturatedConfig, TanhConfig,
 };
-pub use coordinator::{CoordinationSetup, Coordinator, GammaMap};
+pub use coordinator::{CoordinationSetup, Coordinator, GammaMap, GammaTrack};
 
 /// Is the undirected graph `adj` connected? (Consensus needs it.)
 pub fn connected(adj: &[Vec<bool>]) -> bool {
@@ -58,12 +58,28 @@ pub fn normalized_laplacian(adj: &[Vec<bool>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// Coordination error of vehicle i, (4.20)/(4.27): gamma_i minus the mean of its neighbours'.
-pub fn coordination_error(own_gamma: f64, neighbour_gammas: &[f64]) -> f64 {
+/// Coordination error of vehicle i, (4.20)/(4.27): the mean over its neighbours of
+/// gamma_i − gamma_j, each difference taken to the nearest lap where the path is closed
+/// (`lap`: gamma units per lap, 0 on an open path), since there gamma and gamma + lap are the
+/// same place: a vehicle 60° behind closes 60°, not 300°.
+pub fn coordination_error(own_gamma: f64, neighbour_gammas: &[f64], lap: f64) -> f64 {
     if neighbour_gammas.is_empty() {
         0.0
     } else {
-        own_gamma - neighbour_gammas.iter().sum::<f64>() / neighbour_gammas.len() as f64
+        neighbour_gammas
+            .iter()
+            .map(|g| nearest_lap(own_gamma - g, lap))
+            .sum::<f64>()
+            / neighbour_gammas.len() as f64
+    }
+}
+
+/// A difference of gammas taken to the nearest lap, in [−lap/2, lap/2] (unchanged if `lap` is 0).
+pub fn nearest_lap(difference: f64, lap: f64) -> f64 {
+    if lap > 0.0 {
+        difference - lap * (difference / lap).round()
+    } else {
+        difference
     }
 }
 
@@ -271,6 +287,7 @@ mod tests {
                                 .filter(|&j| adj[i][j])
                                 .map(|j| g[j])
                                 .collect::<Vec<_>>(),
+                            0.0,
                         )
                     })
                     .collect();
@@ -282,6 +299,20 @@ mod tests {
                 - g.iter().cloned().fold(f64::MAX, f64::min);
             assert!(spread < 1e-3, "spread {spread} on {adj:?}");
         }
+    }
+
+    #[test]
+    fn gamma_differences_are_taken_to_the_nearest_lap_on_closed_paths() {
+        use std::f64::consts::PI;
+        // Fig. 4.6: a vehicle 60° behind its neighbour, whose gamma reads 5π/3 ahead.
+        let z = coordination_error(5.0 * PI / 3.0, &[0.0], 2.0 * PI);
+        assert!((z + PI / 3.0).abs() < 1e-12, "{z}");
+        // Laps apart is no error at all; an open path is not wrapped.
+        assert!(coordination_error(4.0 * PI + 0.1, &[0.0], 2.0 * PI).abs() - 0.1 < 1e-12);
+        assert_eq!(coordination_error(5.0, &[1.0, 2.0], 0.0), 3.5);
+        // The mean of the wrapped differences, each to its own nearest lap.
+        let z = coordination_error(0.1, &[2.0 * PI - 0.1, 0.3], 2.0 * PI);
+        assert!((z - 0.0).abs() < 1e-12, "{z}");
     }
 
     #[test]

@@ -36,6 +36,21 @@ pub fn noise_rng_stream(index: usize) -> u64 {
     1000 + index as u64
 }
 
+/// How a vehicle's path length maps to its gamma (4.5)–(4.6), over the laps of a closed path
+/// (`path`: the vehicle's path as built from `cfg`).
+pub fn gamma_map(cfg: &VehicleConfig, path: Option<&Path>) -> GammaMap {
+    let closed = matches!(path, Some(Path::Circle { .. }) | Some(Path::Ellipse { .. }));
+    GammaMap {
+        scale_m: cfg.gamma_scale_m(),
+        offset: cfg.gamma_offset,
+        lap_m: if closed {
+            path.map_or(0.0, |p| p.length_m())
+        } else {
+            0.0
+        },
+    }
+}
+
 pub struct Vehicle {
     cfg: VehicleConfig,
     world: WorldConfig,
@@ -81,16 +96,7 @@ impl Vehicle {
         run: RunSetup,
     ) -> Self {
         let path = cfg.path.as_ref().map(|p| p.build(cfg.speed_mps));
-        let closed = matches!(path, Some(Path::Circle { .. }) | Some(Path::Ellipse { .. }));
-        let map = GammaMap {
-            scale_m: cfg.gamma_scale_m(),
-            offset: cfg.gamma_offset,
-            lap_m: if closed {
-                path.as_ref().map_or(0.0, |p| p.length_m())
-            } else {
-                0.0
-            },
-        };
+        let map = gamma_map(cfg, path.as_ref());
         let mut rng = ChaCha8Rng::seed_from_u64(run.seed);
         rng.set_stream(noise_rng_stream(run.index));
         Self {
