@@ -20,6 +20,12 @@ pub enum EstimatorRate {
     Nominal,
     /// gamma_hat' = the rate the vehicle reported in its last message.
     Reported,
+    /// (4.26) as printed: gamma_hat_j' = v_r + v_c(gamma_hat_j − mean of the other estimates
+    /// the vehicle holds), the coordination law on the estimates themselves. Each vehicle
+    /// knows only its own neighbourhood, so this is (4.26) exactly on a complete graph (every
+    /// chapter-6 scenario) and an approximation otherwise; a received gamma is propagated over
+    /// its age at v_r.
+    Coupled,
 }
 
 /// The coordination law, tagged by `type`. Absent: tanh with k_e = 0.2.

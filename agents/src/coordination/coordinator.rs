@@ -125,7 +125,7 @@ impl Coordinator {
         } = r.message
         {
             let rate = match self.cfg.estimator_rate {
-                EstimatorRate::Nominal => self.cfg.v_r,
+                EstimatorRate::Nominal | EstimatorRate::Coupled => self.cfg.v_r,
                 EstimatorRate::Reported => gamma_rate,
             };
             if let Some((_, e)) = self.others.iter_mut().find(|(j, _)| *j == r.src) {
@@ -169,7 +169,7 @@ impl Coordinator {
             return None;
         }
         let own_rate = match self.cfg.estimator_rate {
-            EstimatorRate::Nominal => self.cfg.v_r,
+            EstimatorRate::Nominal | EstimatorRate::Coupled => self.cfg.v_r,
             EstimatorRate::Reported => rate,
         };
         self.own.reset(self.gamma, own_rate, t_s, t_s, false);
@@ -183,9 +183,55 @@ impl Coordinator {
 
     /// (4.26): every estimate moves on at its agreed rate until the next news.
     pub fn predict(&mut self, dt: f64) {
+        if self.cfg.estimator_rate == EstimatorRate::Coupled {
+            self.couple_rates();
+        }
         self.own.predict(dt);
         for (_, e) in &mut self.others {
             e.predict(dt);
+        }
+    }
+
+    /// (4.26) on the estimates: each one's rate is v_r plus the coordination law's
+    /// correction on its difference from the mean of the other estimates held (own included).
+    fn couple_rates(&mut self) {
+        let lap = self.map.lap();
+        let mut all: Vec<f64> = vec![self.own.gamma];
+        all.extend(
+            self.others
+                .iter()
+                .filter(|(_, e)| e.heard)
+                .map(|(_, e)| e.gamma),
+        );
+        if !self.own.heard || all.len() < 2 {
+            return;
+        }
+        let rate = |g: f64, k: usize| {
+            let rest: Vec<f64> = all
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != k)
+                .map(|(_, x)| *x)
+                .collect();
+            self.cfg.v_r + self.law.correction(coordination_error(g, &rest, lap))
+        };
+        self.own.rate = rate(self.own.gamma, 0);
+        let mut k = 1;
+        let rates: Vec<Option<f64>> = self
+            .others
+            .iter()
+            .map(|(_, e)| {
+                e.heard.then(|| {
+                    let r = rate(e.gamma, k);
+                    k += 1;
+                    r
+                })
+            })
+            .collect();
+        for ((_, e), r) in self.others.iter_mut().zip(rates) {
+            if let Some(r) = r {
+                e.rate = r;
+            }
         }
     }
 
@@ -281,5 +327,54 @@ mod tests {
         // Its own estimate, reset by that broadcast, moves on at v_r.
         c.predict(1.0);
         assert!((c.gamma_hat_self() - 10.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_coupled_estimator_applies_the_law_to_the_estimates_as_4_26_prints() {
+        let setup = CoordinationSetup {
+            config: CoordinationConfig {
+                policy: PolicyConfig::Continuous(ContinuousConfig {}),
+                estimator_rate: EstimatorRate::Coupled,
+                ..Default::default()
+            },
+            neighbours: vec![1],
+            phase_s: 0.0,
+        };
+        let map = GammaMap {
+            scale_m: 1.0,
+            offset: 0.0,
+            lap_m: 0.0,
+        };
+        let mut c = Coordinator::new(setup, map, 0.1);
+        c.hear(
+            &Received {
+                src: 1,
+                seq: 0,
+                t_tx: 0.0,
+                t_rx: 0.0,
+                message: Message::Coordination {
+                    stamp_s: 0.0,
+                    gamma: 0.0,
+                    gamma_rate: 0.5,
+                },
+            },
+            0.0,
+        );
+        // It broadcasts gamma = 1 (its own estimate reset there); then one step of (4.26):
+        // its own estimate at v_r − k_e·tanh(1 − 0), its neighbour's at v_r − k_e·tanh(0 − 1).
+        c.step(0, 0.0, &projection(1.0));
+        c.predict(0.1);
+        let (v_r, k_e) = (0.5, 0.2);
+        let own = 1.0 + (v_r - k_e * 1.0f64.tanh()) * 0.1;
+        assert!(
+            (c.gamma_hat_self() - own).abs() < 1e-12,
+            "{}",
+            c.gamma_hat_self()
+        );
+        let theirs = c.others[0].1.gamma;
+        assert!(
+            (theirs - (v_r + k_e * 1.0f64.tanh()) * 0.1).abs() < 1e-12,
+            "{theirs}"
+        );
     }
 }
