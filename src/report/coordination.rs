@@ -31,18 +31,16 @@ pub fn zeta_series(data: &RunData, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>
         .zip(&maps)
         .map(|(&i, map)| {
             let mut track = GammaTrack::new(*map);
-            data.trace(i)
-                .pairs("t_s", "along_track_m")
+            let trace = data.trace(i);
+            // Row by row (a tracker's approach has no projection), so that tick k is the
+            // same instant in every vehicle's series.
+            trace
+                .pairs_by_row("t_s", "t_s")
                 .into_iter()
-                .map(|(t, along)| {
-                    (
-                        t,
-                        if along.is_nan() {
-                            f64::NAN
-                        } else {
-                            track.gamma(along)
-                        },
-                    )
+                .zip(trace.pairs_by_row("t_s", "along_track_m"))
+                .filter_map(|(t, along)| {
+                    let (t, _) = t?;
+                    Some((t, along.map_or(f64::NAN, |(_, a)| track.gamma(a))))
                 })
                 .collect()
         })
