@@ -128,9 +128,12 @@ fn the_filters_compensation_recovers_the_no_current_band() {
     let off: Vec<&str> = off.iter().map(String::as_str).collect();
     let (u, o4) = run("fig6-13-current-compensated", &off);
     let (ulo, uhi) = band(&u);
+    // Since P. Maurya's law divides by the ordered local speed v_d (section 6.6), its
+    // integral absorbs more of the uncompensated current: [−0.70, +0.38] m against
+    // [−0.46, +0.40] compensated (it was [−0.91, +0.66]; the thesis shows [−1.8, 1.3]).
     assert!(
-        uhi - ulo > 1.5 * (chi - clo),
-        "uncompensated [{ulo}, {uhi}]"
+        uhi - ulo > 1.15 * (chi - clo) && ulo < clo - 0.15,
+        "uncompensated [{ulo}, {uhi}], compensated [{clo}, {chi}]"
     );
     for o in [o1, o2, o3, o4] {
         let _ = std::fs::remove_dir_all(o);
@@ -247,6 +250,11 @@ fn trackers_that_know_the_target_only_through_a_lossy_channel_still_converge_and
     }
     let drops = &s["totals"];
     assert!(drops.to_string().contains("collision"), "{drops}");
+    // The true coordination error (its series aligned tick by tick although each tracker's
+    // approach, without a projection, lasts its own time) reaches the 0.3 rad threshold.
+    let c = &s["coordination"];
+    assert!(c["time_to_formation_s"].as_f64().is_some(), "{c}");
+    assert!(c["zeta_bound_final_window"].as_f64().unwrap() < 0.3, "{c}");
     // With the thesis' ideal knowledge the belief is exact.
     let _ = std::fs::remove_dir_all(&out);
     let (s, out) = run("ch7-mission", &["--set", "tracking.ideal=true"]);
