@@ -387,13 +387,10 @@ fn table(rows: &[Value]) -> String {
     for r in rows {
         let t = r["table"].as_str().unwrap_or("");
         if t != last {
+            let within = format!("within {:.2} m", tolerance_m(t));
             s.push_str(&format!(
-                "\nTable {t}: cross-track error convergence region, m\n{:<52} {:>15} {:>15} {:>15}  {}\n",
-                "condition",
-                "thesis",
-                "shoal",
-                "difference",
-                format!("within {:.2} m", tolerance_m(t))
+                "\nTable {t}: cross-track error convergence region, m\n{:<52} {:>15} {:>15} {:>15}  {within}\n",
+                "condition", "thesis", "shoal", "difference"
             ));
             last = t;
         }

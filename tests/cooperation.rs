@@ -297,14 +297,15 @@ fn the_summarys_zeta_comes_from_the_true_projection_not_the_noisy_navigation() {
     let lap = 2.0 * std::f64::consts::PI;
     let wrap = |d: f64| d - lap * (d / lap).round();
     let mut navigation: f64 = 0.0;
-    for k in 0..gammas[0].len() {
-        if gammas[0][k].0 < from {
-            continue;
-        }
-        for a in 0..3 {
-            let z = (0..3)
-                .filter(|&b| b != a)
-                .map(|b| wrap(gammas[a][k].1 - gammas[b][k].1))
+    let ticks = gammas.iter().map(Vec::len).min().unwrap();
+    for k in (0..ticks).filter(|&k| gammas[0][k].0 >= from) {
+        let at: Vec<f64> = gammas.iter().map(|g| g[k].1).collect();
+        for (a, own) in at.iter().enumerate() {
+            let z = at
+                .iter()
+                .enumerate()
+                .filter(|(b, _)| *b != a)
+                .map(|(_, g)| wrap(own - g))
                 .sum::<f64>()
                 / 2.0;
             navigation = navigation.max(z.abs());

@@ -112,7 +112,7 @@ pub fn coordination_report(data: &RunData, s: &Scenario, threshold: f64) -> Coor
             } else {
                 worst.max(z.abs())
             };
-            if !(z.abs() < threshold) {
+            if z.is_nan() || z.abs() >= threshold {
                 last_bad_i[i] = Some(t);
             }
             if t >= final_from && !z.is_nan() {
