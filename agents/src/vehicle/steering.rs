@@ -266,4 +266,84 @@ mod tests {
             "Maurya: band [{mlo}, {mhi}]"
         );
     }
+
+    /// The first course reference of a MEDUSA tracker 2 m off its circle of 5 m, with the
+    /// path's speed `path_speed_mps` and, if `v_r` is given, coordination ordering
+    /// v_d = 5·v_r (no neighbours: v_c = 0).
+    fn first_course(path_speed_mps: f64, v_r: Option<f64>) -> (f64, f64) {
+        use crate::coordination::{CoordinationConfig, CoordinationSetup};
+        use crate::record::Record;
+        let text = format!(
+            "name = \"v\"\nguidance = {{ law = \"cmpf\" }}\nposition_m = [7.0, 0.0]\n\
+             heading_deg = 90.0\nspeed_mps = {path_speed_mps}\nbroadcast_period_s = 0.0\n\
+             path = {{ type = \"circle\", center_m = [0.0, 0.0], radius_m = 5.0 }}"
+        );
+        let cfg: VehicleConfig = toml::from_str(&text).unwrap();
+        let tracking = TrackingSetup {
+            config: toml::from_str("target = \"t\"\napproach_threshold_m = 0.0").unwrap(),
+            target_node: 1,
+            frame_rate_rad_s: 0.0,
+            frame_heading0_rad: 0.0,
+            trackers: vec![(0, [0.0, 0.0])],
+            me: 0,
+            leader: 0,
+            neighbours: vec![],
+            encircles: false,
+            tick_s: 0.1,
+        };
+        let coordination = v_r.map(|v_r| CoordinationSetup {
+            config: CoordinationConfig {
+                v_r,
+                ..Default::default()
+            },
+            neighbours: vec![],
+            phase_s: 0.0,
+        });
+        let run = RunSetup {
+            index: 0,
+            seed: 1,
+            tick_s: 0.1,
+            substeps: 5,
+            final_window_from_s: 400.0,
+            coordination,
+            tracking: Some(tracking),
+        };
+        let mut v = Vehicle::new(&cfg, &WorldConfig::default(), vec![], run);
+        let heard = Received {
+            src: 1,
+            seq: 0,
+            t_tx: 0.0,
+            t_rx: 0.0,
+            message: Message::State {
+                stamp_s: 0.0,
+                x_m: 0.0,
+                y_m: 0.0,
+                heading_rad: 0.0,
+                speed_mps: 0.0,
+            },
+        };
+        let Record::Vehicle(r) = v.step(0, 0.0, &[heard], &mut Vec::new()) else {
+            panic!("a vehicle's record")
+        };
+        (r.heading_ref_rad, r.speed_ref_mps)
+    }
+
+    #[test]
+    fn in_moving_path_following_maurya_divides_by_the_speed_the_coordination_orders() {
+        // Coordinated: v_d = 5 m × 0.06 rad/s = 0.3 m/s on a path whose own speed is 0.5.
+        let (coordinated, speed) = first_course(0.5, Some(0.06));
+        assert!((speed - 0.3).abs() < 1e-9, "{speed}");
+        // The same as a tracker without coordination on a path of 0.3 m/s (the fallback)...
+        let (fallback, _) = first_course(0.3, None);
+        assert!(
+            (coordinated - fallback).abs() < 1e-12,
+            "{coordinated} vs {fallback}"
+        );
+        // ... and not the course for the path's 0.5 m/s.
+        let (by_path_speed, _) = first_course(0.5, None);
+        assert!(
+            (coordinated - by_path_speed).abs() > 1e-3,
+            "{coordinated} vs {by_path_speed}"
+        );
+    }
 }
