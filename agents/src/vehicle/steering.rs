@@ -14,6 +14,8 @@ use crate::tracking::{self, Frame};
 pub(super) struct Guidance {
     /// The frame a tracker follows ({VP}), if it is following one.
     pub frame: Option<Frame>,
+    /// What a tracker steers by this tick (its moving path, its approach line, standing by).
+    pub guide: Option<Guide>,
     /// The measured position in that frame (in {U} otherwise), m.
     pub local_p: [f64; 2],
     /// The tick's projection on the path, if there is one to follow.
@@ -32,10 +34,11 @@ impl Guidance {
 }
 
 impl Vehicle {
-    /// Guidance at `t_s` from the measured position `p_m`: what the vehicle steers by (a
-    /// tracker's frame, if any), the one projection of the tick (also the source of gamma)
-    /// and the course and speed references before coordination and compensation.
-    pub(super) fn guidance(&mut self, t_s: f64, dt: f64, p_m: [f64; 2]) -> Guidance {
+    /// The tick's one projection of the measured position `p_m` at `t_s` (also the source of
+    /// gamma): what the vehicle steers by (a tracker's frame, if any) and where it is on its
+    /// path. The speed ordered along the path is the path's own until the coordination sets
+    /// its local speed (4.21); the course comes after, from [`Vehicle::steer`].
+    pub(super) fn project(&mut self, t_s: f64, p_m: [f64; 2]) -> Guidance {
         let guide = self.moving_guide(t_s, p_m);
         let frame = match guide {
             Some(Guide::MovingPath(f)) => Some(f),
@@ -49,21 +52,30 @@ impl Vehicle {
                 .as_ref()
                 .map(|path| path.project(local_p, self.hint_nav)),
         };
-        let (course_ref, speed_ref) = match (nav, &mut self.law) {
-            (Some(pr), Some(law)) => {
-                self.hint_nav = pr.segment;
-                let course =
-                    law.course(&Tangent::from(&pr), self.body.body_velocity().surge_mps, dt);
-                (course, pr.speed_mps)
-            }
-            _ => self.off_path_references(t_s, dt, p_m, guide),
-        };
+        if let (Some(pr), Some(_)) = (nav, &self.law) {
+            self.hint_nav = pr.segment;
+        }
         Guidance {
             frame,
+            guide,
             local_p,
             nav,
-            course_ref,
-            speed_ref,
+            course_ref: self.body.heading_rad(),
+            speed_ref: nav.map_or(0.0, |pr| pr.speed_mps),
+        }
+    }
+
+    /// The course reference from the guidance law on the tick's projection, at the speed
+    /// ordered along the path this tick (the coordination's v_d = R (v_r + v_c) (4.21) where
+    /// it coordinates, else the path's speed): section 6.6's local speed, which P. Maurya's law
+    /// (3.22) divides by. With no path to project on, the off-path course and speed.
+    pub(super) fn steer(&mut self, t_s: f64, dt: f64, p_m: [f64; 2], g: &mut Guidance) {
+        match (g.nav, &mut self.law) {
+            (Some(pr), Some(law)) => {
+                let tangent = Tangent::from(&pr).ordered_at(g.speed_ref);
+                g.course_ref = law.course(&tangent, self.body.body_velocity().surge_mps, dt);
+            }
+            _ => (g.course_ref, g.speed_ref) = self.off_path_references(t_s, dt, p_m, g.guide),
         }
     }
 
@@ -110,6 +122,7 @@ impl Vehicle {
                         course_rad: line.course_rad(),
                         cross_track_error_m: line.cross_track_error(p_m),
                         speed_mps: speed,
+                        ordered_speed_mps: speed,
                     };
                     let surge = self.body.body_velocity().surge_mps;
                     (law.course(&tangent, surge, dt), speed)
@@ -251,6 +264,86 @@ mod tests {
         assert!(
             mlo.abs() < 1e-3 && mhi.abs() < 1e-3,
             "Maurya: band [{mlo}, {mhi}]"
+        );
+    }
+
+    /// The first course reference of a MEDUSA tracker 2 m off its circle of 5 m, with the
+    /// path's speed `path_speed_mps` and, if `v_r` is given, coordination ordering
+    /// v_d = 5·v_r (no neighbours: v_c = 0).
+    fn first_course(path_speed_mps: f64, v_r: Option<f64>) -> (f64, f64) {
+        use crate::coordination::{CoordinationConfig, CoordinationSetup};
+        use crate::record::Record;
+        let text = format!(
+            "name = \"v\"\nguidance = {{ law = \"cmpf\" }}\nposition_m = [7.0, 0.0]\n\
+             heading_deg = 90.0\nspeed_mps = {path_speed_mps}\nbroadcast_period_s = 0.0\n\
+             path = {{ type = \"circle\", center_m = [0.0, 0.0], radius_m = 5.0 }}"
+        );
+        let cfg: VehicleConfig = toml::from_str(&text).unwrap();
+        let tracking = TrackingSetup {
+            config: toml::from_str("target = \"t\"\napproach_threshold_m = 0.0").unwrap(),
+            target_node: 1,
+            frame_rate_rad_s: 0.0,
+            frame_heading0_rad: 0.0,
+            trackers: vec![(0, [0.0, 0.0])],
+            me: 0,
+            leader: 0,
+            neighbours: vec![],
+            encircles: false,
+            tick_s: 0.1,
+        };
+        let coordination = v_r.map(|v_r| CoordinationSetup {
+            config: CoordinationConfig {
+                v_r,
+                ..Default::default()
+            },
+            neighbours: vec![],
+            phase_s: 0.0,
+        });
+        let run = RunSetup {
+            index: 0,
+            seed: 1,
+            tick_s: 0.1,
+            substeps: 5,
+            final_window_from_s: 400.0,
+            coordination,
+            tracking: Some(tracking),
+        };
+        let mut v = Vehicle::new(&cfg, &WorldConfig::default(), vec![], run);
+        let heard = Received {
+            src: 1,
+            seq: 0,
+            t_tx: 0.0,
+            t_rx: 0.0,
+            message: Message::State {
+                stamp_s: 0.0,
+                x_m: 0.0,
+                y_m: 0.0,
+                heading_rad: 0.0,
+                speed_mps: 0.0,
+            },
+        };
+        let Record::Vehicle(r) = v.step(0, 0.0, &[heard], &mut Vec::new()) else {
+            panic!("a vehicle's record")
+        };
+        (r.heading_ref_rad, r.speed_ref_mps)
+    }
+
+    #[test]
+    fn in_moving_path_following_maurya_divides_by_the_speed_the_coordination_orders() {
+        // Coordinated: v_d = 5 m × 0.06 rad/s = 0.3 m/s on a path whose own speed is 0.5.
+        let (coordinated, speed) = first_course(0.5, Some(0.06));
+        assert!((speed - 0.3).abs() < 1e-9, "{speed}");
+        // The same as a tracker without coordination on a path of 0.3 m/s (the fallback)...
+        let (fallback, _) = first_course(0.3, None);
+        assert!(
+            (coordinated - fallback).abs() < 1e-12,
+            "{coordinated} vs {fallback}"
+        );
+        // ... and not the course for the path's 0.5 m/s.
+        let (by_path_speed, _) = first_course(0.5, None);
+        assert!(
+            (coordinated - by_path_speed).abs() > 1e-3,
+            "{coordinated} vs {by_path_speed}"
         );
     }
 }
