@@ -354,6 +354,8 @@ mod tests {
             },
             neighbours: vec![1],
             phase_s: 0.0,
+            jitter_seed: 1,
+            jitter_stream: 4000,
         };
         let map = GammaMap {
             scale_m: 1.0,

@@ -298,6 +298,8 @@ mod tests {
             },
             neighbours: vec![],
             phase_s: 0.0,
+            jitter_seed: 1,
+            jitter_stream: 4000,
         });
         let run = RunSetup {
             index: 0,
