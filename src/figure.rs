@@ -1,14 +1,28 @@
 //! Shoal's one figure layer: the palette every drawing uses (SVG figures, the replay page,
 //! the live view) and the SVG charts (frame, nice axis ticks, grid, legend): line charts for
-//! series, raster charts for events, and labelled point charts for sweeps.
+//! series, raster charts for events, and labelled point charts for sweeps; and [`Panel`]s
+//! (lines, markers, shaded bands; several stacked in one figure) for the run figures.
+//!
+//! Own SVG code rather than the `plotters` crate, measured (issue 15): plotters 0.3 with only
+//! its SVG backend builds in 5 s and adds 8 crates, and writes every point of a series (3
+//! series of 6000 points: 159 kB), while this layer thins to 2000 points per line at 0.1 px
+//! (the same figure: about 60 kB); plotters has no per-element `<title>` tooltips and cannot
+//! serve the pages that draw in the browser (replay, live view), which share this palette
+//! and [`nice_step`]'s ticks through [`palette_js`]. So one small layer, kept here.
 
 use std::fmt::Write;
 
-/// The palette, in order: series i takes colour i (mod 10).
-pub const COLORS: [&str; 10] = [
-    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f",
-    "#bcbd22", "#17becf",
+/// The palette, in order: node i (vehicles, then targets) takes colour i (mod 8), in every
+/// figure and page. Okabe & Ito's colour-blind-safe set, its yellow (unreadable on white)
+/// replaced by a dark grey.
+pub const COLORS: [&str; 8] = [
+    "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#777777",
 ];
+
+/// The colour of node `i` (vehicles, then targets): the same in every figure and page.
+pub fn node_color(i: usize) -> &'static str {
+    COLORS[i % COLORS.len()]
+}
 const W: f64 = 760.0;
 const H: f64 = 440.0;
 const L: f64 = 70.0;
@@ -16,7 +30,7 @@ const R: f64 = 150.0;
 const T: f64 = 40.0;
 const B: f64 = 55.0;
 
-fn nice_step(span: f64) -> f64 {
+pub fn nice_step(span: f64) -> f64 {
     let raw = span / 5.0;
     let mag = 10f64.powf(raw.abs().max(1e-12).log10().floor());
     let n = raw / mag;
@@ -182,7 +196,8 @@ fn polyline(s: &mut String, f: &Frame, pts: &[(f64, f64)], color: &str, dashed: 
     );
 }
 
-/// A line chart of several named series.
+/// A line chart of several named series (kept for src/sweep/ and others).
+#[allow(dead_code)]
 pub fn line_chart(
     title: &str,
     xl: &str,
@@ -205,11 +220,30 @@ pub fn line_chart(
     s + "</svg>\n"
 }
 
-/// Events on one row per name: (row name, [(t, class)]), classes named in `classes`.
+/// Events on one row per name: (row name, [(t, class)]), classes named in `classes` (kept for
+/// src/sweep/ and others).
+#[allow(dead_code)]
 pub fn raster_chart(
     title: &str,
     rows: &[(String, Vec<(f64, usize)>)],
     classes: &[&str],
+    t_end: f64,
+) -> String {
+    let styled: Vec<(&str, &str, Option<&'static str>)> = classes
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (*c, COLORS[i % COLORS.len()], None))
+        .collect();
+    raster_chart_styled(title, "", rows, &styled, t_end)
+}
+
+/// Events on one row per name, one mark each: (row name, [(t, class)]); each class
+/// (name, colour, dash of its legend line) on its own level within the row.
+pub fn raster_chart_styled(
+    title: &str,
+    row_label: &str,
+    rows: &[(String, Vec<(f64, usize)>)],
+    classes: &[(&str, &str, Option<&'static str>)],
     t_end: f64,
 ) -> String {
     let f = Frame {
@@ -221,11 +255,12 @@ pub fn raster_chart(
     let mut s = String::new();
     frame_open(&mut s, title);
     let step = nice_step(t_end);
-    let mut v = 0.0;
-    while v <= t_end + 1e-9 {
+    let mut k = 0.0;
+    while k * step <= t_end + 1e-9 {
+        let v = k * step;
         let x = f.sx(v);
-        let _ = writeln!(s, "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#eee\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{v:.0}</text>", H - B, H - B + 16.0);
-        v += step;
+        let _ = writeln!(s, "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#eee\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>", H - B, H - B + 16.0, tick_label(v, step));
+        k += 1.0;
     }
     let _ = writeln!(
         s,
@@ -233,6 +268,14 @@ pub fn raster_chart(
         (L + W - R) / 2.0,
         H - 14.0
     );
+    if !row_label.is_empty() {
+        let _ = writeln!(
+            s,
+            "<text transform=\"translate(18,{}) rotate(-90)\" text-anchor=\"middle\">{row_label}</text>",
+            (T + H - B) / 2.0
+        );
+    }
+    let n = classes.len().max(1) as f64;
     let band = (H - T - B) / rows.len().max(1) as f64 * 0.35;
     for (r, (name, ev)) in rows.iter().enumerate() {
         let y = f.sy(r as f64);
@@ -244,23 +287,21 @@ pub fn raster_chart(
         );
         for (t, c) in ev {
             let x = f.sx(*t);
-            let off = (*c as f64 - (classes.len() as f64 - 1.0) / 2.0) * band
-                / classes.len().max(1) as f64;
+            let off = (*c as f64 - (n - 1.0) / 2.0) * band / n;
+            let color = classes.get(*c).map_or("#777", |k| k.1);
             let _ = writeln!(
                 s,
-                "<line x1=\"{x:.1}\" y1=\"{:.1}\" x2=\"{x:.1}\" y2=\"{:.1}\" stroke=\"{}\"/>",
-                y + off - band / 2.0 / classes.len().max(1) as f64 * 1.6,
-                y + off + band / 2.0 / classes.len().max(1) as f64 * 1.6,
-                COLORS[c % COLORS.len()]
+                "<line x1=\"{x:.1}\" y1=\"{:.1}\" x2=\"{x:.1}\" y2=\"{:.1}\" stroke=\"{color}\"/>",
+                y + off - band / 2.0 / n * 1.6,
+                y + off + band / 2.0 / n * 1.6,
             );
         }
     }
-    let names: Vec<(String, &str, bool)> = classes
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (c.to_string(), COLORS[i % COLORS.len()], false))
-        .collect();
-    legend(&mut s, &names);
+    for (i, (name, color, dash)) in classes.iter().enumerate() {
+        let y = T + 10.0 + 18.0 * i as f64;
+        let dash = dash.map_or(String::new(), |d| format!(" stroke-dasharray=\"{d}\""));
+        let _ = writeln!(s, "<line x1=\"{}\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"{color}\" stroke-width=\"2\"{dash}/><text x=\"{}\" y=\"{}\">{name}</text>", W - R + 12.0, W - R + 32.0, W - R + 38.0, y + 4.0);
+    }
     s + "</svg>\n"
 }
 
@@ -302,13 +343,416 @@ pub fn point_chart(title: &str, xl: &str, yl: &str, groups: &[PointGroup]) -> St
     s + "</svg>\n"
 }
 
+/// A marker's shape.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    Circle,
+    Square,
+    /// A small dot (time ticks along a trajectory).
+    Dot,
+}
+
+/// A line of a panel; `name` None: no legend entry.
+#[derive(Debug, Clone)]
+pub struct Line {
+    pub name: Option<String>,
+    pub points: Vec<(f64, f64)>,
+    pub color: String,
+    /// An SVG `stroke-dasharray`, e.g. "4 3"; None: solid.
+    pub dash: Option<&'static str>,
+    pub width: f64,
+}
+
+impl Line {
+    pub fn new(name: &str, points: Vec<(f64, f64)>, color: &str) -> Self {
+        Self {
+            name: Some(name.to_string()),
+            points,
+            color: color.to_string(),
+            dash: None,
+            width: 1.5,
+        }
+    }
+    pub fn dashed(mut self, dash: &'static str) -> Self {
+        self.dash = Some(dash);
+        self
+    }
+    pub fn unnamed(mut self) -> Self {
+        self.name = None;
+        self
+    }
+}
+
+/// A marker at a data point, with an optional label beside it and a tooltip.
+#[derive(Debug, Clone)]
+pub struct Marker {
+    pub x: f64,
+    pub y: f64,
+    pub shape: Shape,
+    pub color: String,
+    pub label: Option<String>,
+    pub tooltip: Option<String>,
+}
+
+/// A horizontal band [y0, y1] shaded across the panel, named in the legend.
+#[derive(Debug, Clone)]
+pub struct Band {
+    pub y0: f64,
+    pub y1: f64,
+    pub color: String,
+    pub name: String,
+}
+
+/// A legend entry that is not a line of the panel (a marker's meaning).
+#[derive(Debug, Clone)]
+pub struct LegendMark {
+    pub name: String,
+    pub shape: Shape,
+    pub color: String,
+}
+
+/// One chart: axes with nice ticks and a grid, lines, markers, bands, a legend at its right.
+#[derive(Debug, Clone, Default)]
+pub struct Panel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub lines: Vec<Line>,
+    pub markers: Vec<Marker>,
+    pub bands: Vec<Band>,
+    pub legend_marks: Vec<LegendMark>,
+    /// Same metres per pixel on both axes.
+    pub equal_aspect: bool,
+    /// Fixed ranges; None: fitted to the data.
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+    /// Plot-area height, px (0: the default 345).
+    pub height: f64,
+    /// Named rows in place of numeric y ticks: (y, name).
+    pub y_names: Vec<(f64, String)>,
+}
+
+/// A figure of panels stacked top to bottom, each with its own axes and legend.
+pub fn figure(panels: &[Panel]) -> String {
+    let heights: Vec<f64> = panels
+        .iter()
+        .map(|p| if p.height > 0.0 { p.height } else { H - T - B })
+        .collect();
+    let total: f64 = heights.iter().map(|h| h + T + B).sum();
+    let mut s = String::new();
+    let _ = write!(s, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{total}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
+    let mut top = 0.0;
+    for (p, h) in panels.iter().zip(&heights) {
+        draw_panel(&mut s, p, top + T, *h);
+        top += h + T + B;
+    }
+    s + "</svg>\n"
+}
+
+/// A data-to-pixel map for a plot area at (L, top) of `W - L - R` by `h` px.
+struct Area {
+    f: Frame,
+    top: f64,
+    h: f64,
+}
+
+impl Area {
+    fn px(&self, x: f64) -> f64 {
+        L + (x - self.f.x0) / (self.f.x1 - self.f.x0) * (W - L - R)
+    }
+    fn py(&self, y: f64) -> f64 {
+        self.top + self.h - (y - self.f.y0) / (self.f.y1 - self.f.y0) * self.h
+    }
+}
+
+/// Text for SVG: `&`, `<` and `>` escaped.
+pub fn xml_escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// A tick label: no more decimals than the step needs, and no "-0".
+fn tick_label(v: f64, step: f64) -> String {
+    let label = if step >= 1.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.*}", (-step.log10().floor()) as usize)
+    };
+    match label.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => label,
+    }
+}
+
+fn fit(
+    points: impl Iterator<Item = (f64, f64)>,
+    x_range: Option<(f64, f64)>,
+    y_range: Option<(f64, f64)>,
+    equal: bool,
+    h: f64,
+) -> Frame {
+    let mut f = Frame::new(points, false);
+    if let Some((a, b)) = x_range {
+        (f.x0, f.x1) = (a, b);
+    }
+    if let Some((a, b)) = y_range {
+        (f.y0, f.y1) = (a, b);
+    }
+    if equal {
+        let (sx, sy) = ((f.x1 - f.x0) / (W - L - R), (f.y1 - f.y0) / h);
+        if sx > sy {
+            let c = (f.y0 + f.y1) / 2.0;
+            let half = sx * h / 2.0;
+            (f.y0, f.y1) = (c - half, c + half);
+        } else {
+            let c = (f.x0 + f.x1) / 2.0;
+            let half = sy * (W - L - R) / 2.0;
+            (f.x0, f.x1) = (c - half, c + half);
+        }
+    }
+    f
+}
+
+fn shape_svg(s: &mut String, shape: Shape, x: f64, y: f64, color: &str, tip: Option<&str>) {
+    let tip = tip.map_or(String::new(), |t| format!("<title>{t}</title>"));
+    let _ = match shape {
+        Shape::Circle => writeln!(s, "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4.5\" fill=\"white\" stroke=\"{color}\" stroke-width=\"2\">{tip}</circle>"),
+        Shape::Square => writeln!(s, "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"8\" height=\"8\" fill=\"{color}\">{tip}</rect>", x - 4.0, y - 4.0),
+        Shape::Dot => writeln!(s, "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"2.2\" fill=\"{color}\">{tip}</circle>"),
+    };
+}
+
+fn draw_panel(s: &mut String, p: &Panel, top: f64, h: f64) {
+    let pts = p
+        .lines
+        .iter()
+        .flat_map(|l| l.points.iter().copied())
+        .chain(p.markers.iter().map(|m| (m.x, m.y)))
+        .chain(p.bands.iter().flat_map(|b| [(f64::NAN, b.y0), (f64::NAN, b.y1)]));
+    // Bands count for the y range only.
+    let pts: Vec<(f64, f64)> = pts.collect();
+    let xs = pts.iter().filter(|q| q.0.is_finite()).map(|q| q.0);
+    let xmin = xs.fold(f64::INFINITY, f64::min);
+    let xfill = if xmin.is_finite() { xmin } else { 0.0 };
+    let f = fit(
+        pts.iter()
+            .map(|&(x, y)| (if x.is_finite() { x } else { xfill }, y)),
+        p.x_range,
+        p.y_range,
+        p.equal_aspect,
+        h,
+    );
+    let a = Area { f, top, h };
+    let right = W - R;
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"middle\" font-size=\"14\">{}</text>",
+        (L + right) / 2.0,
+        top - 14.0,
+        xml_escape(&p.title)
+    );
+    let _ = writeln!(s, "<clipPath id=\"clip{top:.0}\"><rect x=\"{L}\" y=\"{top:.1}\" width=\"{}\" height=\"{h:.1}\"/></clipPath>", right - L);
+    // Grid and ticks.
+    for (lo, hi, horizontal) in [(a.f.x0, a.f.x1, true), (a.f.y0, a.f.y1, false)] {
+        let step = nice_step(hi - lo);
+        let mut k = (lo / step).ceil();
+        while k * step <= hi + step * 1e-9 {
+            let v = k * step;
+            let label = tick_label(v, step);
+            if !horizontal && !p.y_names.is_empty() {
+                break;
+            }
+            if horizontal {
+                let x = a.px(v);
+                let _ = writeln!(s, "<line x1=\"{x:.1}\" y1=\"{top:.1}\" x2=\"{x:.1}\" y2=\"{:.1}\" stroke=\"#e8e8e8\"/><text x=\"{x:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{label}</text>", top + h, top + h + 16.0);
+            } else {
+                let y = a.py(v);
+                let _ = writeln!(s, "<line x1=\"{L}\" y1=\"{y:.1}\" x2=\"{right}\" y2=\"{y:.1}\" stroke=\"#e8e8e8\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{label}</text>", L - 5.0, y + 4.0);
+            }
+            k += 1.0;
+        }
+    }
+    for (v, name) in &p.y_names {
+        let y = a.py(*v);
+        let _ = writeln!(s, "<line x1=\"{L}\" y1=\"{y:.1}\" x2=\"{right}\" y2=\"{y:.1}\" stroke=\"#ccc\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{name}</text>", L - 5.0, y + 4.0);
+    }
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>",
+        (L + right) / 2.0,
+        top + h + 34.0,
+        xml_escape(&p.x_label)
+    );
+    let _ = writeln!(
+        s,
+        "<text transform=\"translate(18,{:.1}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
+        top + h / 2.0,
+        xml_escape(&p.y_label)
+    );
+    let _ = writeln!(s, "<g clip-path=\"url(#clip{top:.0})\">");
+    for b in &p.bands {
+        let (y0, y1) = (a.py(b.y1), a.py(b.y0));
+        let _ = writeln!(s, "<rect x=\"{L}\" y=\"{y0:.1}\" width=\"{}\" height=\"{:.1}\" fill=\"{}\" fill-opacity=\"0.18\" stroke=\"{}\" stroke-dasharray=\"2 2\"/>", right - L, (y1 - y0).max(0.5), b.color, b.color);
+    }
+    for l in &p.lines {
+        let step = (l.points.len() / 2000).max(1);
+        let mut d = String::new();
+        let mut last = None;
+        for (i, (x, y)) in l.points.iter().enumerate() {
+            // Keep the last point: a line ends where its data ends.
+            if (i % step != 0 && i + 1 != l.points.len()) || !x.is_finite() || !y.is_finite() {
+                continue;
+            }
+            let q = (format!("{:.1}", a.px(*x)), format!("{:.1}", a.py(*y)));
+            if last.as_ref() != Some(&q) {
+                let _ = write!(d, "{},{} ", q.0, q.1);
+                last = Some(q);
+            }
+        }
+        let dash = l
+            .dash
+            .map_or(String::new(), |d| format!(" stroke-dasharray=\"{d}\""));
+        let _ = writeln!(
+            s,
+            "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"{}\"{dash} points=\"{}\"/>",
+            l.color,
+            l.width,
+            d.trim_end()
+        );
+    }
+    for m in &p.markers {
+        if m.x.is_finite() && m.y.is_finite() {
+            shape_svg(s, m.shape, a.px(m.x), a.py(m.y), &m.color, m.tooltip.as_deref());
+        }
+    }
+    let _ = writeln!(s, "</g>");
+    for m in &p.markers {
+        if let (Some(label), true) = (&m.label, m.x.is_finite() && m.y.is_finite()) {
+            let _ = writeln!(
+                s,
+                "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"{}\" stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\">{label}</text>",
+                a.px(m.x) + 5.0,
+                a.py(m.y) - 5.0,
+                m.color
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "<rect x=\"{L}\" y=\"{top:.1}\" width=\"{}\" height=\"{h:.1}\" fill=\"none\" stroke=\"#333\"/>",
+        right - L
+    );
+    // Legend: lines, then bands, then marker meanings.
+    let mut y = top + 10.0;
+    let lx = right + 12.0;
+    for l in p.lines.iter().filter(|l| l.name.is_some()) {
+        let dash = l
+            .dash
+            .map_or(String::new(), |d| format!(" stroke-dasharray=\"{d}\""));
+        let _ = writeln!(s, "<line x1=\"{lx}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"{}\" stroke-width=\"2\"{dash}/><text x=\"{}\" y=\"{:.1}\">{}</text>", lx + 20.0, l.color, lx + 26.0, y + 4.0, xml_escape(l.name.as_deref().unwrap_or("")));
+        y += 18.0;
+    }
+    for b in &p.bands {
+        let _ = writeln!(s, "<rect x=\"{lx}\" y=\"{:.1}\" width=\"20\" height=\"10\" fill=\"{}\" fill-opacity=\"0.18\" stroke=\"{}\" stroke-dasharray=\"2 2\"/><text x=\"{}\" y=\"{:.1}\">{}</text>", y - 5.0, b.color, b.color, lx + 26.0, y + 4.0, xml_escape(&b.name));
+        y += 18.0;
+    }
+    for m in &p.legend_marks {
+        shape_svg(s, m.shape, lx + 10.0, y, &m.color, None);
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{:.1}\">{}</text>",
+            lx + 26.0,
+            y + 4.0,
+            m.name
+        );
+        y += 18.0;
+    }
+}
+
+/// Events binned into rates: per row (bottom to top) and class, a step curve of events per
+/// second in bins of `bin_s`, all rows on one scale (the row height is `max_rate`).
+pub fn rate_chart(
+    title: &str,
+    row_label: &str,
+    rows: &[(String, Vec<(f64, usize)>)],
+    classes: &[(&str, &str, Option<&'static str>)],
+    t_end: f64,
+    bin_s: f64,
+) -> String {
+    let bins = (t_end / bin_s).ceil().max(1.0) as usize;
+    let counts: Vec<Vec<Vec<u32>>> = rows
+        .iter()
+        .map(|(_, ev)| {
+            let mut c = vec![vec![0u32; bins]; classes.len()];
+            for &(t, k) in ev {
+                let b = ((t / bin_s) as usize).min(bins - 1);
+                if let Some(row) = c.get_mut(k) {
+                    row[b] += 1;
+                }
+            }
+            c
+        })
+        .collect();
+    let max_count = counts
+        .iter()
+        .flatten()
+        .flatten()
+        .copied()
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    let max_rate = max_count as f64 / bin_s;
+    let n = rows.len().max(1) as f64;
+    let mut lines = Vec::new();
+    for (r, per_class) in counts.iter().enumerate() {
+        for (k, c) in per_class.iter().enumerate() {
+            if c.iter().all(|&x| x == 0) {
+                continue;
+            }
+            let mut pts = Vec::with_capacity(2 * bins);
+            for (b, &x) in c.iter().enumerate() {
+                let y = r as f64 - 0.42 + 0.84 * x as f64 / max_count as f64;
+                pts.push((b as f64 * bin_s, y));
+                pts.push((((b + 1) as f64 * bin_s).min(t_end), y));
+            }
+            let mut l = Line::new("", pts, classes[k].1).unnamed();
+            l.dash = classes[k].2;
+            lines.push(l);
+        }
+    }
+    for (name, color, dash) in classes {
+        let mut l = Line::new(name, vec![], color);
+        l.dash = *dash;
+        lines.push(l);
+    }
+    let p = Panel {
+        title: title.to_string(),
+        x_label: format!(
+            "time (s); rates in {bin_s} s bins, a row's height = {} /s",
+            tick_label(max_rate, nice_step(max_rate) / 10.0)
+        ),
+        y_label: row_label.to_string(),
+        lines,
+        x_range: Some((0.0, t_end)),
+        y_range: Some((-0.5, n - 0.5)),
+        y_names: rows
+            .iter()
+            .enumerate()
+            .map(|(r, (name, _))| (r as f64 - 0.42, name.clone()))
+            .collect(),
+        ..Default::default()
+    };
+    figure(&[p])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn the_palette_is_the_same_everywhere() {
-        assert!(palette_js().starts_with("[\"#1f77b4\",\"#d62728\""));
+        assert!(palette_js().starts_with("[\"#0072B2\",\"#D55E00\""));
         assert_eq!(palette_js().matches('#').count(), COLORS.len());
     }
 
