@@ -6,7 +6,7 @@
 //! Own SVG code rather than the `plotters` crate, measured (issue 15): plotters 0.3 with only
 //! its SVG backend builds in 5 s and adds 8 crates, and writes every point of a series (3
 //! series of 6000 points: 159 kB), while this layer thins to 2000 points per line at 0.1 px
-//! (the same figure: about 60 kB); plotters has no per-element `<title>` tooltips and cannot
+//! (the same figure: 73 kB, a test); plotters has no per-element `<title>` tooltips and cannot
 //! serve the pages that draw in the browser (replay, live view), which share this palette
 //! and [`nice_step`]'s ticks through [`palette_js`]. So one small layer, kept here.
 
@@ -754,6 +754,26 @@ mod tests {
     fn the_palette_is_the_same_everywhere() {
         assert!(palette_js().starts_with("[\"#0072B2\",\"#D55E00\""));
         assert_eq!(palette_js().matches('#').count(), COLORS.len());
+    }
+
+    #[test]
+    fn long_series_are_thinned_to_a_small_figure() {
+        // The figure plotters was measured on (3 lines of 6000 points: 159 kB there).
+        let lines: Vec<Line> = (0..3)
+            .map(|k| {
+                let pts = (0..6000)
+                    .map(|i| (i as f64 * 0.1, (i as f64 * 0.01 + k as f64).sin()))
+                    .collect();
+                Line::new(&format!("v{k}"), pts, node_color(k))
+            })
+            .collect();
+        let svg = figure(&[Panel {
+            lines,
+            ..Default::default()
+        }]);
+        println!("3 x 6000 points: {} bytes", svg.len());
+        assert!(svg.len() < 100_000, "{} bytes", svg.len());
+        assert_eq!(svg.matches("<polyline").count(), 3);
     }
 
     #[test]
