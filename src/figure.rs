@@ -529,7 +529,11 @@ fn draw_panel(s: &mut String, p: &Panel, top: f64, h: f64) {
         .iter()
         .flat_map(|l| l.points.iter().copied())
         .chain(p.markers.iter().map(|m| (m.x, m.y)))
-        .chain(p.bands.iter().flat_map(|b| [(f64::NAN, b.y0), (f64::NAN, b.y1)]));
+        .chain(
+            p.bands
+                .iter()
+                .flat_map(|b| [(f64::NAN, b.y0), (f64::NAN, b.y1)]),
+        );
     // Bands count for the y range only.
     let pts: Vec<(f64, f64)> = pts.collect();
     let xs = pts.iter().filter(|q| q.0.is_finite()).map(|q| q.0);
@@ -623,7 +627,14 @@ fn draw_panel(s: &mut String, p: &Panel, top: f64, h: f64) {
     }
     for m in &p.markers {
         if m.x.is_finite() && m.y.is_finite() {
-            shape_svg(s, m.shape, a.px(m.x), a.py(m.y), &m.color, m.tooltip.as_deref());
+            shape_svg(
+                s,
+                m.shape,
+                a.px(m.x),
+                a.py(m.y),
+                &m.color,
+                m.tooltip.as_deref(),
+            );
         }
     }
     let _ = writeln!(s, "</g>");

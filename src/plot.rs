@@ -8,7 +8,7 @@ use crate::scenario::Scenario;
 use std::path::Path;
 
 use crate::figure::{
-    figure, nice_step, node_color, raster_chart_styled, rate_chart, Band, Line, LegendMark, Marker,
+    figure, nice_step, node_color, raster_chart_styled, rate_chart, Band, LegendMark, Line, Marker,
     Panel, Shape,
 };
 
@@ -37,7 +37,10 @@ pub fn plot_run(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result<Vec
     }
     let distances = crate::report::distance_series(data, s);
     if !distances.is_empty() {
-        w.put("fig-target-distance.svg", target_distance(&names, &distances))?;
+        w.put(
+            "fig-target-distance.svg",
+            target_distance(&names, &distances),
+        )?;
     }
     if s.tracking.is_some() && s.vehicles.len() < names.len() {
         w.put("fig-target-speed.svg", target_speed(s, data, &names))?;
@@ -468,7 +471,11 @@ mod tests {
             traces: vec![],
             packets,
             broadcast_times_s: (0..6)
-                .map(|i| (0..6000).map(|k| k as f64 * 0.1 + i as f64 * 0.01).collect())
+                .map(|i| {
+                    (0..6000)
+                        .map(|k| k as f64 * 0.1 + i as f64 * 0.01)
+                        .collect()
+                })
                 .collect(),
         };
         (s, data, names)
@@ -498,7 +505,11 @@ mod tests {
         data.broadcast_times_s = vec![vec![1.0, 2.0, 3.0]];
         let svg = broadcasts(&s, &data, &names);
         assert!(!svg.contains("bins"));
-        assert_eq!(svg.matches("stroke=\"#0072B2\"").count(), 3 + 1, "3 marks and the legend");
+        assert_eq!(
+            svg.matches("stroke=\"#0072B2\"").count(),
+            3 + 1,
+            "3 marks and the legend"
+        );
     }
 
     #[test]

@@ -21,25 +21,161 @@ pub struct ViewState {
     pub finished: bool,
     /// The vehicles' paths, sampled, m (drawn dashed), as [`crate::fleet::DrawnPath::to_json`].
     pub paths: Vec<serde_json::Value>,
+    /// Per node, the senders it should hear (one light per link).
+    pub links: Vec<Vec<usize>>,
+    /// Per coordinated vehicle, its neighbours in the coordination graph (zeta, (4.20)).
+    pub zeta_neighbours: Vec<Option<Vec<usize>>>,
+    /// A link is amber once its news is older than this, red past [`ViewState::red_s`], s.
+    pub amber_s: f64,
+    pub red_s: f64,
+    /// Per node, its positions since the start, one per second of mission time at most, m.
+    pub trails: Vec<Vec<[f64; 2]>>,
+    trail_t_s: Vec<Option<f64>>,
 }
 
-/// News older than this turns a vehicle's light amber, s.
-const STALE_S: f64 = 30.0;
+impl ViewState {
+    /// The page's state for scenario `s`, before any sample.
+    pub fn for_scenario(s: &crate::scenario::Scenario) -> Self {
+        use shoal_agents::coordination::PolicyConfig;
+        let n = s.node_count();
+        let nv = s.vehicles.len();
+        let adj = s.channel.adjacency(&s.node_names());
+        // The longest a sender is silent by design, s: its policy's period or heartbeat.
+        let coordination_silence_s = s.coordination.as_ref().map(|c| match &c.policy {
+            PolicyConfig::Continuous(_) => s.sim.tick_s,
+            PolicyConfig::Periodic(p) => p.period_s,
+            PolicyConfig::Event(e) if e.max_silence_s > 0.0 => e.max_silence_s,
+            PolicyConfig::Decaying(d) if d.max_silence_s > 0.0 => d.max_silence_s,
+            _ => 30.0,
+        });
+        let talks = |j: usize| -> Option<f64> {
+            let period = if j < nv {
+                s.vehicles[j].broadcast_period_s
+            } else {
+                s.targets[j - nv].broadcast_period_s
+            };
+            let coord = (j < nv && crate::fleet::coordinated(s, j))
+                .then_some(coordination_silence_s)
+                .flatten();
+            match (coord, period > 0.0) {
+                (Some(c), true) => Some(c.min(period)),
+                (Some(c), false) => Some(c),
+                (None, true) => Some(period),
+                (None, false) => None,
+            }
+        };
+        let silence = (0..n).filter_map(talks).fold(0.0, f64::max);
+        let amber_s = (1.5 * silence).max(10.0);
+        let links = (0..n)
+            .map(|i| {
+                (0..n)
+                    .filter(|&j| j != i && adj[i][j] && talks(j).is_some())
+                    .collect()
+            })
+            .collect();
+        let graph = crate::fleet::vehicle_graph(s);
+        let zeta_neighbours = (0..n)
+            .map(|i| {
+                (i < nv && crate::fleet::coordinated(s, i)).then(|| {
+                    (0..nv)
+                        .filter(|&j| j != i && graph[i][j] && crate::fleet::coordinated(s, j))
+                        .collect()
+                })
+            })
+            .collect();
+        Self {
+            names: s.node_names(),
+            kinds: (0..n).map(|i| crate::fleet::node_kind(s, i)).collect(),
+            odometry: vec![None; n],
+            dead: vec![false; n],
+            paths: paths_json(s),
+            links,
+            zeta_neighbours,
+            amber_s,
+            red_s: 3.0 * amber_s,
+            trails: vec![Vec::new(); n],
+            trail_t_s: vec![None; n],
+            ..Default::default()
+        }
+    }
+
+    /// Take a node's newest odometry (and extend its trail, a point per second at most).
+    pub fn record(&mut self, i: usize, o: Odometry) {
+        if self.trail_t_s[i].is_none_or(|t| o.t_s >= t + 1.0) {
+            self.trails[i].push([o.x_m, o.y_m]);
+            self.trail_t_s[i] = Some(o.t_s);
+        }
+        self.odometry[i] = Some(o);
+    }
+
+    /// The light of a link whose newest news is `age_s` old (negative: never heard) at `t_s`.
+    fn light(&self, age_s: f64, t_s: f64) -> &'static str {
+        // Never heard: as old as the run.
+        let age = if age_s < 0.0 { t_s } else { age_s };
+        if age > self.red_s {
+            "red"
+        } else if age > self.amber_s {
+            "amber"
+        } else {
+            "green"
+        }
+    }
+}
+
+/// The vehicles' drawn paths for the pages, each with its vehicle's index (its colour).
+pub fn paths_json(s: &crate::scenario::Scenario) -> Vec<serde_json::Value> {
+    let names = s.node_names();
+    crate::fleet::drawn_paths(s)
+        .iter()
+        .map(|(name, p)| {
+            let mut j = p.to_json();
+            j["vehicle"] = json!(names.iter().position(|n| n == name));
+            j
+        })
+        .collect()
+}
 
 fn state_json(s: &ViewState) -> String {
+    let gammas: Vec<Option<f64>> = s
+        .odometry
+        .iter()
+        .map(|o| o.map(|o| o.gamma).filter(|g| g.is_finite()))
+        .collect();
     let nodes: Vec<_> = (0..s.names.len())
         .map(|i| {
             let o = s.odometry[i];
+            let links: Vec<_> = s
+                .links
+                .get(i)
+                .map_or(&[][..], |l| l)
+                .iter()
+                .map(|&j| {
+                    let age = o.and_then(|o| o.link_news_age_s.get(j).copied());
+                    let light = match (o, age) {
+                        (Some(o), Some(a)) => s.light(a, o.t_s),
+                        _ => "grey",
+                    };
+                    json!({"from": s.names[j], "age_s": age.filter(|a| *a >= 0.0), "light": light})
+                })
+                .collect();
+            // The node's own light: red once its process died, amber while it has heard
+            // nobody for longer than `amber_s`; each link has its own light beside it.
             let light = if s.dead[i] {
                 "red"
             } else {
                 match o {
-                    Some(o) if o.news_age_s >= 0.0 && o.news_age_s <= STALE_S => "green",
+                    Some(o) if o.news_age_s >= 0.0 && o.news_age_s <= s.amber_s => "green",
                     _ => "amber",
                 }
             };
+            // (4.20) on the latest samples.
+            let zeta = s.zeta_neighbours[i].as_ref().and_then(|nb| {
+                let g = gammas[i]?;
+                let nb: Option<Vec<f64>> = nb.iter().map(|&j| gammas[j]).collect();
+                Some(shoal_agents::coordination::coordination_error(g, &nb?))
+            });
             json!({
-                "name": s.names[i], "kind": s.kinds[i], "light": light,
+                "name": s.names[i], "kind": s.kinds[i], "light": light, "links": links, "zeta": zeta,
                 "x": o.map(|o| o.x_m), "y": o.map(|o| o.y_m), "heading": o.map(|o| o.heading_rad),
                 "speed": o.map(|o| o.speed_mps), "broadcasts": o.map(|o| o.broadcasts), "news_age_s": o.map(|o| o.news_age_s),
             })
@@ -63,8 +199,62 @@ fn state_json(s: &ViewState) -> String {
     json!({
         "t_s": s.status.map(|x| x.t_s), "delivered": s.status.map(|x| x.delivered), "drops": drops,
         "realtime_factor": s.status.map(|x| x.realtime_factor), "finished": s.finished, "nodes": nodes, "paths": s.paths,
+        "amber_s": s.amber_s, "red_s": s.red_s,
     })
     .to_string()
+}
+
+/// The answer to one request: status line, content type, body. Reads only by GET; the pace
+/// changes only by POST; any other path is 404.
+fn respond(
+    state: &Mutex<ViewState>,
+    method: &str,
+    path: &str,
+    body: &str,
+) -> (&'static str, &'static str, String) {
+    const JSON: &str = "application/json";
+    let path = path.split('?').next().unwrap_or(path);
+    match (method, path) {
+        ("GET", "/") | ("GET", "/index.html") => (
+            "200 OK",
+            "text/html; charset=utf-8",
+            PAGE.replace("/*PALETTE*/null", &crate::figure::palette_js()),
+        ),
+        ("GET", "/state") => ("200 OK", JSON, state_json(&state.lock().unwrap())),
+        ("GET", "/trails") => (
+            "200 OK",
+            JSON,
+            serde_json::to_string(&state.lock().unwrap().trails).unwrap_or_default(),
+        ),
+        ("POST", "/speed") => {
+            let f = body
+                .trim()
+                .strip_prefix("f=")
+                .and_then(|f| f.parse::<f64>().ok())
+                .filter(|f| f.is_finite() && *f > 0.0 && *f <= 10_000.0);
+            match f {
+                Some(f) => {
+                    state.lock().unwrap().pending_factor = Some(f);
+                    ("200 OK", JSON, "{}".into())
+                }
+                None => (
+                    "400 Bad Request",
+                    JSON,
+                    "{\"error\":\"expected f=FACTOR in (0, 10000]\"}".into(),
+                ),
+            }
+        }
+        (_, "/speed") => (
+            "405 Method Not Allowed",
+            JSON,
+            "{\"error\":\"POST only\"}".into(),
+        ),
+        _ => (
+            "404 Not Found",
+            "text/plain",
+            format!("not found: {path}\n"),
+        ),
+    }
 }
 
 /// Serve the page on 127.0.0.1:`port` (0: any free port) until `stop`; returns the port.
@@ -82,26 +272,15 @@ pub fn serve(
                 Ok((mut conn, _)) => {
                     let _ = conn.set_nonblocking(false);
                     let _ = conn.set_read_timeout(Some(std::time::Duration::from_millis(500)));
-                    let mut buf = [0u8; 2048];
+                    let mut buf = [0u8; 4096];
                     let n = conn.read(&mut buf).unwrap_or(0);
                     let req = String::from_utf8_lossy(&buf[..n]);
-                    let path = req.split_whitespace().nth(1).unwrap_or("/").to_string();
-                    let (ctype, body) = if path == "/state" {
-                        ("application/json", state_json(&state.lock().unwrap()))
-                    } else if let Some(f) = path.strip_prefix("/speed?f=") {
-                        if let Ok(f) = f.parse::<f64>() {
-                            if f.is_finite() && f > 0.0 && f <= 10_000.0 {
-                                state.lock().unwrap().pending_factor = Some(f);
-                            }
-                        }
-                        ("application/json", "{}".into())
-                    } else {
-                        (
-                            "text/html; charset=utf-8",
-                            PAGE.replace("/*PALETTE*/null", &crate::figure::palette_js()),
-                        )
-                    };
-                    let _ = write!(conn, "HTTP/1.1 200 OK\r\nContent-Type: {ctype}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n{body}", body.len());
+                    let mut words = req.split_whitespace();
+                    let method = words.next().unwrap_or("GET").to_string();
+                    let path = words.next().unwrap_or("/").to_string();
+                    let body = req.split_once("\r\n\r\n").map_or("", |b| b.1);
+                    let (status, ctype, body) = respond(&state, &method, &path, body);
+                    let _ = write!(conn, "HTTP/1.1 {status}\r\nContent-Type: {ctype}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n{body}", body.len());
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
                     std::thread::sleep(std::time::Duration::from_millis(10))
@@ -115,42 +294,77 @@ pub fn serve(
 
 const PAGE: &str = r##"<!doctype html>
 <html><head><meta charset="utf-8"><title>Shoal live</title>
-<style>body{font-family:sans-serif;margin:10px}#c{border:1px solid #999;background:#fbfdff}
-.light{display:inline-block;width:12px;height:12px;border-radius:6px;margin:0 4px 0 12px}
-.green{background:#2ca02c}.amber{background:#ff9f0e}.red{background:#d62728}#info{font-family:monospace;white-space:pre}</style></head>
-<body><h3>Shoal live view</h3>
-<div>pace <button onclick="speed(1)">1x</button><button onclick="speed(5)">5x</button><button onclick="speed(20)">20x</button><button onclick="speed(100)">100x</button> <span id="time"></span></div>
-<div id="lights"></div>
-<canvas id="c" width="900" height="540"></canvas><div id="info"></div>
+<style>body{font-family:sans-serif;margin:10px;font-size:14px}#c{border:1px solid #999;background:#fbfdff}
+.light{display:inline-block;width:11px;height:11px;border-radius:6px;margin:0 2px 0 8px;vertical-align:middle}
+.green{background:#009E73}.amber{background:#E69F00}.red{background:#D55E00}.grey{background:#bbb}
+table{border-collapse:collapse;margin:6px 0}td,th{padding:2px 8px;text-align:right}th{border-bottom:1px solid #999}
+td.l{text-align:left}.sw{display:inline-block;width:14px;height:4px;vertical-align:middle;margin-right:4px}#legend{color:#444}</style></head>
+<body><h3>Shoal live view <span id="time"></span></h3>
+<div>pace <button onclick="speed(1)">1x</button><button onclick="speed(5)">5x</button><button onclick="speed(20)">20x</button><button onclick="speed(100)">100x</button>
+<button id="pause" onclick="togglePause()">pause view</button> <span id="paused"></span></div>
+<div id="legend"></div>
+<table id="nodes"></table>
+<div id="counters"></div>
+<canvas id="c" width="900" height="540"></canvas>
 <script>
 "use strict";
 const colors = /*PALETTE*/null;
 const cv = document.getElementById("c"), g = cv.getContext("2d");
-let trails = {}, rings = [], lastB = {}, box = null, S = null;
-function speed(f) { fetch("/speed?f=" + f); }
-function fit(nodes) {
-  for (const n of nodes) if (n.x !== null) {
-    if (!box) box = [n.x, n.x, n.y, n.y];
-    box = [Math.min(box[0], n.x), Math.max(box[1], n.x), Math.min(box[2], n.y), Math.max(box[3], n.y)];
-  }
+let trails = null, rings = [], lastB = {}, box = null, S = null, paused = false;
+function speed(f) { fetch("/speed", { method: "POST", body: "f=" + f }); }
+function togglePause() {
+  paused = !paused;
+  document.getElementById("pause").textContent = paused ? "resume view" : "pause view";
+  document.getElementById("paused").textContent = paused ? "view paused (the fleet runs on; trails keep growing)" : "";
+  document.body.dataset.paused = paused;
 }
+function niceStep(span) {
+  const raw = span / 5, mag = Math.pow(10, Math.floor(Math.log10(Math.max(Math.abs(raw), 1e-12)))), n = raw / mag;
+  return mag * (n < 1.5 ? 1 : n < 3.5 ? 2 : n < 7.5 ? 5 : 10);
+}
+function fit(x, y) {
+  if (x === null) return;
+  if (!box) box = [x, x, y, y];
+  box = [Math.min(box[0], x), Math.max(box[1], x), Math.min(box[2], y), Math.max(box[3], y)];
+}
+const fmt = (v, d) => v === null || v === undefined ? "-" : v.toFixed(d);
 function draw() {
   if (!S || !box) return;
   const pad = 0.1 * Math.max(box[1] - box[0], box[3] - box[2], 10);
+  const M = 40;  // margin for the axes, px
   const x0 = box[0] - pad, x1 = box[1] + pad, y0 = box[2] - pad, y1 = box[3] + pad;
-  const sc = Math.min(cv.width / (x1 - x0), cv.height / (y1 - y0));
-  const X = x => (x - x0) * sc, Y = y => cv.height - (y - y0) * sc;
+  const sc = Math.min((cv.width - M) / (x1 - x0), (cv.height - M) / (y1 - y0));
+  const X = x => M + (x - x0) * sc, Y = y => cv.height - M - (y - y0) * sc;
   g.clearRect(0, 0, cv.width, cv.height);
-  g.setLineDash([4, 3]); g.strokeStyle = "#bbb";
-  for (const pa of S.paths) {
+  // Axes: grid and ticks in metres (equal scale on both).
+  const step = niceStep(Math.max((cv.width - M) / sc, (cv.height - M) / sc));
+  g.font = "11px sans-serif"; g.fillStyle = "#555"; g.strokeStyle = "#eee"; g.lineWidth = 1;
+  let ticks = 0;
+  for (let v = Math.ceil(x0 / step) * step; X(v) <= cv.width; v += step) {
+    g.beginPath(); g.moveTo(X(v), 0); g.lineTo(X(v), cv.height - M); g.stroke();
+    g.fillText(Math.round(v * 100) / 100, X(v) - 8, cv.height - M + 14); ticks++;
+  }
+  for (let v = Math.ceil(y0 / step) * step; Y(v) >= 0; v += step) {
+    g.beginPath(); g.moveTo(M, Y(v)); g.lineTo(cv.width, Y(v)); g.stroke();
+    g.fillText(Math.round(v * 100) / 100, 2, Y(v) + 4); ticks++;
+  }
+  g.fillText("x (m)", cv.width / 2, cv.height - 8); g.fillText("y (m)", 2, 12);
+  // Scale bar.
+  g.strokeStyle = "#222"; g.lineWidth = 3; g.beginPath();
+  g.moveTo(cv.width - 20 - step * sc, cv.height - M - 12); g.lineTo(cv.width - 20, cv.height - M - 12); g.stroke();
+  g.fillStyle = "#222"; g.fillText(step + " m", cv.width - 20 - step * sc, cv.height - M - 18); g.lineWidth = 1;
+  document.body.dataset.axisTicks = ticks; document.body.dataset.scaleBarM = step;
+  S.paths.forEach((pa, k) => {
     const n = pa.anchor === null ? null : S.nodes[pa.anchor];
-    if (n && n.x === null) continue;
+    if (n && n.x === null) return;
     const h = pa.h0 + pa.w * (S.t_s || 0), c = Math.cos(h), s = Math.sin(h);
     const pts = n ? pa.pts.map(p => [n.x + c * p[0] - s * p[1], n.y + s * p[0] + c * p[1]]) : pa.pts;
     // For tests: the first carried path's first point and its anchor.
     if (n) document.body.dataset.carried = [pts[0][0], pts[0][1], n.x, n.y].map(v => v.toFixed(3)).join(",");
+    g.setLineDash([4, 3]); g.strokeStyle = colors[(pa.vehicle === undefined ? k : pa.vehicle) % colors.length]; g.globalAlpha = 0.5;
     g.beginPath(); pts.forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke();
-  }
+    g.globalAlpha = 1;
+  });
   g.setLineDash([]);
   const now = performance.now();
   rings = rings.filter(r => now - r.t0 < 3000);
@@ -159,36 +373,53 @@ function draw() {
     g.strokeStyle = r.c; g.globalAlpha = 1 - age / 3;
     g.beginPath(); g.arc(X(r.x), Y(r.y), age * 15 * sc, 0, 2 * Math.PI); g.stroke();
   }
+  g.globalAlpha = 1;
   S.nodes.forEach((n, i) => {
-    const c = colors[i % colors.length], tr = trails[n.name] || [];
-    for (let k = 1; k < tr.length; k++) {
-      g.strokeStyle = c; g.globalAlpha = k / tr.length;
-      g.beginPath(); g.moveTo(X(tr[k - 1][0]), Y(tr[k - 1][1])); g.lineTo(X(tr[k][0]), Y(tr[k][1])); g.stroke();
-    }
-    g.globalAlpha = 1;
+    const c = colors[i % colors.length], tr = (trails && trails[i]) || [];
+    g.strokeStyle = c; g.lineWidth = 1.5; g.beginPath();
+    tr.forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke(); g.lineWidth = 1;
     if (n.x === null) return;
     g.save(); g.translate(X(n.x), Y(n.y)); g.rotate(-(n.heading || 0)); g.fillStyle = c; g.beginPath();
     if (n.kind === "target") g.arc(0, 0, 6, 0, 2 * Math.PI); else { g.moveTo(10, 0); g.lineTo(-6, 5); g.lineTo(-6, -5); g.closePath(); }
-    g.fill(); g.restore(); g.fillStyle = "#222"; g.fillText(n.name, X(n.x) + 8, Y(n.y) - 8);
+    g.fill(); g.restore(); g.fillStyle = "#222"; g.font = "12px sans-serif"; g.fillText(n.name, X(n.x) + 8, Y(n.y) - 8 - 12 * (i % 2));
   });
+  document.body.dataset.trailPoints = trails ? trails.map(t => t.length).join(",") : "";
+}
+function table() {
+  const rows = S.nodes.map((n, i) => {
+    const links = n.links.map(l => `<span class="light ${l.light}" title="news from ${l.from}: ${l.age_s === null ? "never heard" : l.age_s.toFixed(1) + " s old"}" data-link="${n.name}-from-${l.from}" data-light="${l.light}"></span>${l.from} ${l.age_s === null ? "never" : l.age_s.toFixed(0) + " s"}`).join(" ");
+    return `<tr><td class="l"><span class="sw" style="background:${colors[i % colors.length]}"></span>${n.name}</td><td class="l">${n.kind}</td>` +
+      `<td class="l"><span class="light ${n.light}" data-node="${n.name}" data-light="${n.light}"></span></td>` +
+      `<td>${fmt(n.speed, 2)}</td><td>${n.broadcasts === null ? "-" : n.broadcasts}</td><td>${fmt(n.zeta, 3)}</td><td class="l">${links || "-"}</td></tr>`;
+  }).join("");
+  document.getElementById("nodes").innerHTML = "<tr><th>node</th><th>kind</th><th>process</th><th>speed (m/s)</th><th>broadcasts</th><th>zeta (4.20)</th><th>links: news age from each sender it should hear</th></tr>" + rows;
+  const drops = Object.entries(S.drops).map(([k, v]) => k + " " + v).join(", ") || "none";
+  document.getElementById("counters").textContent = "receptions delivered " + (S.delivered === null ? "-" : S.delivered) + "; dropped: " + drops;
+  document.getElementById("legend").innerHTML = `lights: <span class="light green"></span>news at most ${S.amber_s} s old <span class="light amber"></span>older than ${S.amber_s} s ` +
+    `<span class="light red"></span>older than ${S.red_s} s or never heard <span class="light grey"></span>no sample yet; ` +
+    `a node's own light is red once its process died, amber while it hears nobody`;
 }
 async function poll() {
   try {
+    if (trails === null) trails = await (await fetch("/trails")).json();
     const r = await fetch("/state"); S = await r.json();
-    fit(S.nodes);
     S.nodes.forEach((n, i) => {
       if (n.x === null) return;
-      const tr = trails[n.name] = trails[n.name] || []; tr.push([n.x, n.y]); if (tr.length > 200) tr.shift();
+      fit(n.x, n.y);
+      const tr = trails[i] = trails[i] || [], last = tr[tr.length - 1];
+      if (!last || Math.hypot(last[0] - n.x, last[1] - n.y) > 0.2) tr.push([n.x, n.y]);
       if (lastB[n.name] !== undefined && n.broadcasts > lastB[n.name]) rings.push({ x: n.x, y: n.y, t0: performance.now(), c: colors[i % colors.length] });
       lastB[n.name] = n.broadcasts;
     });
-    document.getElementById("lights").innerHTML = S.nodes.map(n => `<span class="light ${n.light}" data-node="${n.name}" data-light="${n.light}"></span>${n.name}`).join("");
-    document.getElementById("time").textContent = "t = " + (S.t_s === null ? "-" : S.t_s.toFixed(1)) + " s, pace " + (S.realtime_factor || "-") + "x" + (S.finished ? " (finished)" : "");
-    document.getElementById("info").textContent = "delivered " + S.delivered + "  drops " + JSON.stringify(S.drops) + "\nbroadcasts " + S.nodes.map(n => n.name + "=" + n.broadcasts).join(" ");
-    document.body.dataset.positions = S.nodes.map(n => n.x === null ? "-" : n.x.toFixed(3) + "," + n.y.toFixed(3)).join(";");
-    document.body.dataset.t = S.t_s;
+    trails.forEach(t => t.forEach(p => fit(p[0], p[1])));
+    document.getElementById("time").textContent = "t = " + (S.t_s === null ? "-" : S.t_s.toFixed(1)) + " s, pace " + (S.realtime_factor === null ? "-" : S.realtime_factor.toFixed(1)) + "x real time" + (S.finished ? " (finished)" : "");
+    if (!paused) {
+      table();
+      document.body.dataset.positions = S.nodes.map(n => n.x === null ? "-" : n.x.toFixed(3) + "," + n.y.toFixed(3)).join(";");
+      document.body.dataset.t = S.t_s;
+    }
   } catch (e) { document.body.dataset.error = String(e); }
-  draw();
+  if (!paused) draw();
   setTimeout(poll, 250);
 }
 poll();

@@ -162,8 +162,11 @@ fn attr(dom: &str, name: &str) -> Option<String> {
 /// Start `shoal run SCENARIO --view` on a free port with `extra` arguments, and wait until the
 /// page is up and the fleet has run a little: the run, the page's URL, the output folder.
 fn start_live(scenario: &str, extra: &[&str]) -> (std::process::Child, String, PathBuf) {
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let port = free_port();
-    let out = std::env::temp_dir().join(format!("shoal-live-{scenario}-{}", std::process::id()));
+    let out =
+        std::env::temp_dir().join(format!("shoal-live-{scenario}-{}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("scenarios/thesis")
@@ -274,4 +277,107 @@ fn the_live_view_carries_a_trackers_path_with_its_target() {
     );
     let target = positions.split(';').nth(3).unwrap();
     assert_eq!(target, format!("{:.3},{:.3}", v[2], v[3]));
+}
+
+#[test]
+fn a_live_link_light_turns_red_for_a_silent_neighbour_while_another_stays_green() {
+    let Some(browser) = browser_or_skip() else {
+        return;
+    };
+    // Continuous coordination over a clean channel: every link is fresh until v3 stops.
+    let (mut run, url, out) = start_live(
+        "fig6-04-cmpf-unicycle",
+        &["--realtime=20", "--duration", "2000"],
+    );
+    let (before, _) = load(&browser, &url, 1500);
+    assert!(
+        before.contains("data-link=\"v1-from-v3\" data-light=\"green\""),
+        "v1 hears v3 while it runs: {before}"
+    );
+    let kids: Vec<u32> = std::fs::read_to_string(format!("/proc/{0}/task/{0}/children", run.id()))
+        .unwrap()
+        .split_whitespace()
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    let victim = kids
+        .iter()
+        .find(|p| {
+            std::fs::read_to_string(format!("/proc/{p}/cmdline"))
+                .unwrap_or_default()
+                .replace('\0', " ")
+                .contains("--index 2 ")
+        })
+        .copied()
+        .expect("v3's process");
+    unsafe { libc::kill(victim as i32, libc::SIGKILL) };
+    // Past the red threshold (30 s of mission here: 1.5 s at 20x), with margin.
+    std::thread::sleep(std::time::Duration::from_millis(3000));
+    let (after, log) = load(&browser, &url, 1500);
+    unsafe { libc::kill(run.id() as i32, libc::SIGTERM) };
+    let _ = run.wait();
+    let _ = std::fs::remove_dir_all(&out);
+    assert!(!log.contains("Uncaught"), "JavaScript error: {log}");
+    assert!(
+        after.contains("data-link=\"v1-from-v3\" data-light=\"red\""),
+        "v1's link to the silent v3 is red: {after}"
+    );
+    assert!(
+        after.contains("data-link=\"v1-from-v2\" data-light=\"green\""),
+        "v1's link to v2 stays green: {after}"
+    );
+    assert!(
+        after.contains("older than 10 s"),
+        "the legend states the thresholds"
+    );
+    assert!(
+        attr(&after, "data-axis-ticks").is_some_and(|t| t.parse::<u32>().unwrap() > 2),
+        "axes drawn"
+    );
+}
+
+#[test]
+fn the_live_view_answers_unknown_paths_404_and_changes_state_only_by_post() {
+    let (mut run, url, out) = start_live(
+        "fig6-04-cmpf-unicycle",
+        &["--realtime=5", "--duration", "600"],
+    );
+    let port: u16 = url
+        .trim_end_matches('/')
+        .rsplit(':')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let ask = |req: &str| -> String {
+        use std::io::{Read, Write};
+        let mut c = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+        c.write_all(req.as_bytes()).unwrap();
+        let mut s = String::new();
+        let _ = c.read_to_string(&mut s);
+        s
+    };
+    let status = |r: String| r.lines().next().unwrap_or("").to_string();
+    assert_eq!(
+        status(ask("GET /nope HTTP/1.1\r\n\r\n")),
+        "HTTP/1.1 404 Not Found"
+    );
+    assert_eq!(
+        status(ask("GET /speed?f=5 HTTP/1.1\r\n\r\n")),
+        "HTTP/1.1 405 Method Not Allowed"
+    );
+    assert_eq!(
+        status(ask(
+            "POST /speed HTTP/1.1\r\nContent-Length: 5\r\n\r\nf=abc"
+        )),
+        "HTTP/1.1 400 Bad Request"
+    );
+    assert_eq!(
+        status(ask("POST /speed HTTP/1.1\r\nContent-Length: 4\r\n\r\nf=50")),
+        "HTTP/1.1 200 OK"
+    );
+    let state = ask("GET /state HTTP/1.1\r\n\r\n");
+    assert!(state.contains("\"amber_s\""), "{state}");
+    unsafe { libc::kill(run.id() as i32, libc::SIGTERM) };
+    let _ = run.wait();
+    let _ = std::fs::remove_dir_all(&out);
 }

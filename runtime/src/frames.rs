@@ -41,7 +41,7 @@ pub struct FrameHeader {
 
 /// Odometry for viewing and recording, published by every node after each window over its own
 /// iceoryx2 service, outside the acoustic channel (never read by controllers).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("shoal::Odometry")]
 pub struct Odometry {
@@ -53,6 +53,32 @@ pub struct Odometry {
     pub broadcasts: u64,
     /// How old the newest news from any neighbour is, s (negative: nothing heard yet).
     pub news_age_s: f64,
+    /// Per sender node index (the first [`ODOMETRY_LINKS`]): how old the newest news from it
+    /// is, s; negative: nothing heard from it yet; NaN for the node itself. The live view's
+    /// per-link lights.
+    pub link_news_age_s: [f64; ODOMETRY_LINKS],
+    /// The node's path parameter gamma (NaN: it does not coordinate), for the live view's
+    /// coordination error.
+    pub gamma: f64,
+}
+
+/// The senders whose news age [`Odometry`] carries (the scenario's most nodes).
+pub const ODOMETRY_LINKS: usize = 64;
+
+impl Default for Odometry {
+    fn default() -> Self {
+        Self {
+            t_s: 0.0,
+            x_m: 0.0,
+            y_m: 0.0,
+            heading_rad: 0.0,
+            speed_mps: 0.0,
+            broadcasts: 0,
+            news_age_s: -1.0,
+            link_news_age_s: [-1.0; ODOMETRY_LINKS],
+            gamma: f64::NAN,
+        }
+    }
 }
 
 /// Fleet-wide counters the emulator publishes for the viewer after each window.

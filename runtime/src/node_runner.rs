@@ -86,6 +86,9 @@ pub struct NodeRunner {
     keep_trace: bool,
     inbox: Vec<Received>,
     outbox: Vec<Message>,
+    /// The trace's `gamma` column and its latest value (NaN: none), for the odometry.
+    gamma_column: Option<usize>,
+    last_gamma: f64,
 }
 
 impl NodeRunner {
@@ -102,6 +105,7 @@ impl NodeRunner {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(node_rng_stream(index));
         let trace = Trace::new(logic.trace_columns());
+        let gamma_column = trace.column_index("gamma");
         let faults = faults
             .into_iter()
             .map(|f| {
@@ -129,6 +133,8 @@ impl NodeRunner {
             keep_trace: false,
             inbox: Vec::new(),
             outbox: Vec::new(),
+            gamma_column,
+            last_gamma: f64::NAN,
         }
     }
 
@@ -202,6 +208,9 @@ impl NodeRunner {
         self.outbox.clear();
         let record = self.logic.step(tick, t, &self.inbox, &mut self.outbox);
         record.push_values(self.trace.values_mut());
+        if let Some(g) = self.gamma_column {
+            self.last_gamma = self.trace.row(self.trace.len() - 1)[g];
+        }
         for m in &self.outbox {
             *self.broadcasts_by_kind.entry(m.kind()).or_default() += 1;
         }
@@ -253,6 +262,14 @@ impl NodeRunner {
             .filter(|(j, _)| *j != self.index)
             .filter_map(|(_, n)| n.newest_t_tx.map(|tx| t_s - tx))
             .fold(f64::INFINITY, f64::min);
+        let mut link_news_age_s = [-1.0; crate::frames::ODOMETRY_LINKS];
+        for (j, n) in self.news.iter().enumerate().take(link_news_age_s.len()) {
+            link_news_age_s[j] = match n.newest_t_tx {
+                _ if j == self.index => f64::NAN,
+                Some(tx) => t_s - tx,
+                None => -1.0,
+            };
+        }
         Odometry {
             t_s,
             x_m: tr.position_m[0],
@@ -265,6 +282,8 @@ impl NodeRunner {
             } else {
                 -1.0
             },
+            link_news_age_s,
+            gamma: self.last_gamma,
         }
     }
 

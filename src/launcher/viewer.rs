@@ -30,19 +30,7 @@ impl Viewer {
             .collect::<Result<Vec<_>, _>>()?;
         let status = shoal_runtime::transport::status_subscriber(&node)?;
         let control = shoal_runtime::transport::control_publisher(&node)?;
-        let state = Arc::new(Mutex::new(crate::view::ViewState {
-            names: s.node_names(),
-            kinds: (0..s.node_count())
-                .map(|i| crate::fleet::node_kind(s, i))
-                .collect(),
-            odometry: vec![None; s.node_count()],
-            dead: vec![false; s.node_count()],
-            paths: crate::fleet::drawn_paths(s)
-                .iter()
-                .map(|(_, p)| p.to_json())
-                .collect(),
-            ..Default::default()
-        }));
+        let state = Arc::new(Mutex::new(crate::view::ViewState::for_scenario(s)));
         let (port, server) = crate::view::serve(port, state.clone(), stop.clone())
             .map_err(|e| format!("live view: {e}"))?;
         println!("live view: http://127.0.0.1:{port}/");
@@ -64,7 +52,7 @@ impl Viewer {
         let mut st = self.state.lock().unwrap();
         for (i, sub) in self.odometry.iter().enumerate() {
             if let Some(o) = shoal_runtime::transport::latest(sub) {
-                st.odometry[i] = Some(o);
+                st.record(i, o);
             }
             let p = &children.nodes()[i];
             st.dead[i] = !p.running() && p.exit_code() != Some(0);
