@@ -1,6 +1,9 @@
 //! `replay.html`: a self-contained page (no network, no server) that plays a run back: vehicles
-//! with their heading, fading trails, the paths, acoustic transmissions as spreading rings (the
-//! speed of sound, scaled in time), and counters; play/pause, speed and a time slider.
+//! with their heading, fading trails, the paths in their vehicles' colours, acoustic
+//! transmissions as spreading rings (sound slowed [`RING_SLOWDOWN`] times, as the page says),
+//! each reception's outcome at its receiver (delivered, lost, collided: three marks), axes and
+//! a scale bar, a view that follows the fleet (or the whole run) with a zoom, labels placed
+//! apart, and counters; play/pause, speed and a time slider.
 
 use crate::rundata::RunData;
 use crate::scenario::Scenario;
@@ -10,6 +13,11 @@ use std::path::Path;
 
 /// Samples per second of simulated time kept for the replay.
 const RATE_HZ: f64 = 2.0;
+/// Most per-packet receptions the page carries (a continuous-coordination run has 10^5).
+const MAX_RECEPTIONS: usize = 20_000;
+/// The rings spread at the speed of sound divided by this (at the true speed a ring crosses
+/// the view in a fraction of a frame); the page says so.
+const RING_SLOWDOWN: f64 = 100.0;
 
 /// One sample of (t, x, y, heading) per 1/RATE_HZ of simulated time.
 fn thinned(trace: &Trace) -> Vec<[f64; 4]> {
@@ -36,29 +44,49 @@ pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result
         .map(|i| crate::fleet::node_kind(s, i))
         .collect();
     let tracks: Vec<Vec<[f64; 4]>> = (0..names.len()).map(|i| thinned(data.trace(i))).collect();
-    let paths: Vec<serde_json::Value> = crate::fleet::drawn_paths(s)
-        .iter()
-        .map(|(_, p)| p.to_json())
-        .collect();
-    // Transmissions: (t_tx, src index, outcome counts) from packets.csv (first row per packet).
+    // Transmissions: (t_tx, src index), once per packet; receptions: (t, src, dst, outcome)
+    // per packet row, at its reception time (a drop without one: at its handing time, on the
+    // sender), at most MAX_RECEPTIONS of them (drops first).
     let mut tx: Vec<(f64, usize)> = Vec::new();
     let mut drops: std::collections::BTreeMap<&str, u64> = Default::default();
     let mut seen = std::collections::BTreeSet::new();
+    let mut outcomes: Vec<&str> = vec!["delivered"];
+    let mut rx: Vec<(f64, u32, i64, usize)> = Vec::new();
     for r in &data.packets {
+        let class = r.reason.map_or("delivered", |x| x.as_str());
         if let Some(reason) = r.reason {
             *drops.entry(reason.as_str()).or_default() += 1;
         }
+        let c = match outcomes.iter().position(|o| *o == class) {
+            Some(c) => c,
+            None => {
+                outcomes.push(class);
+                outcomes.len() - 1
+            }
+        };
+        let t = r.t_rx.or(r.t_tx).unwrap_or(r.t_handed);
+        rx.push((t, r.src, r.dst.map_or(-1, i64::from), c));
         if let Some(t) = r.t_tx {
             if seen.insert((r.src, r.seq)) {
                 tx.push((t, r.src as usize));
             }
         }
     }
+    let receptions_total = rx.len();
+    if rx.len() > MAX_RECEPTIONS {
+        // Keep every drop (they are what one looks for), then deliveries, in time order.
+        rx.sort_by_key(|r| r.3 == 0);
+        rx.truncate(MAX_RECEPTIONS);
+    }
+    rx.sort_by(|a, b| a.0.total_cmp(&b.0));
     tx.sort_by(|a, b| a.0.total_cmp(&b.0));
     let data = json!({
         "scenario": s.name, "duration_s": s.sim.duration_s, "sound_speed_mps": s.channel.sound_speed(),
-        "names": names, "kinds": kinds, "tracks": tracks, "paths": paths,
+        "ring_slowdown": RING_SLOWDOWN,
+        "names": names, "kinds": kinds, "tracks": tracks, "paths": crate::view::paths_json(s),
         "tx": tx.iter().map(|(t, i)| json!([t, i])).collect::<Vec<_>>(), "drops": drops,
+        "outcomes": outcomes, "receptions_total": receptions_total,
+        "rx": rx.iter().map(|(t, a, b, c)| json!([(t * 1000.0).round() / 1000.0, a, b, c])).collect::<Vec<_>>(),
     });
     let page = TEMPLATE
         .replace("/*PALETTE*/null", &crate::figure::palette_js())
@@ -68,27 +96,34 @@ pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result
 
 const TEMPLATE: &str = r##"<!doctype html>
 <html><head><meta charset="utf-8"><title>Shoal replay</title>
-<style>body{font-family:sans-serif;margin:10px}#c{border:1px solid #999;background:#fbfdff}
-#bar{margin:6px 0}#info{font-family:monospace;white-space:pre}</style></head>
+<style>body{font-family:sans-serif;margin:10px;font-size:14px}#c{border:1px solid #999;background:#fbfdff}
+#bar{margin:6px 0}#info{white-space:pre;font-size:13px}#legend{color:#444;font-size:13px}</style></head>
 <body><h3 id="title">Shoal replay</h3>
 <div id="bar"><button id="play">pause</button> speed <select id="speed"><option>1</option><option>5</option><option selected>20</option><option>100</option></select>x
-<input id="slider" type="range" min="0" max="1000" value="0" style="width:480px"> <span id="time"></span></div>
+<input id="slider" type="range" min="0" max="1000" value="0" style="width:420px"> <span id="time"></span>
+view <select id="view"><option value="follow" selected>follow the fleet</option><option value="all">whole run</option></select>
+zoom <select id="zoom"><option>0.5</option><option selected>1</option><option>2</option><option>4</option></select>x</div>
+<div id="legend"></div>
 <canvas id="c" width="900" height="560"></canvas><div id="info"></div>
 <script>
 "use strict";
 const D = /*DATA*/null;
 const cv = document.getElementById("c"), g = cv.getContext("2d");
 const colors = /*PALETTE*/null;
+const M = 40;  // margin for the axes, px
 document.getElementById("title").textContent = "Shoal replay: " + D.scenario;
 let xs = [], ys = [];
 for (const tr of D.tracks) for (const p of tr) { if (isFinite(p[1])) { xs.push(p[1]); ys.push(p[2]); } }
 for (const pa of D.paths) if (pa.anchor === null) for (const p of pa.pts) { xs.push(p[0]); ys.push(p[1]); }
-let x0 = Math.min(...xs), x1 = Math.max(...xs), y0 = Math.min(...ys), y1 = Math.max(...ys);
-const pad = 0.08 * Math.max(x1 - x0, y1 - y0, 1);
-x0 -= pad; x1 += pad; y0 -= pad; y1 += pad;
-const sc = Math.min(cv.width / (x1 - x0), cv.height / (y1 - y0));
-const X = x => (x - x0) * sc, Y = y => cv.height - (y - y0) * sc;
+const whole = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
 let t = 0, playing = true, last = null;
+// Per outcome, how many marks the page has drawn, and the mark it uses (for tests).
+const drawn = {};
+const style = o => o === "delivered" ? "dot" : o === "collision" || o === "half_duplex" ? "burst" : "cross";
+document.getElementById("legend").innerHTML =
+  "rings: each transmission's sound, spreading at 1/" + D.ring_slowdown + " of its speed (" + (D.sound_speed_mps / D.ring_slowdown).toFixed(1) + " m/s shown for " + D.sound_speed_mps + " m/s); " +
+  "at a receiver, for 2 s after it: ● delivered (the sender's colour), ✕ lost (loss, burst, range, ...), ✺ collided (collision, half_duplex), with the reason" +
+  (D.rx.length < D.receptions_total ? "; " + D.rx.length + " of " + D.receptions_total + " receptions carried (every drop first)" : "");
 function at(tr, t) {
   if (!tr.length) return null;
   let i = Math.min(tr.length - 1, Math.max(0, Math.floor(t * 2)));
@@ -103,22 +138,59 @@ function placed(pa, a, t) {
   const h = pa.h0 + pa.w * t, c = Math.cos(h), s = Math.sin(h);
   return pa.pts.map(p => [a[0] + c * p[0] - s * p[1], a[1] + s * p[0] + c * p[1]]);
 }
+function niceStep(span) {
+  const raw = span / 5, mag = Math.pow(10, Math.floor(Math.log10(Math.max(Math.abs(raw), 1e-12)))), n = raw / mag;
+  return mag * (n < 1.5 ? 1 : n < 3.5 ? 2 : n < 7.5 ? 5 : 10);
+}
+// The view: the fleet's box now (follow) or the whole run's, padded, zoomed, equal scale.
+function viewBox() {
+  let b = whole;
+  if (document.getElementById("view").value === "follow") {
+    const ps = D.tracks.map(tr => at(tr, t)).filter(p => p);
+    if (ps.length) b = [Math.min(...ps.map(p => p[0])), Math.max(...ps.map(p => p[0])), Math.min(...ps.map(p => p[1])), Math.max(...ps.map(p => p[1]))];
+  }
+  const zoom = Number(document.getElementById("zoom").value);
+  const half = Math.max(b[1] - b[0], b[3] - b[2], 20) * 0.6 / zoom;
+  const cx = (b[0] + b[1]) / 2, cy = (b[2] + b[3]) / 2;
+  const sc = Math.min((cv.width - M) / (2 * half), (cv.height - M) / (2 * half));
+  const x0 = cx - (cv.width - M) / sc / 2, y0 = cy - (cv.height - M) / sc / 2;
+  return { sc, x0, y0, X: x => M + (x - x0) * sc, Y: y => cv.height - M - (y - y0) * sc };
+}
 function draw() {
+  const V = viewBox(), X = V.X, Y = V.Y, sc = V.sc;
   g.clearRect(0, 0, cv.width, cv.height);
+  // Axes: grid and ticks in metres, and a scale bar.
+  const step = niceStep((cv.width - M) / sc);
+  g.font = "11px sans-serif"; g.fillStyle = "#555"; g.strokeStyle = "#eee"; g.lineWidth = 1;
+  let ticks = 0;
+  for (let v = Math.ceil(V.x0 / step) * step; X(v) <= cv.width; v += step) {
+    g.beginPath(); g.moveTo(X(v), 0); g.lineTo(X(v), cv.height - M); g.stroke();
+    g.fillText(Math.round(v * 100) / 100, X(v) - 8, cv.height - M + 14); ticks++;
+  }
+  for (let v = Math.ceil(V.y0 / step) * step; Y(v) >= 0; v += step) {
+    g.beginPath(); g.moveTo(M, Y(v)); g.lineTo(cv.width, Y(v)); g.stroke();
+    g.fillText(Math.round(v * 100) / 100, 2, Y(v) + 4); ticks++;
+  }
+  g.fillText("x (m)", cv.width / 2, cv.height - 8); g.fillText("y (m)", 2, 12);
+  g.strokeStyle = "#222"; g.lineWidth = 3; g.beginPath();
+  g.moveTo(cv.width - 20 - step * sc, cv.height - M - 12); g.lineTo(cv.width - 20, cv.height - M - 12); g.stroke();
+  g.fillStyle = "#222"; g.fillText(step + " m", cv.width - 20 - step * sc, cv.height - M - 18); g.lineWidth = 1;
+  document.body.dataset.axisTicks = ticks;
   delete document.body.dataset.carried;
-  g.setLineDash([4, 3]); g.strokeStyle = "#bbb";
-  for (const pa of D.paths) {
+  D.paths.forEach((pa, k) => {
     const a = pa.anchor === null ? null : at(D.tracks[pa.anchor], t);
-    if (pa.anchor !== null && !a) continue;
+    if (pa.anchor !== null && !a) return;
     const pts = placed(pa, a, t);
     if (a && !document.body.dataset.carried) {
       // For tests: the first carried path's first point and its anchor, now.
       document.body.dataset.carried = [pts[0][0], pts[0][1], a[0], a[1]].map(v => v.toFixed(3)).join(",");
     }
+    g.setLineDash([4, 3]); g.strokeStyle = colors[(pa.vehicle === null || pa.vehicle === undefined ? k : pa.vehicle) % colors.length]; g.globalAlpha = 0.5;
     g.beginPath(); pts.forEach((p, k) => k ? g.lineTo(X(p[0]), Y(p[1])) : g.moveTo(X(p[0]), Y(p[1]))); g.stroke();
-  }
+    g.globalAlpha = 1;
+  });
   g.setLineDash([]);
-  // Rings: sound spreading from each transmission (2 s of sound shown, scaled to the view).
+  // Rings: sound spreading from each transmission, slowed by ring_slowdown.
   let sent = 0;
   const lastRing = {};
   for (const [tt, i] of D.tx) {
@@ -131,9 +203,35 @@ function draw() {
     lastRing[i] = tt;
     const p = at(D.tracks[i], tt); if (!p) continue;
     g.strokeStyle = colors[i % colors.length]; g.globalAlpha = Math.max(0, 1 - age / 3);
-    g.beginPath(); g.arc(X(p[0]), Y(p[1]), age * D.sound_speed_mps * sc / 100, 0, 2 * Math.PI); g.stroke();
+    g.beginPath(); g.arc(X(p[0]), Y(p[1]), age * D.sound_speed_mps * sc / D.ring_slowdown, 0, 2 * Math.PI); g.stroke();
   }
   g.globalAlpha = 1;
+  // Per-packet outcomes at the receiver (a sender's own drop: at the sender) for 2 s.
+  const sofar = {};
+  const marked = new Set();
+  for (const [tr, src, dst, o] of D.rx) {
+    if (tr > t) break;
+    const name = D.outcomes[o];
+    sofar[name] = (sofar[name] || 0) + 1;
+    if (t - tr > 2) continue;
+    const who = dst < 0 ? src : dst, p = at(D.tracks[who], tr);
+    if (!p) continue;
+    // One mark per receiver, sender and outcome at a time.
+    const key = who + "/" + src + "/" + o;
+    if (marked.has(key)) continue;
+    marked.add(key);
+    const off = 14 + 9 * (src % 4), px = X(p[0]) + off * Math.cos(src), py = Y(p[1]) + off * Math.sin(src);
+    const c = colors[src % colors.length], st = style(name);
+    g.globalAlpha = Math.max(0.2, 1 - (t - tr) / 2); g.strokeStyle = c; g.fillStyle = c; g.lineWidth = 2;
+    if (st === "dot") { g.beginPath(); g.arc(px, py, 3, 0, 2 * Math.PI); g.fill(); }
+    else if (st === "cross") { g.strokeStyle = "#D55E00"; g.beginPath(); g.moveTo(px - 5, py - 5); g.lineTo(px + 5, py + 5); g.moveTo(px + 5, py - 5); g.lineTo(px - 5, py + 5); g.stroke(); g.fillStyle = "#D55E00"; g.fillText(name, px + 6, py + 4); }
+    else { g.strokeStyle = "#000"; for (let k = 0; k < 8; k++) { const a = k * Math.PI / 4; g.beginPath(); g.moveTo(px, py); g.lineTo(px + 6 * Math.cos(a), py + 6 * Math.sin(a)); g.stroke(); } g.fillStyle = "#000"; g.fillText(name, px + 7, py + 4); }
+    g.lineWidth = 1; g.globalAlpha = 1;
+    drawn[name] = (drawn[name] || 0) + 1;
+  }
+  document.body.dataset.drawn = Object.entries(drawn).map(([k, v]) => k + ":" + v + ":" + style(k)).join(",");
+  // Nodes, with labels placed where they overlap no other label.
+  const boxes = [];
   D.tracks.forEach((tr, i) => {
     const c = colors[i % colors.length];
     // Fading trail over the last 60 s.
@@ -148,10 +246,22 @@ function draw() {
     g.beginPath();
     if (D.kinds[i] === "target") { g.arc(0, 0, 6, 0, 2 * Math.PI); } else { g.moveTo(10, 0); g.lineTo(-6, 5); g.lineTo(-6, -5); g.closePath(); }
     g.fill(); g.restore();
-    g.fillStyle = "#222"; g.fillText(D.names[i], X(p[0]) + 8, Y(p[1]) - 8);
+    g.font = "12px sans-serif";
+    const w = g.measureText(D.names[i]).width, h = 12;
+    let pos = null;
+    for (const [dx, dy] of [[8, -8], [8, 16], [-8 - w, -8], [-8 - w, 16], [8, -22], [-8 - w, -22], [8, 30], [-8 - w, 30]]) {
+      const b = [X(p[0]) + dx, Y(p[1]) + dy - h, w, h];
+      if (!boxes.some(o => b[0] < o[0] + o[2] && o[0] < b[0] + b[2] && b[1] < o[1] + o[3] && o[1] < b[1] + b[3])) { pos = b; break; }
+    }
+    if (!pos) pos = [X(p[0]) + 8, Y(p[1]) - 8 - h, w, h];
+    boxes.push(pos);
+    g.fillStyle = "#222"; g.fillText(D.names[i], pos[0], pos[1] + h);
   });
+  document.body.dataset.labels = boxes.map(b => b.map(v => v.toFixed(0)).join(" ")).join(";");
   document.getElementById("time").textContent = "t = " + t.toFixed(1) + " s of " + D.duration_s + " s";
-  document.getElementById("info").textContent = "transmissions so far: " + sent + "\nreception drops (whole run): " + JSON.stringify(D.drops);
+  const sf = Object.entries(sofar).map(([k, v]) => k + " " + v).join(", ") || "none";
+  const all = Object.entries(D.drops).map(([k, v]) => k + " " + v).join(", ") || "none";
+  document.getElementById("info").textContent = "transmissions so far: " + sent + "\nreceptions so far: " + sf + "\nreception drops over the whole run: " + all;
   document.getElementById("slider").value = Math.round(1000 * t / D.duration_s);
   document.body.dataset.t = t.toFixed(2);
 }

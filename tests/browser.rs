@@ -86,10 +86,55 @@ fn a_tracking_replay_draws_the_path_moving_with_its_target() {
     );
 }
 
+#[test]
+fn the_replay_draws_axes_a_lost_packet_unlike_a_delivered_one_and_labels_apart() {
+    let Some(dom) = replay_plays_with("fig4-ring-5-lines", "120", &["--loss", "0.4"]) else {
+        return;
+    };
+    assert!(
+        attr(&dom, "data-axis-ticks").is_some_and(|t| t.parse::<u32>().unwrap() > 2),
+        "axes drawn"
+    );
+    // "outcome:marks drawn:mark" per outcome.
+    let drawn = attr(&dom, "data-drawn").expect("outcomes drawn");
+    let marks: Vec<Vec<&str>> = drawn.split(',').map(|m| m.split(':').collect()).collect();
+    let mark_of = |o: &str| marks.iter().find(|m| m[0] == o).map(|m| m[2].to_string());
+    assert_eq!(mark_of("delivered").as_deref(), Some("dot"), "{drawn}");
+    assert_eq!(mark_of("loss").as_deref(), Some("cross"), "{drawn}");
+    assert!(
+        dom.contains("1/100 of its speed"),
+        "the ring speed is stated"
+    );
+    // Node labels do not overlap.
+    let boxes: Vec<Vec<f64>> = attr(&dom, "data-labels")
+        .expect("labels")
+        .split(';')
+        .map(|b| b.split(' ').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(boxes.len(), 5);
+    for (i, a) in boxes.iter().enumerate() {
+        for b in &boxes[i + 1..] {
+            let apart = a[0] + a[2] <= b[0] + 1.0
+                || b[0] + b[2] <= a[0] + 1.0
+                || a[1] + a[3] <= b[1] + 1.0
+                || b[1] + b[3] <= a[1] + 1.0;
+            assert!(apart, "labels overlap: {a:?} {b:?}");
+        }
+    }
+}
+
 /// Run `scenario`, load its replay page: the page's DOM once it has played (None: no browser).
 fn replay_plays(scenario: &str, duration_s: &str) -> Option<String> {
+    replay_plays_with(scenario, duration_s, &[])
+}
+
+fn replay_plays_with(scenario: &str, duration_s: &str, extra: &[&str]) -> Option<String> {
     let browser = browser_or_skip()?;
-    let out = std::env::temp_dir().join(format!("shoal-replay-{scenario}-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!(
+        "shoal-replay-{scenario}-{}-{}",
+        std::process::id(),
+        extra.len()
+    ));
     let _ = std::fs::remove_dir_all(&out);
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("scenarios/thesis")
@@ -97,7 +142,9 @@ fn replay_plays(scenario: &str, duration_s: &str) -> Option<String> {
     let o = Command::new(SHOAL)
         .arg("run")
         .arg(&file)
-        .args(["--in-process", "-q", "--duration", duration_s, "--out"])
+        .args(["--in-process", "-q", "--duration", duration_s])
+        .args(extra)
+        .arg("--out")
         .arg(&out)
         .output()
         .unwrap();
