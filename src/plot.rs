@@ -403,7 +403,14 @@ fn channel(s: &Scenario, data: &RunData, names: &[String]) -> String {
         };
         let (who, t) = match r.dst {
             None => (r.src, r.t_handed),
-            Some(d) => (d, r.t_rx.or(r.t_tx).unwrap_or(r.t_handed)),
+            // A drop has no reception time: drawn when it was sent.
+            Some(d) => (
+                d,
+                r.t_rx
+                    .filter(|_| r.reason.is_none())
+                    .or(r.t_tx)
+                    .unwrap_or(r.t_handed),
+            ),
         };
         if let Some(row) = rows.get_mut(who as usize) {
             row.1.push((t, c));

@@ -64,7 +64,12 @@ pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result
                 outcomes.len() - 1
             }
         };
-        let t = r.t_rx.or(r.t_tx).unwrap_or(r.t_handed);
+        // A drop has no reception time: drawn when it was sent.
+        let t = r
+            .t_rx
+            .filter(|_| r.reason.is_none())
+            .or(r.t_tx)
+            .unwrap_or(r.t_handed);
         rx.push((t, r.src, r.dst.map_or(-1, i64::from), c));
         if let Some(t) = r.t_tx {
             if seen.insert((r.src, r.seq)) {

@@ -7,20 +7,31 @@ use std::fmt::Write;
 
 pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s,outcome,reason\n";
 
-/// Append `records` as CSV rows; `names` maps node indices to names.
+/// Append `records` as CSV rows; `names` maps node indices to names. Times as floats without
+/// tick noise ([`crate::trace::push_time_s`]); a dropped packet has no `t_rx_s` (it was never
+/// received).
 pub fn packet_rows(records: &[PacketRecord], names: &[String], out: &mut String) {
+    use crate::trace::push_time_s;
     for r in records {
-        let opt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
-        let _ = writeln!(
+        push_time_s(out, r.t_handed);
+        out.push(',');
+        if let Some(t) = r.t_tx {
+            push_time_s(out, t);
+        }
+        let _ = write!(
             out,
-            "{},{},{},{},{},{},{},{},{}",
-            r.t_handed,
-            opt(r.t_tx),
+            ",{},{},{},{},",
             names[r.src as usize],
             r.dst.map(|d| names[d as usize].as_str()).unwrap_or("-"),
             r.seq,
             r.bytes,
-            opt(r.t_rx),
+        );
+        if let (Some(t), None) = (r.t_rx, r.reason) {
+            crate::trace::push_float(out, t);
+        }
+        let _ = writeln!(
+            out,
+            ",{},{}",
             if r.reason.is_none() {
                 "delivered"
             } else {

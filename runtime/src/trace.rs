@@ -72,10 +72,19 @@ impl Trace {
     pub fn csv_header(&self) -> String {
         self.columns.join(",") + "\n"
     }
-    /// Append rows `from..` as CSV lines.
+    /// Append rows `from..` as CSV lines; the `t_s` column (a tick time) without float noise.
     pub fn csv_rows(&self, from: usize, out: &mut String) {
+        let t = self.column_index("t_s");
         for k in from..self.len() {
-            push_csv_row(out, self.row(k));
+            let row = self.row(k);
+            match t {
+                Some(t) => {
+                    let mut r = row.to_vec();
+                    r[t] = tick_time(r[t]);
+                    push_csv_row(out, &r);
+                }
+                None => push_csv_row(out, row),
+            }
         }
     }
     /// Read a trace CSV (as written by [`Trace::csv_header`] and [`Trace::csv_rows`]); a field
@@ -103,23 +112,45 @@ impl Trace {
     }
 }
 
-/// Append one CSV row of numbers (shortest round-trip form; empty for NaN).
-/// Formatting is most of the cost of writing a trace, so this avoids `write!`'s machinery.
+/// Append one CSV row of numbers (shortest round-trip form; empty for NaN). Every number is
+/// written as a float (`0.0`, not `0`), so that a column reads back as floats whatever its
+/// values. Formatting is most of the cost of writing a trace, so this avoids `write!`.
 pub fn push_csv_row(out: &mut String, values: &[f64]) {
-    let mut buf = ryu::Buffer::new();
     for (i, v) in values.iter().enumerate() {
         if i > 0 {
             out.push(',');
         }
-        if v.is_finite() {
-            let s = buf.format_finite(*v);
-            // "3.0" → "3": integers print without a fraction, as in `Display`.
-            out.push_str(s.strip_suffix(".0").unwrap_or(s));
-        } else if !v.is_nan() {
-            out.push_str(if *v > 0.0 { "inf" } else { "-inf" });
-        }
+        push_float(out, *v);
     }
     out.push('\n');
+}
+
+/// Append a number as a float in its shortest round-trip form (`3.0`, `0.25`, `1e-7`, `inf`);
+/// nothing for NaN.
+pub fn push_float(out: &mut String, v: f64) {
+    if v.is_finite() {
+        let mut buf = ryu::Buffer::new();
+        let s = buf.format_finite(v);
+        out.push_str(s);
+        // ryu writes 1e-7 and 1e21 without a fraction: still a float to every CSV reader.
+    } else if !v.is_nan() {
+        out.push_str(if v > 0.0 { "inf" } else { "-inf" });
+    }
+}
+
+/// A tick time `k·tick_s` without its float noise (22.700000000000003 → 22.7): rounded to the
+/// nanosecond, far below any tick.
+pub fn tick_time(t_s: f64) -> f64 {
+    if t_s.is_finite() {
+        (t_s * 1e9).round() / 1e9
+    } else {
+        t_s
+    }
+}
+
+/// [`push_float`] of a time that is a tick time ([`tick_time`]).
+pub fn push_time_s(out: &mut String, t_s: f64) {
+    push_float(out, tick_time(t_s));
 }
 
 #[cfg(test)]
@@ -130,7 +161,9 @@ mod tests {
     fn csv_rows_are_short_and_round_trip() {
         let mut s = String::new();
         push_csv_row(&mut s, &[0.0, 3.0, -0.25, 0.1 + 0.2, 1e-7, f64::NAN]);
-        assert_eq!(s, "0,3,-0.25,0.30000000000000004,1e-7,\n");
+        assert_eq!(s, "0.0,3.0,-0.25,0.30000000000000004,1e-7,\n");
+        assert_eq!(tick_time(227.0 * 0.1), 22.7);
+        assert_ne!(227.0 * 0.1, 22.7, "the noise tick_time takes away");
     }
 
     #[test]
@@ -143,7 +176,7 @@ mod tests {
                 t.csv_rows(0, &mut s);
                 s
             };
-        assert_eq!(text, "t_s,x_m,gamma\n0,1.5,\n0.1,-2,0.3\n");
+        assert_eq!(text, "t_s,x_m,gamma\n0.0,1.5,\n0.1,-2.0,0.3\n");
         let back = Trace::parse_csv(&text);
         assert_eq!(back.len(), 2);
         assert_eq!(back.column("x_m"), vec![1.5, -2.0]);
