@@ -1,6 +1,7 @@
 //! `shoal`: cooperative marine-vehicle control over an emulated underwater acoustic channel.
 
 mod bench;
+mod compare;
 mod figure;
 mod fleet;
 mod folder;
@@ -131,6 +132,14 @@ enum Cmd {
         #[command(flatten)]
         overrides: Overrides,
     },
+    /// Compare two finished runs: the metrics of their summary.json that differ, and an
+    /// overlay of their trajectories.
+    Compare(compare::CompareArgs),
+    /// Print a shell completion script, e.g. `shoal completions bash > ~/.local/share/bash-completion/completions/shoal`.
+    Completions {
+        /// bash, zsh, fish, elvish or powershell.
+        shell: clap_complete::Shell,
+    },
     #[command(name = "__emulator", hide = true)]
     Emulator(ChildArgs),
     #[command(name = "__node", hide = true)]
@@ -240,7 +249,11 @@ fn main() {
     let cli = Cli::parse();
     if matches!(
         cli.command,
-        Cmd::Check { .. } | Cmd::Reproduce { .. } | Cmd::Link(_)
+        Cmd::Check { .. }
+            | Cmd::Reproduce { .. }
+            | Cmd::Link(_)
+            | Cmd::Compare(_)
+            | Cmd::Completions { .. }
     ) {
         // Commands that only print end quietly when their reader goes (`shoal check x | head`),
         // as Unix tools do; the others keep Rust's default (a write error, not a signal), so
@@ -264,6 +277,12 @@ fn main() {
         Cmd::Sweep(args) => sweep::run(&args),
         Cmd::Link(args) => link::run(&args),
         Cmd::Plot { run_dir } => plot_again(&run_dir),
+        Cmd::Compare(args) => compare::run(&args),
+        Cmd::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(shell, &mut Cli::command(), "shoal", &mut std::io::stdout());
+            0
+        }
         Cmd::Emulator(c) => emulator(c),
         Cmd::Node { index, child } => node(index, child),
     };

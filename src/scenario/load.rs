@@ -178,6 +178,29 @@ fn unknown_field(message: &str) -> Option<&str> {
         .and_then(|m| m.split('`').next())
 }
 
+/// For "unknown field `k`, expected ...": "; did you mean `x`?" with the expected key closest
+/// to `k` when it is a likely misspelling (at most a third of its letters differ), else "".
+fn did_you_mean(message: &str) -> String {
+    let Some(key) = unknown_field(message) else {
+        return String::new();
+    };
+    let Some((_, expected)) = message.split_once("expected ") else {
+        return String::new();
+    };
+    let best = expected
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .map(|cand| (strsim::damerau_levenshtein(key, cand), cand))
+        .min();
+    match best {
+        Some((d, cand)) if d > 0 && d <= (key.chars().count() / 3).max(1) => {
+            format!("; did you mean `{cand}`?")
+        }
+        _ => String::new(),
+    }
+}
+
 /// Serde's words for a tagged table given as something else (`model = "unicycle"`), in the
 /// scenario's terms.
 fn explain(message: &str) -> String {
@@ -284,7 +307,11 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
             Some(o) => o.origin.clone(),
             None => where_(e.span().map(|s| key_span(&merged, message, s)), None),
         };
-        ScenarioError(format!("{at}: {}", explain(message)))
+        ScenarioError(format!(
+            "{at}: {}{}",
+            explain(message),
+            did_you_mean(message)
+        ))
     })?;
     let errors = scenario.validate();
     if !errors.is_empty() {

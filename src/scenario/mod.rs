@@ -138,6 +138,19 @@ path = { type = "line", start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
     }
 
     #[test]
+    fn a_misspelt_key_gets_a_did_you_mean() {
+        let e = error(
+            &with("guidance = { law = \"maurya\", omega_n_rad_z = 0.1 }"),
+            &[],
+        );
+        assert!(
+            e.starts_with("x.toml:10:30: unknown field `omega_n_rad_z`")
+                && e.ends_with("; did you mean `omega_n_rad_s`?"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn a_key_that_does_not_apply_is_an_error_at_its_key() {
         let e = error(
             &with("guidance = { law = \"maurya\", lookahead_m = 3.0 }"),
