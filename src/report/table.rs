@@ -50,6 +50,12 @@ fn node_row(name: &str, n: &Value) -> String {
     )
 }
 
+/// What the columns mean (summary.json names in brackets).
+const LEGEND: &str = "columns: sent = packets handed to the modem [sent]; bcasts = broadcasts of every \
+kind; coord = coordination broadcasts (what k_c tunes);\n  rx_ok = receptions delivered to the \
+node [delivered]; rx_drop = receptions lost at it, by reason at the end [dropped]; xtrack_rms = \
+RMS cross-track error, m\n";
+
 /// The short table printed at the end of a run.
 pub fn table(summary: &Value) -> String {
     let mut out = format!(
@@ -76,6 +82,7 @@ pub fn table(summary: &Value) -> String {
         num(&summary["sync_windows"]),
         summary["completed"]
     ));
+    out.push_str(LEGEND);
     let c = &summary["coordination"];
     if c.is_object() {
         out.push_str(&format!(
