@@ -7,16 +7,15 @@ use std::fmt::Write;
 
 pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s,outcome,reason\n";
 
-/// Append `records` as CSV rows; `names` maps node indices to names. Times as floats without
-/// tick noise ([`crate::trace::push_time_s`]); a dropped packet has no `t_rx_s` (it was never
-/// received).
+/// Append `records` as CSV rows; `names` maps node indices to names. Times always as floats
+/// ([`crate::trace::push_float`]); a dropped packet has no `t_rx_s` (it was never received).
 pub fn packet_rows(records: &[PacketRecord], names: &[String], out: &mut String) {
-    use crate::trace::push_time_s;
+    use crate::trace::push_float;
     for r in records {
-        push_time_s(out, r.t_handed);
+        push_float(out, r.t_handed);
         out.push(',');
         if let Some(t) = r.t_tx {
-            push_time_s(out, t);
+            push_float(out, t);
         }
         let _ = write!(
             out,
@@ -27,7 +26,7 @@ pub fn packet_rows(records: &[PacketRecord], names: &[String], out: &mut String)
             r.bytes,
         );
         if let (Some(t), None) = (r.t_rx, r.reason) {
-            crate::trace::push_float(out, t);
+            push_float(out, t);
         }
         let _ = writeln!(
             out,

@@ -72,19 +72,10 @@ impl Trace {
     pub fn csv_header(&self) -> String {
         self.columns.join(",") + "\n"
     }
-    /// Append rows `from..` as CSV lines; the `t_s` column (a tick time) without float noise.
+    /// Append rows `from..` as CSV lines.
     pub fn csv_rows(&self, from: usize, out: &mut String) {
-        let t = self.column_index("t_s");
         for k in from..self.len() {
-            let row = self.row(k);
-            match t {
-                Some(t) => {
-                    let mut r = row.to_vec();
-                    r[t] = tick_time(r[t]);
-                    push_csv_row(out, &r);
-                }
-                None => push_csv_row(out, row),
-            }
+            push_csv_row(out, self.row(k));
         }
     }
     /// Read a trace CSV (as written by [`Trace::csv_header`] and [`Trace::csv_rows`]); a field
@@ -138,21 +129,6 @@ pub fn push_float(out: &mut String, v: f64) {
     }
 }
 
-/// A tick time `k·tick_s` without its float noise (22.700000000000003 → 22.7): rounded to the
-/// nanosecond, far below any tick.
-pub fn tick_time(t_s: f64) -> f64 {
-    if t_s.is_finite() {
-        (t_s * 1e9).round() / 1e9
-    } else {
-        t_s
-    }
-}
-
-/// [`push_float`] of a time that is a tick time ([`tick_time`]).
-pub fn push_time_s(out: &mut String, t_s: f64) {
-    push_float(out, tick_time(t_s));
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -162,8 +138,6 @@ mod tests {
         let mut s = String::new();
         push_csv_row(&mut s, &[0.0, 3.0, -0.25, 0.1 + 0.2, 1e-7, f64::NAN]);
         assert_eq!(s, "0.0,3.0,-0.25,0.30000000000000004,1e-7,\n");
-        assert_eq!(tick_time(227.0 * 0.1), 22.7);
-        assert_ne!(227.0 * 0.1, 22.7, "the noise tick_time takes away");
     }
 
     #[test]
