@@ -246,7 +246,21 @@ fn child_scenario(out: &std::path::Path) -> scenario::Scenario {
 fn main() {
     // iceoryx2 warns on stderr that it uses its default configuration: that is intended.
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
-    let cli = Cli::parse();
+    let cli = Cli::try_parse().unwrap_or_else(|e| {
+        // `--realtime 10`: the factor is optional, so it must be attached (`--realtime=10`).
+        let args: Vec<String> = std::env::args().collect();
+        if let Some(w) = args
+            .windows(2)
+            .find(|w| w[0] == "--realtime" && w[1].parse::<f64>().is_ok())
+        {
+            eprintln!(
+                "error: the pace factor attaches with '=': --realtime={} (a bare --realtime is 1x)",
+                w[1]
+            );
+            std::process::exit(shoal_runtime::exit::BAD_INPUT);
+        }
+        e.exit()
+    });
     if matches!(
         cli.command,
         Cmd::Check { .. }

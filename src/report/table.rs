@@ -51,7 +51,8 @@ fn node_row(name: &str, n: &Value) -> String {
 }
 
 /// What the columns mean (summary.json names in brackets).
-const LEGEND: &str = "columns: sent = packets handed to the modem [sent]; bcasts = broadcasts of every \
+const LEGEND: &str =
+    "columns: sent = packets handed to the modem [sent]; bcasts = broadcasts of every \
 kind; coord = coordination broadcasts (what k_c tunes);\n  rx_ok = receptions delivered to the \
 node [delivered]; rx_drop = receptions lost at it, by reason at the end [dropped]; xtrack_rms = \
 RMS cross-track error, m\n";
