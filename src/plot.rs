@@ -272,7 +272,7 @@ fn gamma_unit(s: &Scenario) -> String {
             match (&v.path, v.gamma_scale) {
                 (Some(PathConfig::Circle(_) | PathConfig::Ellipse(_)), None) => "rad".to_string(),
                 (_, None) => "m".to_string(),
-                (_, Some(k)) if k == 1.0 => "m".to_string(),
+                (_, Some(1.0)) => "m".to_string(),
                 (_, Some(k)) => format!("{k} m"),
             }
         })
