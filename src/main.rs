@@ -1,6 +1,7 @@
 //! `shoal`: cooperative marine-vehicle control over an emulated underwater acoustic channel.
 
 mod bench;
+mod compare;
 mod figure;
 mod fleet;
 mod folder;
@@ -140,6 +141,14 @@ enum Cmd {
         #[command(flatten)]
         overrides: Overrides,
     },
+    /// Compare two finished runs: the metrics of their summary.json that differ, and an
+    /// overlay of their trajectories.
+    Compare(compare::CompareArgs),
+    /// Print a shell completion script, e.g. `shoal completions bash > ~/.local/share/bash-completion/completions/shoal`.
+    Completions {
+        /// bash, zsh, fish, elvish or powershell.
+        shell: clap_complete::Shell,
+    },
     #[command(name = "__emulator", hide = true)]
     Emulator(ChildArgs),
     #[command(name = "__node", hide = true)]
@@ -256,10 +265,28 @@ fn child_scenario(out: &std::path::Path) -> scenario::Scenario {
 fn main() {
     // iceoryx2 warns on stderr that it uses its default configuration: that is intended.
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
-    let cli = Cli::parse();
+    let cli = Cli::try_parse().unwrap_or_else(|e| {
+        // `--realtime 10`: the factor is optional, so it must be attached (`--realtime=10`).
+        let args: Vec<String> = std::env::args().collect();
+        if let Some(w) = args
+            .windows(2)
+            .find(|w| w[0] == "--realtime" && w[1].parse::<f64>().is_ok())
+        {
+            eprintln!(
+                "error: the pace factor attaches with '=': --realtime={} (a bare --realtime is 1x)",
+                w[1]
+            );
+            std::process::exit(shoal_runtime::exit::BAD_INPUT);
+        }
+        e.exit()
+    });
     if matches!(
         cli.command,
-        Cmd::Check { .. } | Cmd::Reproduce { .. } | Cmd::Link(_)
+        Cmd::Check { .. }
+            | Cmd::Reproduce { .. }
+            | Cmd::Link(_)
+            | Cmd::Compare(_)
+            | Cmd::Completions { .. }
     ) {
         // Commands that only print end quietly when their reader goes (`shoal check x | head`),
         // as Unix tools do; the others keep Rust's default (a write error, not a signal), so
@@ -283,6 +310,12 @@ fn main() {
         Cmd::Sweep(args) => sweep::run(&args),
         Cmd::Link(args) => link::run(&args),
         Cmd::Plot { run_dir } => plot_again(&run_dir),
+        Cmd::Compare(args) => compare::run(&args),
+        Cmd::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(shell, &mut Cli::command(), "shoal", &mut std::io::stdout());
+            0
+        }
         Cmd::Emulator(c) => emulator(c),
         Cmd::Node { index, child } => node(index, child),
     };

@@ -86,10 +86,55 @@ fn a_tracking_replay_draws_the_path_moving_with_its_target() {
     );
 }
 
+#[test]
+fn the_replay_draws_axes_a_lost_packet_unlike_a_delivered_one_and_labels_apart() {
+    let Some(dom) = replay_plays_with("fig4-ring-5-lines", "120", &["--loss", "0.4"]) else {
+        return;
+    };
+    assert!(
+        attr(&dom, "data-axis-ticks").is_some_and(|t| t.parse::<u32>().unwrap() > 2),
+        "axes drawn"
+    );
+    // "outcome:marks drawn:mark" per outcome.
+    let drawn = attr(&dom, "data-drawn").expect("outcomes drawn");
+    let marks: Vec<Vec<&str>> = drawn.split(',').map(|m| m.split(':').collect()).collect();
+    let mark_of = |o: &str| marks.iter().find(|m| m[0] == o).map(|m| m[2].to_string());
+    assert_eq!(mark_of("delivered").as_deref(), Some("dot"), "{drawn}");
+    assert_eq!(mark_of("loss").as_deref(), Some("cross"), "{drawn}");
+    assert!(
+        dom.contains("1/100 of its speed"),
+        "the ring speed is stated"
+    );
+    // Node labels do not overlap.
+    let boxes: Vec<Vec<f64>> = attr(&dom, "data-labels")
+        .expect("labels")
+        .split(';')
+        .map(|b| b.split(' ').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(boxes.len(), 5);
+    for (i, a) in boxes.iter().enumerate() {
+        for b in &boxes[i + 1..] {
+            let apart = a[0] + a[2] <= b[0] + 1.0
+                || b[0] + b[2] <= a[0] + 1.0
+                || a[1] + a[3] <= b[1] + 1.0
+                || b[1] + b[3] <= a[1] + 1.0;
+            assert!(apart, "labels overlap: {a:?} {b:?}");
+        }
+    }
+}
+
 /// Run `scenario`, load its replay page: the page's DOM once it has played (None: no browser).
 fn replay_plays(scenario: &str, duration_s: &str) -> Option<String> {
+    replay_plays_with(scenario, duration_s, &[])
+}
+
+fn replay_plays_with(scenario: &str, duration_s: &str, extra: &[&str]) -> Option<String> {
     let browser = browser_or_skip()?;
-    let out = std::env::temp_dir().join(format!("shoal-replay-{scenario}-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!(
+        "shoal-replay-{scenario}-{}-{}",
+        std::process::id(),
+        extra.len()
+    ));
     let _ = std::fs::remove_dir_all(&out);
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("scenarios/thesis")
@@ -97,7 +142,9 @@ fn replay_plays(scenario: &str, duration_s: &str) -> Option<String> {
     let o = Command::new(SHOAL)
         .arg("run")
         .arg(&file)
-        .args(["--in-process", "-q", "--duration", duration_s, "--out"])
+        .args(["--in-process", "-q", "--duration", duration_s])
+        .args(extra)
+        .arg("--out")
         .arg(&out)
         .output()
         .unwrap();
@@ -162,8 +209,11 @@ fn attr(dom: &str, name: &str) -> Option<String> {
 /// Start `shoal run SCENARIO --view` on a free port with `extra` arguments, and wait until the
 /// page is up and the fleet has run a little: the run, the page's URL, the output folder.
 fn start_live(scenario: &str, extra: &[&str]) -> (std::process::Child, String, PathBuf) {
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let port = free_port();
-    let out = std::env::temp_dir().join(format!("shoal-live-{scenario}-{}", std::process::id()));
+    let out =
+        std::env::temp_dir().join(format!("shoal-live-{scenario}-{}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("scenarios/thesis")
@@ -274,4 +324,107 @@ fn the_live_view_carries_a_trackers_path_with_its_target() {
     );
     let target = positions.split(';').nth(3).unwrap();
     assert_eq!(target, format!("{:.3},{:.3}", v[2], v[3]));
+}
+
+#[test]
+fn a_live_link_light_turns_red_for_a_silent_neighbour_while_another_stays_green() {
+    let Some(browser) = browser_or_skip() else {
+        return;
+    };
+    // Continuous coordination over a clean channel: every link is fresh until v3 stops.
+    let (mut run, url, out) = start_live(
+        "fig6-04-cmpf-unicycle",
+        &["--realtime=20", "--duration", "2000"],
+    );
+    let (before, _) = load(&browser, &url, 1500);
+    assert!(
+        before.contains("data-link=\"v1-from-v3\" data-light=\"green\""),
+        "v1 hears v3 while it runs: {before}"
+    );
+    let kids: Vec<u32> = std::fs::read_to_string(format!("/proc/{0}/task/{0}/children", run.id()))
+        .unwrap()
+        .split_whitespace()
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    let victim = kids
+        .iter()
+        .find(|p| {
+            std::fs::read_to_string(format!("/proc/{p}/cmdline"))
+                .unwrap_or_default()
+                .replace('\0', " ")
+                .contains("--index 2 ")
+        })
+        .copied()
+        .expect("v3's process");
+    unsafe { libc::kill(victim as i32, libc::SIGKILL) };
+    // Past the red threshold (30 s of mission here: 1.5 s at 20x), with margin.
+    std::thread::sleep(std::time::Duration::from_millis(3000));
+    let (after, log) = load(&browser, &url, 1500);
+    unsafe { libc::kill(run.id() as i32, libc::SIGTERM) };
+    let _ = run.wait();
+    let _ = std::fs::remove_dir_all(&out);
+    assert!(!log.contains("Uncaught"), "JavaScript error: {log}");
+    assert!(
+        after.contains("data-link=\"v1-from-v3\" data-light=\"red\""),
+        "v1's link to the silent v3 is red: {after}"
+    );
+    assert!(
+        after.contains("data-link=\"v1-from-v2\" data-light=\"green\""),
+        "v1's link to v2 stays green: {after}"
+    );
+    assert!(
+        after.contains("older than 10 s"),
+        "the legend states the thresholds"
+    );
+    assert!(
+        attr(&after, "data-axis-ticks").is_some_and(|t| t.parse::<u32>().unwrap() > 2),
+        "axes drawn"
+    );
+}
+
+#[test]
+fn the_live_view_answers_unknown_paths_404_and_changes_state_only_by_post() {
+    let (mut run, url, out) = start_live(
+        "fig6-04-cmpf-unicycle",
+        &["--realtime=5", "--duration", "600"],
+    );
+    let port: u16 = url
+        .trim_end_matches('/')
+        .rsplit(':')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let ask = |req: &str| -> String {
+        use std::io::{Read, Write};
+        let mut c = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+        c.write_all(req.as_bytes()).unwrap();
+        let mut s = String::new();
+        let _ = c.read_to_string(&mut s);
+        s
+    };
+    let status = |r: String| r.lines().next().unwrap_or("").to_string();
+    assert_eq!(
+        status(ask("GET /nope HTTP/1.1\r\n\r\n")),
+        "HTTP/1.1 404 Not Found"
+    );
+    assert_eq!(
+        status(ask("GET /speed?f=5 HTTP/1.1\r\n\r\n")),
+        "HTTP/1.1 405 Method Not Allowed"
+    );
+    assert_eq!(
+        status(ask(
+            "POST /speed HTTP/1.1\r\nContent-Length: 5\r\n\r\nf=abc"
+        )),
+        "HTTP/1.1 400 Bad Request"
+    );
+    assert_eq!(
+        status(ask("POST /speed HTTP/1.1\r\nContent-Length: 4\r\n\r\nf=50")),
+        "HTTP/1.1 200 OK"
+    );
+    let state = ask("GET /state HTTP/1.1\r\n\r\n");
+    assert!(state.contains("\"amber_s\""), "{state}");
+    unsafe { libc::kill(run.id() as i32, libc::SIGTERM) };
+    let _ = run.wait();
+    let _ = std::fs::remove_dir_all(&out);
 }

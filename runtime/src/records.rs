@@ -7,30 +7,37 @@ use std::fmt::Write;
 
 pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s,outcome,reason\n";
 
-/// Append `records` as CSV rows; `names` maps node indices to names.
+/// Append `records` as CSV rows; `names` maps node indices to names. Times always as floats
+/// ([`crate::trace::push_float`]); a dropped packet has no `t_rx_s` (it was never received).
 pub fn packet_rows(records: &[PacketRecord], names: &[String], out: &mut String) {
-    // Written field by field into `out`: no allocation per row.
-    fn opt(out: &mut String, x: Option<f64>) {
-        if let Some(v) = x {
-            let _ = write!(out, "{v}");
-        }
-        out.push(',');
-    }
+    use crate::trace::push_float;
     for r in records {
-        let _ = write!(out, "{},", r.t_handed);
-        opt(out, r.t_tx);
-        out.push_str(&names[r.src as usize]);
+        push_float(out, r.t_handed);
         out.push(',');
-        out.push_str(r.dst.map(|d| names[d as usize].as_str()).unwrap_or("-"));
-        let _ = write!(out, ",{},{},", r.seq, r.bytes);
-        opt(out, r.t_rx);
-        out.push_str(if r.reason.is_none() {
-            "delivered,"
-        } else {
-            "dropped,"
-        });
-        out.push_str(r.reason.map(|x| x.as_str()).unwrap_or(""));
-        out.push('\n');
+        if let Some(t) = r.t_tx {
+            push_float(out, t);
+        }
+        let _ = write!(
+            out,
+            ",{},{},{},{},",
+            names[r.src as usize],
+            r.dst.map(|d| names[d as usize].as_str()).unwrap_or("-"),
+            r.seq,
+            r.bytes,
+        );
+        if let (Some(t), None) = (r.t_rx, r.reason) {
+            push_float(out, t);
+        }
+        let _ = writeln!(
+            out,
+            ",{},{}",
+            if r.reason.is_none() {
+                "delivered"
+            } else {
+                "dropped"
+            },
+            r.reason.map(|x| x.as_str()).unwrap_or("")
+        );
     }
 }
 

@@ -103,23 +103,30 @@ impl Trace {
     }
 }
 
-/// Append one CSV row of numbers (shortest round-trip form; empty for NaN).
-/// Formatting is most of the cost of writing a trace, so this avoids `write!`'s machinery.
+/// Append one CSV row of numbers (shortest round-trip form; empty for NaN). Every number is
+/// written as a float (`0.0`, not `0`), so that a column reads back as floats whatever its
+/// values. Formatting is most of the cost of writing a trace, so this avoids `write!`.
 pub fn push_csv_row(out: &mut String, values: &[f64]) {
-    let mut buf = ryu::Buffer::new();
     for (i, v) in values.iter().enumerate() {
         if i > 0 {
             out.push(',');
         }
-        if v.is_finite() {
-            let s = buf.format_finite(*v);
-            // "3.0" → "3": integers print without a fraction, as in `Display`.
-            out.push_str(s.strip_suffix(".0").unwrap_or(s));
-        } else if !v.is_nan() {
-            out.push_str(if *v > 0.0 { "inf" } else { "-inf" });
-        }
+        push_float(out, *v);
     }
     out.push('\n');
+}
+
+/// Append a number as a float in its shortest round-trip form (`3.0`, `0.25`, `1e-7`, `inf`);
+/// nothing for NaN.
+pub fn push_float(out: &mut String, v: f64) {
+    if v.is_finite() {
+        let mut buf = ryu::Buffer::new();
+        let s = buf.format_finite(v);
+        out.push_str(s);
+        // ryu writes 1e-7 and 1e21 without a fraction: still a float to every CSV reader.
+    } else if !v.is_nan() {
+        out.push_str(if v > 0.0 { "inf" } else { "-inf" });
+    }
 }
 
 #[cfg(test)]
@@ -130,7 +137,7 @@ mod tests {
     fn csv_rows_are_short_and_round_trip() {
         let mut s = String::new();
         push_csv_row(&mut s, &[0.0, 3.0, -0.25, 0.1 + 0.2, 1e-7, f64::NAN]);
-        assert_eq!(s, "0,3,-0.25,0.30000000000000004,1e-7,\n");
+        assert_eq!(s, "0.0,3.0,-0.25,0.30000000000000004,1e-7,\n");
     }
 
     #[test]
@@ -143,7 +150,7 @@ mod tests {
                 t.csv_rows(0, &mut s);
                 s
             };
-        assert_eq!(text, "t_s,x_m,gamma\n0,1.5,\n0.1,-2,0.3\n");
+        assert_eq!(text, "t_s,x_m,gamma\n0.0,1.5,\n0.1,-2.0,0.3\n");
         let back = Trace::parse_csv(&text);
         assert_eq!(back.len(), 2);
         assert_eq!(back.column("x_m"), vec![1.5, -2.0]);
