@@ -575,6 +575,28 @@ fn garbage_packets_are_counted_as_decode_errors() {
     assert_eq!(kinds["state"], 30, "a State broadcast every 4 s for 120 s");
     assert!(kinds.get("coordination").is_none());
     assert_eq!(s["nodes"]["v0"]["broadcasts"], 50);
+    // Delivery by kind: the garbage's 60 attempts apart from State's, and together the totals.
+    let by = &s["delivery_by_kind"];
+    assert_eq!(by["fault"]["sent"], 20, "{by}");
+    assert_eq!(by["fault"]["reception_attempts"], 60, "{by}");
+    assert_eq!(
+        by["fault"]["delivered"].as_u64().unwrap() as usize,
+        delivered
+    );
+    let t = &s["totals"];
+    for k in [
+        "sent",
+        "reception_attempts",
+        "delivered",
+        "in_flight_at_end",
+    ] {
+        let sum: u64 = ["fault", "state"]
+            .iter()
+            .map(|x| by[x][k].as_u64().unwrap())
+            .sum();
+        assert_eq!(sum, t[k].as_u64().unwrap(), "{k}: {by} vs {t}");
+    }
+    assert!(by.get("coordination").is_none());
 }
 
 #[test]

@@ -38,6 +38,9 @@ pub struct NodeSummary {
     pub broadcasts_by_kind: BTreeMap<&'static str, u64>,
     /// Times of the broadcasts, s.
     pub broadcast_times_s: Vec<f64>,
+    /// What each packet it handed its modem carried, in sequence-number order: one
+    /// [`kind_letter`] per packet (the report's delivery by kind joins it to `packets.csv`).
+    pub kinds_handed: String,
     /// Packets delivered to the node that decoded.
     pub received: u64,
     /// Packets delivered to the node that did not decode (should be 0: the channel drops them).
@@ -57,6 +60,33 @@ pub struct NewsSummary {
     pub age_max_s: Option<f64>,
 }
 
+/// The kinds a packet can carry, each with its letter in [`NodeSummary::kinds_handed`]:
+/// [`shoal_agents::Message::kind`]'s names, and `fault` for the random bytes of
+/// `garbage_packets`.
+pub const PACKET_KINDS: [(&str, char); 5] = [
+    ("coordination", 'c'),
+    ("exosystem", 'e'),
+    ("fault", 'f'),
+    ("state", 's'),
+    ("tracking", 't'),
+];
+
+/// The letter of a packet kind (`?` for a kind not in [`PACKET_KINDS`]).
+pub fn kind_letter(kind: &str) -> char {
+    PACKET_KINDS
+        .iter()
+        .find(|(k, _)| *k == kind)
+        .map_or('?', |(_, c)| *c)
+}
+
+/// The kind of a letter of [`NodeSummary::kinds_handed`].
+pub fn kind_of_letter(letter: char) -> Option<&'static str> {
+    PACKET_KINDS
+        .iter()
+        .find(|(_, c)| *c == letter)
+        .map(|(k, _)| *k)
+}
+
 /// Seed stream of node i's generator: 100 + i (the channel uses stream 1).
 pub fn node_rng_stream(index: usize) -> u64 {
     100 + index as u64
@@ -74,6 +104,7 @@ pub struct NodeRunner {
     news: Vec<NewsAge>,
     broadcast_times: Vec<f64>,
     broadcasts_by_kind: BTreeMap<&'static str, u64>,
+    kinds_handed: String,
     received: u64,
     decode_errors: u64,
     ticks_run: u64,
@@ -124,6 +155,7 @@ impl NodeRunner {
             rng,
             broadcast_times: Vec::new(),
             broadcasts_by_kind: BTreeMap::new(),
+            kinds_handed: String::new(),
             received: 0,
             decode_errors: 0,
             ticks_run: 0,
@@ -213,6 +245,7 @@ impl NodeRunner {
         }
         for m in &self.outbox {
             *self.broadcasts_by_kind.entry(m.kind()).or_default() += 1;
+            self.kinds_handed.push(kind_letter(m.kind()));
         }
         let mut packets: Vec<Vec<u8>> = self.outbox.iter().map(message::encode).collect();
         for (f, p) in &self.faults {
@@ -224,6 +257,7 @@ impl NodeRunner {
                 bytes[0] = 0xFF;
                 packets.push(bytes);
                 *self.broadcasts_by_kind.entry("fault").or_default() += 1;
+                self.kinds_handed.push(kind_letter("fault"));
             }
         }
         self.broadcast_times
@@ -349,6 +383,7 @@ impl NodeRunner {
             broadcasts: self.broadcast_times.len() as u64,
             broadcast_times_s: self.broadcast_times.clone(),
             broadcasts_by_kind: self.broadcasts_by_kind.clone(),
+            kinds_handed: self.kinds_handed.clone(),
             received: self.received,
             decode_errors: self.decode_errors,
             news,

@@ -34,6 +34,8 @@ struct Summary<'a> {
     nodes: Map<String, Value>,
     links: Value,
     totals: Value,
+    /// Per kind of packet: sent, sender drops, attempts, delivered, in flight, ratio.
+    delivery_by_kind: Value,
     coordination: Option<CoordinationReport>,
     tracking: Option<TrackingReport>,
     provenance: Value,
@@ -75,6 +77,7 @@ pub fn write_summary(
         nodes,
         links: channel.map_or(json!([]), |c| c["channel"]["links"].clone()),
         totals: channel.map_or(Value::Null, |c| c["channel"]["totals"].clone()),
+        delivery_by_kind: delivery_by_kind(parts, data),
         coordination,
         tracking: s
             .tracking
@@ -89,6 +92,82 @@ pub fn write_summary(
     )?;
     let _ = std::fs::remove_dir_all(out.join("parts"));
     Ok(summary)
+}
+
+/// Per kind of packet (coordination, state, tracking, exosystem, fault): how many were handed,
+/// dropped at their senders, and of their reception attempts how many were delivered, dropped,
+/// or still in flight at the end, with the delivered ratio over those judged. Joins each
+/// sender's `kinds_handed` (its packets' kinds in sequence order) to `packets.csv`; packets of
+/// a node whose process died before writing its part are left out (their kinds are unknown).
+fn delivery_by_kind(parts: &Parts, data: &RunData) -> Value {
+    use shoal_channel::DropReason;
+    use shoal_runtime::node_runner::{kind_of_letter, PACKET_KINDS};
+    let kinds: Vec<Vec<Option<&str>>> = parts
+        .nodes
+        .iter()
+        .map(|p| {
+            p.as_ref()
+                .and_then(|p| p["kinds_handed"].as_str())
+                .map_or(Vec::new(), |k| k.chars().map(kind_of_letter).collect())
+        })
+        .collect();
+    #[derive(Default)]
+    struct Tally {
+        handed: u64,
+        dropped_at_sender: u64,
+        queued_at_end: u64,
+        attempts: u64,
+        delivered: u64,
+        in_flight_at_end: u64,
+    }
+    let mut tally: Vec<Tally> = PACKET_KINDS.iter().map(|_| Tally::default()).collect();
+    let index = |kind: &str| PACKET_KINDS.iter().position(|(k, _)| *k == kind);
+    for k in kinds.iter().flatten().flatten() {
+        if let Some(i) = index(k) {
+            tally[i].handed += 1;
+        }
+    }
+    for r in &data.packets {
+        let kind = kinds
+            .get(r.src as usize)
+            .and_then(|k| k.get(r.seq as usize).copied().flatten());
+        let Some(t) = kind.and_then(index).map(|i| &mut tally[i]) else {
+            continue;
+        };
+        let in_flight = r.reason == Some(DropReason::InFlight);
+        match r.dst {
+            None if in_flight => t.queued_at_end += 1,
+            None => t.dropped_at_sender += 1,
+            Some(_) => {
+                t.attempts += 1;
+                t.delivered += u64::from(r.reason.is_none());
+                t.in_flight_at_end += u64::from(in_flight);
+            }
+        }
+    }
+    let by_kind: Map<String, Value> = PACKET_KINDS
+        .iter()
+        .zip(&tally)
+        .filter(|(_, t)| t.handed > 0)
+        .map(|((kind, _), t)| {
+            let judged = t.attempts - t.in_flight_at_end;
+            let ratio = (judged > 0).then(|| t.delivered as f64 / judged as f64);
+            (
+                kind.to_string(),
+                json!({
+                    "sent": t.handed,
+                    "dropped_at_sender": t.dropped_at_sender,
+                    "queued_at_end": t.queued_at_end,
+                    "reception_attempts": t.attempts,
+                    "delivered": t.delivered,
+                    "dropped": t.attempts - t.delivered - t.in_flight_at_end,
+                    "in_flight_at_end": t.in_flight_at_end,
+                    "delivered_ratio": ratio,
+                }),
+            )
+        })
+        .collect();
+    Value::Object(by_kind)
 }
 
 /// What each node's entry merges: its kind, the channel's counts of it as sender and

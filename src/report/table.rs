@@ -57,8 +57,10 @@ fn node_row(name: &str, n: &Value) -> String {
 const LEGEND: &str =
     "columns: sent = packets handed to the modem [sent]; bcasts = broadcasts of every \
 kind; coord = coordination broadcasts (what k_c tunes);\n  rx_ok = receptions delivered to the \
-node [delivered]; rx_drop = receptions lost at it, by reason at the end [dropped]; xtrack_rms = \
-RMS cross-track error, m\n";
+node [delivered]; rx_drop = receptions lost at it, by reason at the end [dropped]; in_flt = \
+receptions still in the water when the mission ended [in_flight_at_end];\n  tx_drop = its packets \
+dropped at its own modem [dropped_at_sender]; xtrack_rms = RMS cross-track error, m; by kind: \
+[delivery_by_kind]\n";
 
 /// The short table printed at the end of a run.
 pub fn table(summary: &Value) -> String {
@@ -89,6 +91,25 @@ pub fn table(summary: &Value) -> String {
         num(&summary["sync_windows"]),
         summary["completed"]
     ));
+    // Per kind: what threshold tuning counts (coordination) apart from the rest.
+    let kinds: Vec<String> = summary["delivery_by_kind"]
+        .as_object()
+        .into_iter()
+        .flatten()
+        .map(|(k, d)| {
+            format!(
+                "{k} {} sent, {} of {} delivered ({}), {} sender drops",
+                num(&d["sent"]),
+                num(&d["delivered"]),
+                num(&d["reception_attempts"]),
+                num(&d["delivered_ratio"]),
+                num(&d["dropped_at_sender"]),
+            )
+        })
+        .collect();
+    if !kinds.is_empty() {
+        out.push_str(&format!("by kind: {}\n", kinds.join("; ")));
+    }
     out.push_str(LEGEND);
     let c = &summary["coordination"];
     if c.is_object() {
