@@ -277,6 +277,10 @@ fn run_scenario(a: RunArgs) -> i32 {
         eprintln!("error: command line --view: the live view needs the multi-process run (drop --in-process)");
         std::process::exit(shoal_runtime::exit::BAD_INPUT);
     }
+    if a.in_process && launcher::external::any_external(&loaded.scenario) {
+        eprintln!("error: command line --in-process: external nodes need the multi-process run");
+        std::process::exit(shoal_runtime::exit::BAD_INPUT);
+    }
     if let Some(f) = a.realtime {
         if !(f.is_finite() && f > 0.0) {
             eprintln!("error: command line --realtime={f}: allowed (0, inf)");
@@ -405,12 +409,20 @@ fn node(index: usize, c: ChildArgs) -> i32 {
     }
     let name = &s.node_names()[index];
     let (trace_path, part_path) = run::node_paths(&c.out, name);
-    let runner = fleet::node_runner(&s, index);
+    let ipc = shoal_runtime::transport::RunIpc {
+        prefix: c.prefix,
+        root: c.root,
+    };
+    let runner = match launcher::external::external_config(&s, index) {
+        Some(ext) => launcher::external::node_runner(&s, index, ext, &ipc, &c.out)
+            .unwrap_or_else(|e| {
+                eprintln!("shoal node {name}: {e}");
+                std::process::exit(shoal_runtime::exit::FAILURE)
+            }),
+        None => fleet::node_runner(&s, index),
+    };
     let shell = shoal_runtime::node_process::NodeShell {
-        ipc: shoal_runtime::transport::RunIpc {
-            prefix: c.prefix,
-            root: c.root,
-        },
+        ipc,
         nodes: s.node_count(),
         trace_path,
         part_path,

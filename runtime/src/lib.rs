@@ -7,6 +7,7 @@
 pub mod emulator;
 pub mod emulator_process;
 pub mod exit;
+pub mod external;
 pub mod frames;
 pub mod node_process;
 pub mod node_runner;

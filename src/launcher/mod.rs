@@ -2,6 +2,7 @@
 //! clean up after them, and write the run's outputs.
 
 mod children;
+pub mod external;
 mod ipc;
 mod viewer;
 

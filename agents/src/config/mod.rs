@@ -1,12 +1,14 @@
 //! Scenario-facing configuration of the nodes (`[[vehicle]]`, `[[target]]`, `[[fault]]`).
 //! Units are in every field's name: SI and radians unless the name says `_deg`.
 
+mod external;
 mod fault;
 mod guidance;
 mod model;
 mod path;
 mod validate;
 
+pub use external::{ExternalConfig, ExternalKind};
 pub use fault::{FaultConfig, FaultKind, FaultSpec};
 pub use guidance::{
     CmpfConfig, EncircleConfig, GuidanceConfig, IlosConfig, LocalLaw, LosConfig, MauryaConfig,
@@ -90,6 +92,9 @@ pub struct VehicleConfig {
     /// Formation offset added to gamma (end of section 4.2), gamma units.
     #[serde(default)]
     pub gamma_offset: f64,
+    /// Present: the vehicle is an external process (docs/protocol.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external: Option<ExternalConfig>,
 }
 
 impl VehicleConfig {
@@ -178,6 +183,9 @@ pub struct TargetConfig {
     /// Algorithm 1 (section 6.6.5): lower the speed on the formation error reports.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speed_adjust: Option<crate::tracking::SpeedAdjustConfig>,
+    /// Present: the target is an external process (docs/protocol.md; kind "full").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external: Option<ExternalConfig>,
 }
 
 impl TargetConfig {

@@ -87,6 +87,9 @@ impl VehicleConfig {
             ],
         );
         self.model.validate(&mut e, &format!("{p}.model"));
+        if let Some(x) = &self.external {
+            e.extend(x.validate(&format!("{p}.external"), false));
+        }
         self.guidance.validate(&mut e, &format!("{p}.guidance"));
         self.validate_path(&mut e, p);
         period_and_phase(
@@ -140,6 +143,9 @@ impl TargetConfig {
         let mut e = Vec::new();
         finite2(&mut e, format!("{p}.position_m"), self.position_m);
         finite2(&mut e, format!("{p}.velocity_mps"), self.velocity_mps);
+        if let Some(x) = &self.external {
+            e.extend(x.validate(&format!("{p}.external"), true));
+        }
         if self.velocity_mps.iter().any(|v| v.abs() > 20.0) {
             e.push(FieldError::new(
                 format!("{p}.velocity_mps"),
