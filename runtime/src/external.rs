@@ -98,7 +98,7 @@ impl Link {
 
     /// The next frame from the external process, waiting with liveness checks: the child's
     /// exit, the external iceoryx2 node's death (once it said hello), signals, `deadline`.
-    fn next_frame(&mut self, deadline: Option<Instant>, waiting_for: &str) -> Vec<u8> {
+    fn next_frame(&mut self, deadline: Option<(Instant, f64)>, waiting_for: &str) -> Vec<u8> {
         loop {
             match self.ports.receive() {
                 Ok(Some(bytes)) => return bytes,
@@ -137,8 +137,11 @@ impl Link {
                     exit::FAILURE,
                 );
             }
-            if deadline.is_some_and(|d| Instant::now() > d) {
-                self.fail(&format!("no {waiting_for} came in time"), exit::FAILURE);
+            if let Some((_, s)) = deadline.filter(|(d, _)| Instant::now() > *d) {
+                self.fail(
+                    &format!("{waiting_for} did not come within {s} s (external.timeout_s)"),
+                    exit::FAILURE,
+                );
             }
         }
     }
@@ -256,7 +259,8 @@ impl ExternalLogic {
 
     /// Hello (version and kind checked), then the welcome.
     fn connect(&mut self) {
-        let deadline = Instant::now() + self.setup.hello_timeout;
+        let timeout = self.setup.hello_timeout;
+        let deadline = (Instant::now() + timeout, timeout.as_secs_f64());
         let bytes = self.link.next_frame(Some(deadline), "its hello");
         let (h, body) = match proto::parse_frame(&bytes) {
             Ok(x) => x,

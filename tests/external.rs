@@ -1,0 +1,476 @@
+//! External nodes (issue 16, docs/protocol.md): Python and Rust processes in a Shoal fleet.
+//! Python comes from $SHOAL_PYTHON or the repository's .venv (made by scripts/python-venv,
+//! as .ci/run does, if it is missing). Every run has its own iceoryx2 prefix and root.
+
+mod common;
+
+use common::{TestDir, SHOAL};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+const REPO: &str = env!("CARGO_MANIFEST_DIR");
+
+/// A python with iceoryx2==0.10.0.
+fn python() -> &'static str {
+    static PY: OnceLock<String> = OnceLock::new();
+    PY.get_or_init(|| {
+        if let Ok(p) = std::env::var("SHOAL_PYTHON") {
+            return p;
+        }
+        let o = Command::new(Path::new(REPO).join("scripts/python-venv"))
+            .output()
+            .expect("scripts/python-venv runs");
+        assert!(
+            o.status.success(),
+            "scripts/python-venv failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8(o.stdout).unwrap().trim().to_string()
+    })
+}
+
+/// The Rust example controller, built by cargo for this test run.
+fn rust_controller() -> PathBuf {
+    static BUILT: OnceLock<PathBuf> = OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            let o = Command::new(env!("CARGO"))
+                .args([
+                    "build",
+                    "--release",
+                    "-q",
+                    "-p",
+                    "shoal-external",
+                    "--example",
+                    "line_controller",
+                ])
+                .current_dir(REPO)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            Path::new(REPO).join("target/release/examples/line_controller")
+        })
+        .clone()
+}
+
+/// The shipped mixed-fleet example with this machine's python and absolute paths.
+fn mixed_fleet(duration_s: f64) -> String {
+    std::fs::read_to_string(Path::new(REPO).join("examples/external/mixed-fleet.toml"))
+        .unwrap()
+        .replace("\"python3\"", &format!("{:?}", python()))
+        .replace(
+            "\"examples/external/",
+            &format!("\"{REPO}/examples/external/"),
+        )
+        .replace("duration_s = 300.0", &format!("duration_s = {duration_s:?}"))
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(file: &Path, out: &Path) -> Output {
+    Command::new(SHOAL)
+        .arg("run")
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .arg("-q")
+        .output()
+        .unwrap()
+}
+
+fn summary(out: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+fn wait_exit(child: &mut std::process::Child, limit: Duration) -> Option<std::process::ExitStatus> {
+    let t0 = Instant::now();
+    while t0.elapsed() < limit {
+        if let Some(s) = child.try_wait().unwrap() {
+            return Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    None
+}
+
+/// The parent of a process (0 if unknown).
+fn parent(pid: u32) -> u32 {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .unwrap_or_default()
+        .rsplit(") ")
+        .next()
+        .and_then(|r| r.split_whitespace().nth(1))
+        .and_then(|p| p.parse().ok())
+        .unwrap_or(0)
+}
+
+/// Nothing of the run is left in /dev/shm or its root directory.
+fn assert_clean(out: &Path) {
+    let p: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("processes.json")).unwrap())
+            .unwrap();
+    let prefix = p["iceoryx2_prefix"].as_str().unwrap();
+    let left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with(prefix))
+        .collect();
+    assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+}
+
+/// A one-vehicle-and-one-external scenario of `duration_s` with the external table `ext`.
+fn small(duration_s: f64, ext: &str) -> String {
+    format!(
+        r#"name = "ext"
+seed = 1
+[sim]
+duration_s = {duration_s:?}
+tick_s = 0.1
+[[vehicle]]
+name = "v1"
+position_m = [0.0, 0.0]
+path = {{ type = "line", start_m = [0.0, 0.0], end_m = [100.0, 0.0] }}
+[[vehicle]]
+name = "x"
+position_m = [0.0, 10.0]
+path = {{ type = "line", start_m = [0.0, 10.0], end_m = [100.0, 10.0] }}
+external = {ext}
+"#
+    )
+}
+
+/// A Python controller script (in `dir`) whose `step` body is `body` (it may use `t`, `sn`).
+fn python_node(dir: &Path, name: &str, serve: &str, body: &str) -> PathBuf {
+    let serve: String = serve.lines().map(|l| format!("    {l}\n")).collect();
+    write(
+        dir,
+        name,
+        &format!(
+            "import sys, math\nsys.path.insert(0, {:?})\nimport shoal_node as sn\n\
+             class N:\n    kind = sn.CONTROLLER\n    def step(self, t):\n{body}\n\
+             try:\n{serve}except Exception as e:\n    sys.exit(f'node: {{e}}')\n",
+            format!("{REPO}/python")
+        ),
+    )
+}
+
+fn external_python(script: &Path) -> String {
+    format!(
+        "{{ kind = \"controller\", command = [{:?}, {:?}], timeout_s = 20.0 }}",
+        python(),
+        script.display().to_string()
+    )
+}
+
+#[test]
+fn the_mixed_fleet_reaches_formation_and_its_python_vehicle_is_counted_like_the_others() {
+    let d = TestDir::new("ext-mixed");
+    let f = write(&d, "mixed.toml", &mixed_fleet(300.0));
+    let out = d.join("out");
+    let o = run(&f, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    let c = &s["coordination"];
+    let t = c["time_to_formation_s"].as_f64().expect("formation reached");
+    assert!(t < 200.0, "formation at {t} s");
+    assert!(c["zeta_bound_final_window"].as_f64().unwrap() < 0.5);
+    // Broadcasts: every node's count in summary.json equals its rows in packets.csv (one
+    // reception attempt per other node), and the Python vehicle's too.
+    let csv = std::fs::read_to_string(out.join("packets.csv")).unwrap();
+    let mut lossy = 0;
+    for n in ["v1", "v2", "v3", "target"] {
+        let sent = s["nodes"][n]["broadcasts"].as_u64().unwrap();
+        let rows = csv
+            .lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(2) == Some(n))
+            .count() as u64;
+        assert!(sent > 0, "{n} sent nothing");
+        assert_eq!(rows, 3 * sent, "{n}: every broadcast is tried at 3 receivers");
+        lossy += csv
+            .lines()
+            .filter(|l| l.split(',').nth(2) == Some(n) && l.ends_with(",loss"))
+            .count();
+    }
+    assert!(lossy > 0, "the channel loses packets");
+    let v2 = &s["nodes"]["v2"];
+    assert_eq!(v2["broadcasts_by_kind"]["coordination"], v2["broadcasts"]);
+    // Charged as Shoal's own coordination messages: 25 bytes each.
+    assert!(csv
+        .lines()
+        .filter(|l| l.split(',').nth(2) == Some("v2"))
+        .all(|l| l.split(',').nth(5) == Some("25")));
+    for n in ["v1", "v3"] {
+        assert!(s["nodes"][n]["news"]["v2"]["received"].as_u64().unwrap() > 0);
+    }
+    assert!(s["nodes"]["v2"]["news"]["v1"]["received"].as_u64().unwrap() > 0);
+    assert_eq!(s["nodes"]["v2"]["ticks"], 3000);
+    assert_clean(&out);
+}
+
+#[test]
+fn a_deterministic_external_node_gives_byte_identical_outputs() {
+    let d = TestDir::new("ext-det");
+    let f = write(&d, "mixed.toml", &mixed_fleet(60.0));
+    let (a, b) = (d.join("a"), d.join("b"));
+    for out in [&a, &b] {
+        let o = run(&f, out);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let mut files: Vec<String> = std::fs::read_dir(&a)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n != "processes.json")
+        .collect();
+    files.sort();
+    assert!(files.contains(&"trace-v2.csv".to_string()));
+    for n in files {
+        assert!(
+            std::fs::read(a.join(&n)).unwrap() == std::fs::read(b.join(&n)).unwrap(),
+            "{n} differs"
+        );
+    }
+}
+
+#[test]
+fn the_rust_controller_and_its_python_twin_drive_the_same_body_with_promises() {
+    let d = TestDir::new("ext-rust");
+    let rust = format!(
+        "{{ kind = \"controller\", command = [{:?}, \"10\"] }}",
+        rust_controller().display().to_string()
+    );
+    let f = write(&d, "rust.toml", &small(60.0, &rust));
+    let out = d.join("out");
+    let o = run(&f, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    assert_eq!(s["nodes"]["x"]["broadcasts"], 60);
+    let x = s["nodes"]["x"]["mission"]["final_position_m"][1]
+        .as_f64()
+        .unwrap();
+    assert!((x - 10.0).abs() < 0.5, "on its line: y = {x}");
+    // Its promises (quiet until its next broadcast) let Shoal grant windows of many ticks.
+    let windows = s["sync_windows"].as_u64().unwrap();
+    assert!(windows > 0 && windows < 300, "{windows} windows for 600 ticks");
+}
+
+#[test]
+fn killing_the_python_vehicle_ends_the_run_with_exit_3_and_the_others_finish() {
+    let d = TestDir::new("ext-kill");
+    let f = write(&d, "mixed.toml", &mixed_fleet(300.0));
+    let out = d.join("out");
+    let mut child = Command::new(SHOAL)
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .arg("-q")
+        .arg("--realtime=50")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Find the Python vehicle: a grandchild running line_vehicle.py.
+    let t0 = Instant::now();
+    let victim = loop {
+        let found = std::fs::read_dir("/proc").unwrap().flatten().find_map(|e| {
+            let pid: u32 = e.file_name().to_str()?.parse().ok()?;
+            let cmd = std::fs::read_to_string(format!("/proc/{pid}/cmdline")).ok()?;
+            // Ours: a line_vehicle.py whose parent is a node process of this run.
+            (cmd.contains("line_vehicle.py") && parent(parent(pid)) == child.id()).then_some(pid)
+        });
+        if let Some(p) = found {
+            break p;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "no Python vehicle");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(1500));
+    unsafe { libc::kill(victim as i32, libc::SIGKILL) };
+    let status = wait_exit(&mut child, Duration::from_secs(60)).expect("the run ends");
+    let mut err = String::new();
+    use std::io::Read;
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    assert_eq!(status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("shoal node v2: external node: its process ended"),
+        "{err}"
+    );
+    let s = summary(&out);
+    assert_eq!(s["nodes"]["v2"]["process"], "died");
+    for n in ["v1", "v3", "target"] {
+        assert_eq!(s["nodes"][n]["process"], "finished", "{n}");
+        assert_eq!(s["nodes"][n]["ticks"], 3000, "{n} ran the whole mission");
+    }
+    assert_clean(&out);
+}
+
+/// Run a small scenario with a misbehaving Python node: the run ends (no hang) with exit 3,
+/// and stderr says why.
+fn misbehaving(tag: &str, serve: &str, body: &str) -> String {
+    let d = TestDir::new(tag);
+    let script = python_node(&d, "node.py", serve, body);
+    let f = write(&d, "s.toml", &small(5.0, &external_python(&script)));
+    let out = d.join("out");
+    let mut child = Command::new(SHOAL)
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .arg("-q")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = wait_exit(&mut child, Duration::from_secs(60)).expect("no hang");
+    let mut err = String::new();
+    use std::io::Read;
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    assert_eq!(status.code(), Some(3), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let s = summary(&out);
+    assert_eq!(s["nodes"]["v1"]["process"], "finished");
+    assert_clean(&out);
+    err
+}
+
+const STEADY: &str =
+    "        return sn.Reply(t.tick, heading_speed=(0.0, 0.5))";
+
+#[test]
+fn a_protocol_version_mismatch_is_a_clear_error_on_both_sides() {
+    let err = misbehaving("ext-version", "sn.serve(N(), version=2)", STEADY);
+    assert!(
+        err.contains(
+            "shoal node x: external node: protocol version mismatch: the external node speaks version 2, this side speaks version 1"
+        ),
+        "{err}"
+    );
+    assert!(
+        err.contains("node: Shoal: protocol version mismatch"),
+        "the node is told too: {err}"
+    );
+}
+
+#[test]
+fn malformed_frames_are_clear_errors_never_a_panic_or_a_hang() {
+    // A frame too short for its header (sent raw on the node's link).
+    let raw = "import shoal_node.link as L\n\
+               old = L.Link.send\n\
+               L.Link.send = lambda self, f: old(self, f if f[6] != 4 else b'junk')\n\
+               sn.serve(N())";
+    let err = misbehaving("ext-short", raw, STEADY);
+    assert!(
+        err.contains("malformed frame for tick 0: frame of 4 bytes: shorter than its 16-byte header"),
+        "{err}"
+    );
+    // A reply whose message kind does not exist.
+    let err = misbehaving(
+        "ext-kind",
+        "sn.serve(N())",
+        "        return sn.Reply(t.tick, heading_speed=(0.0, 0.5), messages=[sn.Message(9, (t.t_s, 1.0))])",
+    );
+    assert!(
+        err.contains("malformed reply to tick 0: unknown message kind 9 (allowed 1 to 5)"),
+        "{err}"
+    );
+    // A broken promise.
+    let err = misbehaving(
+        "ext-promise",
+        "sn.serve(N())",
+        "        return sn.Reply(t.tick, heading_speed=(0.0, 0.5), quiet_until=1000, quiet_despite_receptions=True, \
+         messages=[sn.Message.state(t.t_s, 0, 0, 0, 0)] if t.tick == 3 else [])",
+    );
+    assert!(
+        err.contains("it sends at tick 3 after promising quiet until tick 1000"),
+        "{err}"
+    );
+    // A command that is not finite.
+    let err = misbehaving(
+        "ext-nan",
+        "sn.serve(N())",
+        "        return sn.Reply(t.tick, heading_speed=(math.nan, 0.5))",
+    );
+    assert!(
+        err.contains("malformed reply to tick 0: reply of tick 0: its command is not finite"),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_attach_that_never_comes_times_out_with_a_message() {
+    let d = TestDir::new("ext-attach");
+    let f = write(
+        &d,
+        "s.toml",
+        &small(5.0, "{ kind = \"controller\", attach = true, timeout_s = 1.0 }"),
+    );
+    let out = d.join("out");
+    let t0 = Instant::now();
+    let o = run(&f, &out);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(t0.elapsed() < Duration::from_secs(20));
+    assert!(
+        err.contains("shoal: node x waits 1 s for an external controller node; start it with SHOAL_IOX2_PREFIX="),
+        "{err}"
+    );
+    assert!(
+        err.contains("its hello did not come within 1 s (external.timeout_s)"),
+        "{err}"
+    );
+    assert_eq!(summary(&out)["nodes"]["v1"]["process"], "finished");
+}
+
+#[test]
+fn a_process_started_by_hand_attaches_with_what_shoal_prints() {
+    let d = TestDir::new("ext-attach-ok");
+    let f = write(
+        &d,
+        "s.toml",
+        &small(20.0, "{ kind = \"controller\", attach = true, timeout_s = 30.0 }"),
+    );
+    let out = d.join("out");
+    let mut run = Command::new(SHOAL)
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .arg("-q")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let env_file = out.join("attach-x.env");
+    let t0 = Instant::now();
+    while !env_file.exists() {
+        assert!(t0.elapsed() < Duration::from_secs(20), "no attach-x.env");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(50));
+    let env: Vec<(String, String)> = std::fs::read_to_string(&env_file)
+        .unwrap()
+        .lines()
+        .filter_map(|l| l.split_once('='))
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    assert_eq!(env.len(), 4);
+    let node = Command::new(rust_controller())
+        .arg("10")
+        .envs(env)
+        .status()
+        .unwrap();
+    assert!(node.success());
+    let status = wait_exit(&mut run, Duration::from_secs(30)).expect("the run ends");
+    assert_eq!(status.code(), Some(0));
+    assert_eq!(summary(&out)["nodes"]["x"]["broadcasts"], 20);
+}
