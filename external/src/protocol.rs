@@ -793,6 +793,48 @@ mod tests {
         assert_eq!(body, &b[..]);
     }
 
+    /// The bytes of the dump after `<!-- example: NAME -->` in docs/protocol.md.
+    fn documented(name: &str) -> Vec<u8> {
+        let doc = include_str!("../../docs/protocol.md");
+        let at = doc
+            .find(&format!("<!-- example: {name} -->"))
+            .expect("example in the docs");
+        let block = doc[at..].split("```").nth(1).expect("a fenced dump");
+        block
+            .split_whitespace()
+            .map(|h| u8::from_str_radix(h, 16).expect("hex"))
+            .collect()
+    }
+
+    #[test]
+    fn the_documented_frames_are_exactly_these_bytes() {
+        let hello = frame(FrameKind::Hello, 2, &encode_hello(NodeKind::Controller));
+        assert_eq!(hello, documented("hello"));
+        let mut r = Reply::new(
+            5,
+            Command::HeadingSpeed {
+                heading_rad: 0.25,
+                speed_mps: 0.5,
+            },
+        );
+        r.report = Report {
+            gamma: 2.0,
+            v_c: -0.125,
+            cross_track_error_m: 0.5,
+            along_track_m: 2.0,
+        };
+        r.messages.push(Message::Coordination {
+            stamp_s: 0.5,
+            gamma: 2.0,
+            gamma_rate: 0.375,
+        });
+        let bytes = frame(FrameKind::Reply, 2, &encode_reply(&r));
+        assert_eq!(bytes, documented("reply"));
+        let (h, body) = parse_frame(&bytes).unwrap();
+        assert_eq!((h.kind, h.node), (FrameKind::Reply, 2));
+        assert_eq!(decode_reply(body).unwrap(), r);
+    }
+
     #[test]
     fn malformed_frames_are_named_errors() {
         assert!(parse_frame(&[1, 2, 3]).unwrap_err().0.contains("shorter"));
