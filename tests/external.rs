@@ -474,3 +474,52 @@ fn a_process_started_by_hand_attaches_with_what_shoal_prints() {
     assert_eq!(status.code(), Some(0));
     assert_eq!(summary(&out)["nodes"]["x"]["broadcasts"], 20);
 }
+
+#[test]
+fn bad_external_tables_exit_2_with_a_located_message() {
+    let d = TestDir::new("ext-bad");
+    for (ext, want) in [
+        (
+            "{ kind = \"controller\" }",
+            "vehicle[1].external.command: give either a command to start or attach = true",
+        ),
+        (
+            "{ kind = \"controller\", attach = true, timeout_s = 0.0 }",
+            "vehicle[1].external.timeout_s",
+        ),
+        ("{ kind = \"brain\", attach = true }", "unknown variant `brain`"),
+    ] {
+        let f = write(&d, "bad.toml", &small(5.0, ext));
+        let o = run(&f, &d.join("out"));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{ext}: {err}");
+        assert!(err.contains(want), "{ext}: {err}");
+        assert!(err.contains("bad.toml:"), "located: {err}");
+    }
+    let target = small(5.0, "{ kind = \"full\", attach = true }").replace(
+        "[[vehicle]]\nname = \"x\"",
+        "[[target]]\nname = \"x\"",
+    );
+    let target = target.replace(
+        "path = { type = \"line\", start_m = [0.0, 10.0], end_m = [100.0, 10.0] }\n",
+        "",
+    );
+    let f = write(
+        &d,
+        "target.toml",
+        &target.replace("kind = \"full\"", "kind = \"controller\""),
+    );
+    let o = run(&f, &d.join("out2"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("target[0].external.kind"), "{err}");
+    let f = write(&d, "ok.toml", &target);
+    let o = Command::new(SHOAL)
+        .args(["run", "--in-process", "-q", "--out"])
+        .arg(d.join("out3"))
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("external nodes need the multi-process run"));
+}
