@@ -414,11 +414,12 @@ fn node(index: usize, c: ChildArgs) -> i32 {
         root: c.root,
     };
     let runner = match launcher::external::external_config(&s, index) {
-        Some(ext) => launcher::external::node_runner(&s, index, ext, &ipc, &c.out)
-            .unwrap_or_else(|e| {
+        Some(ext) => {
+            launcher::external::node_runner(&s, index, ext, &ipc, &c.out).unwrap_or_else(|e| {
                 eprintln!("shoal node {name}: {e}");
                 std::process::exit(shoal_runtime::exit::FAILURE)
-            }),
+            })
+        }
         None => fleet::node_runner(&s, index),
     };
     let shell = shoal_runtime::node_process::NodeShell {

@@ -65,7 +65,10 @@ fn mixed_fleet(duration_s: f64) -> String {
             "\"examples/external/",
             &format!("\"{REPO}/examples/external/"),
         )
-        .replace("duration_s = 300.0", &format!("duration_s = {duration_s:?}"))
+        .replace(
+            "duration_s = 300.0",
+            &format!("duration_s = {duration_s:?}"),
+        )
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
@@ -179,7 +182,9 @@ fn the_mixed_fleet_reaches_formation_and_its_python_vehicle_is_counted_like_the_
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&out);
     let c = &s["coordination"];
-    let t = c["time_to_formation_s"].as_f64().expect("formation reached");
+    let t = c["time_to_formation_s"]
+        .as_f64()
+        .expect("formation reached");
     assert!(t < 200.0, "formation at {t} s");
     assert!(c["zeta_bound_final_window"].as_f64().unwrap() < 0.5);
     // Broadcasts: every node's count in summary.json equals its rows in packets.csv (one
@@ -194,7 +199,11 @@ fn the_mixed_fleet_reaches_formation_and_its_python_vehicle_is_counted_like_the_
             .filter(|l| l.split(',').nth(2) == Some(n))
             .count() as u64;
         assert!(sent > 0, "{n} sent nothing");
-        assert_eq!(rows, 3 * sent, "{n}: every broadcast is tried at 3 receivers");
+        assert_eq!(
+            rows,
+            3 * sent,
+            "{n}: every broadcast is tried at 3 receivers"
+        );
         lossy += csv
             .lines()
             .filter(|l| l.split(',').nth(2) == Some(n) && l.ends_with(",loss"))
@@ -260,7 +269,10 @@ fn the_rust_controller_and_its_python_twin_drive_the_same_body_with_promises() {
     assert!((x - 10.0).abs() < 0.5, "on its line: y = {x}");
     // Its promises (quiet until its next broadcast) let Shoal grant windows of many ticks.
     let windows = s["sync_windows"].as_u64().unwrap();
-    assert!(windows > 0 && windows < 300, "{windows} windows for 600 ticks");
+    assert!(
+        windows > 0 && windows < 300,
+        "{windows} windows for 600 ticks"
+    );
 }
 
 #[test]
@@ -299,7 +311,12 @@ fn killing_the_python_vehicle_ends_the_run_with_exit_3_and_the_others_finish() {
     let status = wait_exit(&mut child, Duration::from_secs(60)).expect("the run ends");
     let mut err = String::new();
     use std::io::Read;
-    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
     assert_eq!(status.code(), Some(3), "{err}");
     assert!(
         err.contains("shoal node v2: external node: its process ended"),
@@ -334,7 +351,12 @@ fn misbehaving(tag: &str, serve: &str, body: &str) -> String {
     let status = wait_exit(&mut child, Duration::from_secs(60)).expect("no hang");
     let mut err = String::new();
     use std::io::Read;
-    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
     assert_eq!(status.code(), Some(3), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     let s = summary(&out);
@@ -343,8 +365,7 @@ fn misbehaving(tag: &str, serve: &str, body: &str) -> String {
     err
 }
 
-const STEADY: &str =
-    "        return sn.Reply(t.tick, heading_speed=(0.0, 0.5))";
+const STEADY: &str = "        return sn.Reply(t.tick, heading_speed=(0.0, 0.5))";
 
 #[test]
 fn a_protocol_version_mismatch_is_a_clear_error_on_both_sides() {
@@ -370,7 +391,9 @@ fn malformed_frames_are_clear_errors_never_a_panic_or_a_hang() {
                sn.serve(N())";
     let err = misbehaving("ext-short", raw, STEADY);
     assert!(
-        err.contains("malformed frame for tick 0: frame of 4 bytes: shorter than its 16-byte header"),
+        err.contains(
+            "malformed frame for tick 0: frame of 4 bytes: shorter than its 16-byte header"
+        ),
         "{err}"
     );
     // A reply whose message kind does not exist.
@@ -412,7 +435,10 @@ fn an_attach_that_never_comes_times_out_with_a_message() {
     let f = write(
         &d,
         "s.toml",
-        &small(5.0, "{ kind = \"controller\", attach = true, timeout_s = 1.0 }"),
+        &small(
+            5.0,
+            "{ kind = \"controller\", attach = true, timeout_s = 1.0 }",
+        ),
     );
     let out = d.join("out");
     let t0 = Instant::now();
@@ -437,7 +463,10 @@ fn a_process_started_by_hand_attaches_with_what_shoal_prints() {
     let f = write(
         &d,
         "s.toml",
-        &small(20.0, "{ kind = \"controller\", attach = true, timeout_s = 30.0 }"),
+        &small(
+            20.0,
+            "{ kind = \"controller\", attach = true, timeout_s = 30.0 }",
+        ),
     );
     let out = d.join("out");
     let mut run = Command::new(SHOAL)
@@ -487,7 +516,10 @@ fn bad_external_tables_exit_2_with_a_located_message() {
             "{ kind = \"controller\", attach = true, timeout_s = 0.0 }",
             "vehicle[1].external.timeout_s",
         ),
-        ("{ kind = \"brain\", attach = true }", "unknown variant `brain`"),
+        (
+            "{ kind = \"brain\", attach = true }",
+            "unknown variant `brain`",
+        ),
     ] {
         let f = write(&d, "bad.toml", &small(5.0, ext));
         let o = run(&f, &d.join("out"));
@@ -496,10 +528,8 @@ fn bad_external_tables_exit_2_with_a_located_message() {
         assert!(err.contains(want), "{ext}: {err}");
         assert!(err.contains("bad.toml:"), "located: {err}");
     }
-    let target = small(5.0, "{ kind = \"full\", attach = true }").replace(
-        "[[vehicle]]\nname = \"x\"",
-        "[[target]]\nname = \"x\"",
-    );
+    let target = small(5.0, "{ kind = \"full\", attach = true }")
+        .replace("[[vehicle]]\nname = \"x\"", "[[target]]\nname = \"x\"");
     let target = target.replace(
         "path = { type = \"line\", start_m = [0.0, 10.0], end_m = [100.0, 10.0] }\n",
         "",
@@ -521,5 +551,7 @@ fn bad_external_tables_exit_2_with_a_located_message() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("external nodes need the multi-process run"));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("external nodes need the multi-process run")
+    );
 }

@@ -188,6 +188,7 @@ mod tests {
             frame_rate_rad_s: 0.0,
             frame_heading_deg: 0.0,
             speed_adjust: adjust,
+            external: None,
         };
         Target::new(&cfg, 0.1)
     }

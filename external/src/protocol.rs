@@ -147,9 +147,7 @@ impl Message {
             } => (2, [stamp_s, gamma, gamma_rate, 0.0, 0.0]),
             Message::Exosystem { stamp_s, phi_rad } => (3, [stamp_s, phi_rad, 0.0, 0.0, 0.0]),
             Message::CrossTrack { stamp_s, error_m } => (4, [stamp_s, error_m, 0.0, 0.0, 0.0]),
-            Message::FormationError { stamp_s, error_m } => {
-                (5, [stamp_s, error_m, 0.0, 0.0, 0.0])
-            }
+            Message::FormationError { stamp_s, error_m } => (5, [stamp_s, error_m, 0.0, 0.0, 0.0]),
         }
     }
     pub fn from_slots(kind: u32, v: [f64; 5]) -> Result<Self, ProtocolError> {

@@ -153,10 +153,7 @@ impl Ports {
             .publisher
             .loan_slice_uninit(frame.len())
             .map_err(err("loan"))?;
-        let n = sample
-            .write_from_slice(frame)
-            .send()
-            .map_err(err("send"))?;
+        let n = sample.write_from_slice(frame).send().map_err(err("send"))?;
         self.notifier.notify().map_err(err("notify"))?;
         Ok(n)
     }
@@ -187,7 +184,7 @@ pub fn node_alive(config: &Config, name: &str) -> bool {
     let _ = Node::<ipc::Service>::list(config, |state| {
         if let NodeState::Alive(view) = state {
             if let Some(d) = iceoryx2::node::NodeView::details(&view) {
-                if d.name().to_string() == name {
+                if *d.name() == name {
                     alive = true;
                 }
             }

@@ -71,10 +71,7 @@ struct Link {
 
 impl Link {
     fn fail(&mut self, message: &str, code: i32) -> ! {
-        eprintln!(
-            "shoal node {}: external node: {message}; ending",
-            self.name
-        );
+        eprintln!("shoal node {}: external node: {message}; ending", self.name);
         let f = proto::frame(FrameKind::Error, self.index, message.as_bytes());
         let _ = self.ports.send(&f);
         self.reap(Duration::from_millis(500));
@@ -124,7 +121,9 @@ impl Link {
                 if let Ok(Some(status)) = c.try_wait() {
                     self.child = None;
                     self.fail(
-                        &format!("its process ended ({status}) while Shoal waited for {waiting_for}"),
+                        &format!(
+                            "its process ended ({status}) while Shoal waited for {waiting_for}"
+                        ),
                         exit::FAILURE,
                     );
                 }
@@ -264,7 +263,9 @@ impl ExternalLogic {
         let bytes = self.link.next_frame(Some(deadline), "its hello");
         let (h, body) = match proto::parse_frame(&bytes) {
             Ok(x) => x,
-            Err(e) => self.link.fail(&format!("malformed hello: {e}"), exit::FAILURE),
+            Err(e) => self
+                .link
+                .fail(&format!("malformed hello: {e}"), exit::FAILURE),
         };
         if let Err(e) = proto::check_version(h.version, "the external node") {
             self.link.fail(&e.0, exit::FAILURE);
@@ -277,7 +278,9 @@ impl ExternalLogic {
         }
         let kind = match proto::decode_hello(body) {
             Ok(k) => k,
-            Err(e) => self.link.fail(&format!("malformed hello: {e}"), exit::FAILURE),
+            Err(e) => self
+                .link
+                .fail(&format!("malformed hello: {e}"), exit::FAILURE),
         };
         if kind != self.setup.kind {
             self.link.fail(
@@ -315,7 +318,11 @@ impl ExternalLogic {
             speed_mps: speed,
             model,
         };
-        let f = proto::frame(FrameKind::Welcome, self.link.index, &proto::encode_welcome(&w));
+        let f = proto::frame(
+            FrameKind::Welcome,
+            self.link.index,
+            &proto::encode_welcome(&w),
+        );
         if let Err(e) = self.link.ports.send(&f) {
             self.link.fail(&e, exit::FAILURE);
         }
@@ -326,7 +333,10 @@ impl ExternalLogic {
             return x;
         }
         let n = Normal::new(0.0, sigma).expect("sigma is positive");
-        [x[0] + n.sample(&mut self.noise), x[1] + n.sample(&mut self.noise)]
+        [
+            x[0] + n.sample(&mut self.noise),
+            x[1] + n.sample(&mut self.noise),
+        ]
     }
 
     /// The tick's measurements of the simulated body (zero for a full node).
@@ -361,28 +371,34 @@ impl ExternalLogic {
         let bytes = self.link.next_frame(None, &what);
         let (h, body) = match proto::parse_frame(&bytes) {
             Ok(x) => x,
-            Err(e) => self
-                .link
-                .fail(&format!("malformed frame for tick {}: {e}", tick.tick), exit::FAILURE),
+            Err(e) => self.link.fail(
+                &format!("malformed frame for tick {}: {e}", tick.tick),
+                exit::FAILURE,
+            ),
         };
         if h.kind == FrameKind::Error {
             let text = proto::decode_error_text(body);
-            self.link.fail(&format!("it reported an error: {text}"), exit::FAILURE);
+            self.link
+                .fail(&format!("it reported an error: {text}"), exit::FAILURE);
         }
         if let Err(e) = proto::check_version(h.version, "the external node") {
             self.link.fail(&e.0, exit::FAILURE);
         }
         if h.kind != FrameKind::Reply {
             self.link.fail(
-                &format!("a {:?} frame came where the reply to tick {} belongs", h.kind, tick.tick),
+                &format!(
+                    "a {:?} frame came where the reply to tick {} belongs",
+                    h.kind, tick.tick
+                ),
                 exit::FAILURE,
             );
         }
         let reply = match proto::decode_reply(body) {
             Ok(r) => r,
-            Err(e) => self
-                .link
-                .fail(&format!("malformed reply to tick {}: {e}", tick.tick), exit::FAILURE),
+            Err(e) => self.link.fail(
+                &format!("malformed reply to tick {}: {e}", tick.tick),
+                exit::FAILURE,
+            ),
         };
         if reply.tick != tick.tick {
             self.link.fail(
@@ -631,10 +647,10 @@ impl NodeLogic for ExternalLogic {
                 x_m: before.position_m[0],
                 y_m: before.position_m[1],
                 heading_rad: heading_before,
-                surge_mps: body_velocity.map_or(
-                    before.velocity_mps[0].hypot(before.velocity_mps[1]),
-                    |b| b.surge_mps,
-                ),
+                surge_mps: body_velocity
+                    .map_or(before.velocity_mps[0].hypot(before.velocity_mps[1]), |b| {
+                        b.surge_mps
+                    }),
                 sway_mps: body_velocity.map_or(nan, |b| b.sway_mps),
                 yaw_rate_rad_s: body_velocity.map_or(nan, |b| b.yaw_rate_rad_s),
                 heading_ref_rad: cmd.map_or(nan, |c| c.heading_ref_rad),

@@ -41,7 +41,7 @@ impl ExternalConfig {
     /// `p` is the table's path (`vehicle.2.external`); `target` for a `[[target]]`.
     pub fn validate(&self, p: &str, target: bool) -> Vec<FieldError> {
         let mut e = Vec::new();
-        if self.command.is_empty() == !self.attach {
+        if self.command.is_empty() != self.attach {
             e.push(FieldError::new(
                 format!("{p}.command"),
                 "give either a command to start or attach = true (not both)",
@@ -53,7 +53,14 @@ impl ExternalConfig {
                 "the program name is empty",
             ));
         }
-        shoal_base::check_range(&mut e, &format!("{p}.timeout_s"), self.timeout_s, 0.0, 3600.0, true);
+        shoal_base::check_range(
+            &mut e,
+            &format!("{p}.timeout_s"),
+            self.timeout_s,
+            0.0,
+            3600.0,
+            true,
+        );
         if target && self.kind == ExternalKind::Controller {
             e.push(FieldError::new(
                 format!("{p}.kind"),
