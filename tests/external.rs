@@ -459,6 +459,8 @@ fn an_attach_that_never_comes_times_out_with_a_message() {
 
 #[test]
 fn a_process_started_by_hand_attaches_with_what_shoal_prints() {
+    // Built before the run starts: its timeout must not run while cargo builds.
+    let controller = rust_controller();
     let d = TestDir::new("ext-attach-ok");
     let f = write(
         &d,
@@ -493,7 +495,7 @@ fn a_process_started_by_hand_attaches_with_what_shoal_prints() {
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .collect();
     assert_eq!(env.len(), 4);
-    let node = Command::new(rust_controller())
+    let node = Command::new(controller)
         .arg("10")
         .envs(env)
         .status()
@@ -553,5 +555,27 @@ fn bad_external_tables_exit_2_with_a_located_message() {
     assert_eq!(o.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("external nodes need the multi-process run")
+    );
+}
+
+#[test]
+fn a_node_that_stops_answering_times_out_instead_of_hanging_the_run() {
+    let d = TestDir::new("ext-stuck");
+    let script = python_node(
+        &d,
+        "node.py",
+        "sn.serve(N())",
+        "        import time\n        time.sleep(3600 if t.tick == 2 else 0)\n        return sn.Reply(t.tick, heading_speed=(0.0, 0.5))",
+    );
+    let ext = external_python(&script).replace("timeout_s = 20.0", "timeout_s = 1.0");
+    let f = write(&d, "s.toml", &small(5.0, &ext));
+    let t0 = Instant::now();
+    let o = run(&f, &d.join("out"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(t0.elapsed() < Duration::from_secs(30));
+    assert!(
+        err.contains("its reply to tick 2 did not come within 1 s (external.timeout_s)"),
+        "{err}"
     );
 }

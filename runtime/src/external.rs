@@ -54,7 +54,7 @@ pub struct ExternalSetup {
     pub seed: u64,
     pub substeps: u32,
     pub final_window_from_s: f64,
-    /// How long to wait for the hello.
+    /// How long to wait for the hello, and for each reply.
     pub hello_timeout: Duration,
 }
 
@@ -368,7 +368,9 @@ impl ExternalLogic {
             self.link.fail(&e, exit::FAILURE);
         }
         let what = format!("its reply to tick {}", tick.tick);
-        let bytes = self.link.next_frame(None, &what);
+        let timeout = self.setup.hello_timeout;
+        let deadline = (Instant::now() + timeout, timeout.as_secs_f64());
+        let bytes = self.link.next_frame(Some(deadline), &what);
         let (h, body) = match proto::parse_frame(&bytes) {
             Ok(x) => x,
             Err(e) => self.link.fail(

@@ -28,7 +28,7 @@ pub struct ExternalConfig {
     /// Wait for a process started by hand instead (Shoal prints what it needs).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub attach: bool,
-    /// How long to wait for the process's hello, s.
+    /// How long to wait for the process's hello, and for each of its replies, s.
     #[serde(default = "default_timeout")]
     pub timeout_s: f64,
 }
