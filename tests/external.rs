@@ -579,3 +579,43 @@ fn a_node_that_stops_answering_times_out_instead_of_hanging_the_run() {
         "{err}"
     );
 }
+
+#[test]
+fn a_medusa_controller_may_command_thrust_and_torque_and_a_unicycle_may_not() {
+    let d = TestDir::new("ext-thrust");
+    let script = python_node(
+        &d,
+        "node.py",
+        "sn.serve(N())",
+        "        return sn.Reply(t.tick, thrust_torque=(10.0, 99.0))",
+    );
+    let f = write(&d, "s.toml", &small(20.0, &external_python(&script)));
+    let out = d.join("out");
+    let o = run(&f, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let trace = std::fs::read_to_string(out.join("trace-x.csv")).unwrap();
+    let header: Vec<&str> = trace.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let last: Vec<&str> = trace.lines().last().unwrap().split(',').collect();
+    assert_eq!(last[col("tau_u_n")], "10");
+    // The yaw moment is clamped to MEDUSA's thruster limit (5 N·m by default).
+    assert_eq!(last[col("tau_r_nm")], "5");
+    assert!(
+        last[col("surge_mps")].parse::<f64>().unwrap() > 0.1,
+        "it moved"
+    );
+    let uni = small(5.0, &external_python(&script)).replace(
+        "name = \"x\"\n",
+        "name = \"x\"\nmodel = { type = \"unicycle\" }\n",
+    );
+    let f = write(&d, "u.toml", &uni);
+    let o = run(&f, &d.join("out2"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains(
+            "it commands thrust and torque (code 4), which only model.type = \"medusa\" takes"
+        ),
+        "{err}"
+    );
+}

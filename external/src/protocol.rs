@@ -255,6 +255,9 @@ pub enum Command {
     HeadingSpeed { heading_rad: f64, speed_mps: f64 },
     /// code 2: surge, m/s, and yaw rate, rad/s, directly (unicycle only, as (5.8)).
     SurgeYawRate { surge_mps: f64, yaw_rate_rad_s: f64 },
+    /// code 4: surge force, N, and yaw moment, N·m, held over the tick (MEDUSA only; clamped
+    /// to its thruster limits).
+    ThrustTorque { surge_n: f64, yaw_nm: f64 },
     /// code 3 (full nodes): true position, m, velocity over ground, m/s, heading, rad, at the
     /// end of the tick.
     Truth {
@@ -617,6 +620,7 @@ pub fn encode_reply(p: &Reply) -> Vec<u8> {
             surge_mps,
             yaw_rate_rad_s,
         } => (2, surge_mps, yaw_rate_rad_s, [0.0; 5]),
+        Command::ThrustTorque { surge_n, yaw_nm } => (4, surge_n, yaw_nm, [0.0; 5]),
         Command::Truth {
             position_m,
             velocity_mps,
@@ -690,10 +694,14 @@ pub fn decode_reply(b: &[u8]) -> Result<Reply, ProtocolError> {
             velocity_mps: [t[2], t[3]],
             heading_rad: t[4],
         },
-        _ => return bad(format!("reply has command code {code} (allowed 1 to 3)")),
+        4 => Command::ThrustTorque {
+            surge_n: a,
+            yaw_nm: bb,
+        },
+        _ => return bad(format!("reply has command code {code} (allowed 1 to 4)")),
     };
     let (used, what) = match code {
-        1 | 2 => (&[a, bb][..], "command"),
+        1 | 2 | 4 => (&[a, bb][..], "command"),
         _ => (&t[..], "truth"),
     };
     if used.iter().any(|x| !x.is_finite()) {

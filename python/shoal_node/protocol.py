@@ -16,7 +16,7 @@ HELLO, WELCOME, TICK, REPLY, STOP, ERROR = 1, 2, 3, 4, 5, 6
 # Node kinds.
 CONTROLLER, FULL = 1, 2
 # Reply command codes.
-HEADING_SPEED, SURGE_YAW_RATE, TRUTH = 1, 2, 3
+HEADING_SPEED, SURGE_YAW_RATE, TRUTH, THRUST_TORQUE = 1, 2, 3, 4
 # Message kinds and the bytes Shoal charges on the air for each (its codec's encoding).
 STATE, COORDINATION, EXOSYSTEM, CROSS_TRACK, FORMATION_ERROR = 1, 2, 3, 4, 5
 AIRTIME_BYTES = {STATE: 41, COORDINATION: 25, EXOSYSTEM: 17, CROSS_TRACK: 17, FORMATION_ERROR: 17}
@@ -102,11 +102,13 @@ class Tick:
 @dataclass
 class Reply:
     """The answer to one tick. A controller sets ``heading_speed`` or ``surge_yaw_rate``; a
-    full node sets ``truth`` (position, velocity over ground, heading at the tick's end)."""
+    full node sets ``truth`` (position, velocity over ground, heading at the tick's end).
+    A MEDUSA controller may set ``thrust_torque`` (surge force N, yaw moment N·m) instead."""
 
     tick: int
     heading_speed: Optional[Tuple[float, float]] = None
     surge_yaw_rate: Optional[Tuple[float, float]] = None
+    thrust_torque: Optional[Tuple[float, float]] = None
     truth: Optional[Tuple[float, float, float, float, float]] = None
     gamma: float = math.nan
     v_c: float = math.nan
@@ -185,6 +187,8 @@ def encode_reply(r: Reply) -> bytes:
     truth = (0.0,) * 5
     if r.truth is not None:
         code, truth = TRUTH, tuple(r.truth)
+    elif r.thrust_torque is not None:
+        code, (a, b) = THRUST_TORQUE, r.thrust_torque
     elif r.surge_yaw_rate is not None:
         code, (a, b) = SURGE_YAW_RATE, r.surge_yaw_rate
     elif r.heading_speed is not None:

@@ -476,15 +476,49 @@ impl ExternalLogic {
                     direct: Some((surge_mps, yaw_rate_rad_s)),
                 }
             }
+            proto::Command::ThrustTorque { surge_n, yaw_nm } => {
+                return self.drive_effort(surge_n, yaw_nm, t_s);
+            }
             proto::Command::Truth { .. } => self.link.fail(
-                "a controller node answered a true state (code 3); it commands its body (codes 1, 2)",
+                "a controller node answered a true state (code 3); it commands its body (codes 1, 2, 4)",
                 exit::FAILURE,
             ),
         };
+        let body = self.body.as_mut().expect("a controller has a body");
+        let effort = body.command(&cmd);
+        self.physics(effort, t_s);
+        (cmd, effort)
+    }
+
+    /// A controller's thrust and torque (code 4), held over the tick, then the physics.
+    fn drive_effort(
+        &mut self,
+        surge_n: f64,
+        yaw_nm: f64,
+        t_s: f64,
+    ) -> (InnerLoopCommand, (f64, f64)) {
+        let body = self.body.as_mut().expect("a controller has a body");
+        let Some(effort) = body.command_effort(surge_n, yaw_nm) else {
+            self.link.fail(
+                "it commands thrust and torque (code 4), which only model.type = \"medusa\" takes",
+                exit::FAILURE,
+            );
+        };
+        self.physics(effort, t_s);
+        let nan = f64::NAN;
+        let cmd = InnerLoopCommand {
+            heading_ref_rad: nan,
+            speed_ref_mps: nan,
+            direct: None,
+        };
+        (cmd, effort)
+    }
+
+    /// The tick's physics with the actuator command held, and the effort's integrals.
+    fn physics(&mut self, effort: (f64, f64), t_s: f64) {
         let dt = self.setup.tick_s;
         let current = self.setup.world.current_at(t_s);
         let body = self.body.as_mut().expect("a controller has a body");
-        let effort = body.command(&cmd);
         self.stats.tau_u_integral += effort.0.abs() * dt;
         self.stats.tau_r_integral += effort.1.abs() * dt;
         let h = dt / self.setup.substeps.max(1) as f64;
@@ -500,7 +534,6 @@ impl ExternalLogic {
             body.heading_rad(),
         );
         self.stats.final_surge_mps = body.body_velocity().surge_mps;
-        (cmd, effort)
     }
 }
 
@@ -639,7 +672,7 @@ impl NodeLogic for ExternalLogic {
                 (None, (nan, nan))
             }
             (NodeKind::Full, _) => self.link.fail(
-                "a full node answered a command (codes 1, 2); it reports its true state (code 3)",
+                "a full node answered a command (codes 1, 2, 4); it reports its true state (code 3)",
                 exit::FAILURE,
             ),
         };

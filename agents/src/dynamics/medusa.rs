@@ -173,6 +173,12 @@ impl Dynamics for Medusa {
             .clamp(-max_r, max_r);
         (self.thrust.surge_n, self.thrust.yaw_nm)
     }
+    fn command_effort(&mut self, surge_n: f64, yaw_nm: f64) -> Option<(f64, f64)> {
+        let (max_u, max_r) = (self.max_surge_force_n, self.max_yaw_moment_nm);
+        self.thrust.surge_n = surge_n.clamp(-max_u, max_u);
+        self.thrust.yaw_nm = yaw_nm.clamp(-max_r, max_r);
+        Some((self.thrust.surge_n, self.thrust.yaw_nm))
+    }
     fn integrate(&mut self, current_mps: [f64; 2], h: f64) {
         self.state = step_rk4(&self.params, &self.state, &self.thrust, current_mps, h);
     }

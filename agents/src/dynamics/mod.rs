@@ -47,6 +47,13 @@ pub trait Dynamics {
     /// The inner loops: turn `cmd` into the actuator command held over the next tick, and
     /// return the control effort (surge force N, yaw moment N·m; zero for a kinematic model).
     fn command(&mut self, cmd: &InnerLoopCommand) -> (f64, f64);
+    /// Hold this actuator command (surge force N, yaw moment N·m, clamped to the model's
+    /// thruster limits) over the next tick instead of the inner loops' (an external
+    /// controller's thrust and torque); returns what is held. None: the model has no force
+    /// inputs (a kinematic model).
+    fn command_effort(&mut self, _surge_n: f64, _yaw_nm: f64) -> Option<(f64, f64)> {
+        None
+    }
     /// One RK4 step of `h` s with the actuator command and the current held.
     fn integrate(&mut self, current_mps: [f64; 2], h: f64);
     /// The heading servo's gains, if the model has one.
