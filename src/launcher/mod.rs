@@ -2,6 +2,7 @@
 //! clean up after them, and write the run's outputs.
 
 mod children;
+pub mod external;
 mod ipc;
 mod viewer;
 
@@ -258,7 +259,7 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         &signals,
         viewer.as_ref(),
         opts.quiet,
-        s.sim.stall_timeout(),
+        s.stall_timeout(),
     );
     // The emulator has ended (or we asked everyone to): nodes end on Stop, on SIGTERM, or on
     // noticing the emulator is gone. Give them a moment, then make sure.

@@ -128,6 +128,22 @@ mod seed_u64 {
 }
 
 impl Scenario {
+    /// The stall watchdog's timeout for this fleet (None: off): `sim.stall_timeout_s`, but at
+    /// least 5 s longer than the longest `external.timeout_s`, since a node waits that long for
+    /// its external process's hello or reply (and gives up by itself after it).
+    pub fn stall_timeout(&self) -> Option<std::time::Duration> {
+        let external = self
+            .vehicles
+            .iter()
+            .filter_map(|v| v.external.as_ref())
+            .chain(self.targets.iter().filter_map(|t| t.external.as_ref()))
+            .map(|e| e.timeout_s + 5.0)
+            .fold(0.0, f64::max);
+        self.sim
+            .stall_timeout()
+            .map(|t| t.max(std::time::Duration::from_secs_f64(external)))
+    }
+
     /// Start of the final window over which the summaries' "final" figures are taken, s:
     /// `duration_s − final_window_s`, at least 0 (a window longer than the run is all of it).
     pub fn final_window_from_s(&self) -> f64 {
