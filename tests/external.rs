@@ -597,9 +597,9 @@ fn a_medusa_controller_may_command_thrust_and_torque_and_a_unicycle_may_not() {
     let header: Vec<&str> = trace.lines().next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
     let last: Vec<&str> = trace.lines().last().unwrap().split(',').collect();
-    assert_eq!(last[col("tau_u_n")], "10");
+    assert_eq!(last[col("tau_u_n")].parse::<f64>().unwrap(), 10.0);
     // The yaw moment is clamped to MEDUSA's thruster limit (5 N·m by default).
-    assert_eq!(last[col("tau_r_nm")], "5");
+    assert_eq!(last[col("tau_r_nm")].parse::<f64>().unwrap(), 5.0);
     assert!(
         last[col("surge_mps")].parse::<f64>().unwrap() > 0.1,
         "it moved"
