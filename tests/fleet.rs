@@ -790,6 +790,17 @@ fn receptions_in_the_water_at_the_end_are_in_flight_not_drops() {
     assert!(t["in_flight_at_end"].as_u64().unwrap() > 0, "{t}");
     assert_eq!(t["dropped"], serde_json::json!({}), "{t}");
     assert_eq!(t["delivered_ratio"], 1.0, "{t}");
+    // The fleet's latency: 3 s of extra delay plus airtime and sound, over every link.
+    let lat = &t["latency_s"];
+    let (lo, mean, hi) = (
+        lat["min"].as_f64().unwrap(),
+        lat["mean"].as_f64().unwrap(),
+        lat["max"].as_f64().unwrap(),
+    );
+    assert!(3.0 < lo && lo <= mean && mean <= hi && hi < 4.0, "{lat}");
+    for l in s["links"].as_array().unwrap() {
+        assert!(l["latency_s"]["min"].as_f64().unwrap() >= lo - 1e-12);
+    }
     for n in s["nodes"].as_object().unwrap().values() {
         assert!(n["in_flight_at_end"].as_u64().unwrap() > 0);
         assert_eq!(n["delivered_ratio"], 1.0);

@@ -133,6 +133,23 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
     }
     let (sender_drops, queued_at_end) = drops_and_in_flight(&sender_drops);
     let (dropped, in_flight) = drops_and_in_flight(&dropped);
+    // Latency over every delivered reception of the fleet.
+    let fleet = stats.as_receiver.iter().fold(
+        Counters {
+            latency_min_s: f64::INFINITY,
+            latency_max_s: f64::NEG_INFINITY,
+            ..Counters::default()
+        },
+        |mut f, c| {
+            if c.delivered > 0 {
+                f.delivered += c.delivered;
+                f.latency_sum_s += c.latency_sum_s;
+                f.latency_min_s = f.latency_min_s.min(c.latency_min_s);
+                f.latency_max_s = f.latency_max_s.max(c.latency_max_s);
+            }
+            f
+        },
+    );
     json!({
         "nodes": nodes,
         "links": links,
@@ -146,6 +163,7 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
             "dropped": dropped,
             "in_flight_at_end": in_flight,
             "delivered_ratio": ratio(delivered, attempts - in_flight),
+            "latency_s": latency(&fleet),
         }
     })
 }
