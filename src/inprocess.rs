@@ -139,8 +139,13 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         std::fs::File::create(out.join("packets.csv")).map_err(io("packets.csv"))?,
     );
     let signals = Signals::register()?;
+    let mut progress =
+        crate::launcher::ProgressLine::for_run(s, opts.quiet, opts.realtime.is_some());
     drive(&mut core, &mut runners, |core, runners, window_start| {
         pacer.wait_until(window_start as f64 * s.sim.tick_s);
+        if let Some(line) = &mut progress {
+            line.show(window_start);
+        }
         for (i, r) in runners.iter_mut().enumerate() {
             traces[i]
                 .write_all(r.take_trace().as_bytes())
@@ -150,6 +155,9 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
             .map_err(io("packets.csv"))?;
         Ok(signals.code().is_none())
     })?;
+    if let Some(line) = &mut progress {
+        line.clear();
+    }
     let code = signals.code().unwrap_or(shoal_runtime::exit::OK);
     let part = core.finish(code == shoal_runtime::exit::OK);
     csv.write_all(core.take_csv().as_bytes())

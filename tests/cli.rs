@@ -80,3 +80,33 @@ fn compare_lists_the_metrics_that_differ_and_draws_both_runs() {
     }
     let _ = std::fs::remove_file(fig);
 }
+
+#[test]
+fn a_paced_run_shows_its_progress_on_stderr_in_both_modes() {
+    for mode in [None, Some("--in-process")] {
+        let out = unique_out("progress");
+        let mut args = vec![
+            "run",
+            "scenarios/two-lines.toml",
+            "--realtime=100",
+            "--no-plots",
+        ];
+        args.extend(["--duration", "250", "--out", out.to_str().unwrap()]);
+        args.extend(mode);
+        let o = shoal(&args);
+        let _ = std::fs::remove_dir_all(&out);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let err = String::from_utf8_lossy(&o.stderr);
+        // Redrawn in place about once a second of wall time: 2.5 s at 100x.
+        let lines: Vec<&str> = err
+            .split('\r')
+            .filter(|l| l.contains("x real time"))
+            .collect();
+        assert!(lines.len() >= 2, "{mode:?}: {err:?}");
+        assert!(lines.iter().any(|l| l.contains("of 250.0 s")), "{err:?}");
+        // Quiet runs stay quiet.
+        let o = shoal(&[&args[..], &["-q", "--force"]].concat());
+        let _ = std::fs::remove_dir_all(&out);
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("real time"));
+    }
+}

@@ -72,6 +72,7 @@ fn watch(
     viewer: Option<&Viewer>,
     quiet: bool,
     stall_timeout: Option<Duration>,
+    mut progress: Option<ProgressLine>,
 ) -> (Option<i32>, Stalls) {
     let mut announced = vec![false; children.procs.len()];
     let mut stalls = Stalls::default();
@@ -79,9 +80,12 @@ fn watch(
     loop {
         while let Ok(p) = children.emulator_progress.try_recv() {
             match p {
-                Progress::Alive { pacing_s, .. } => {
+                Progress::Alive { pacing_s, tick } => {
                     emulator_clock.progress();
                     emulator_clock.extend(Duration::from_secs_f64(pacing_s.max(0.0)));
+                    if let Some(line) = &mut progress {
+                        line.show(tick);
+                    }
                 }
                 Progress::Stalled { node, .. } => stalls.nodes.push(node),
                 Progress::Started => {
@@ -120,9 +124,60 @@ fn watch(
             v.update(children);
         }
         if !children.emulator().running() {
+            if let Some(line) = &mut progress {
+                line.clear();
+            }
             return (None, stalls);
         }
         std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// A progress line on stderr (mission time, share done, pace against the wall clock),
+/// redrawn at most once a second from the emulator's progress lines: for runs at a set pace
+/// (`--realtime`, `--view`) and whenever stderr is a terminal. None of it goes to a file.
+pub struct ProgressLine {
+    tick_s: f64,
+    duration_s: f64,
+    started: Instant,
+    last_drawn: Option<Instant>,
+}
+
+impl ProgressLine {
+    /// A progress line for this run, or None where it should not show (`-q`, or stderr not a
+    /// terminal on an unpaced run).
+    pub fn for_run(s: &crate::scenario::Scenario, quiet: bool, paced: bool) -> Option<Self> {
+        use std::io::IsTerminal;
+        (!quiet && (paced || std::io::stderr().is_terminal())).then(|| Self {
+            tick_s: s.sim.tick_s,
+            duration_s: s.sim.duration_s,
+            started: Instant::now(),
+            last_drawn: None,
+        })
+    }
+
+    pub fn show(&mut self, tick: u64) {
+        if self
+            .last_drawn
+            .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
+        {
+            return;
+        }
+        self.last_drawn = Some(Instant::now());
+        let t = tick as f64 * self.tick_s;
+        let wall = self.started.elapsed().as_secs_f64().max(1e-9);
+        eprint!(
+            "\r  t = {t:.1} s of {:.1} s ({:.0} %), {:.1}x real time   ",
+            self.duration_s,
+            100.0 * t / self.duration_s.max(1e-9),
+            t / wall
+        );
+    }
+
+    pub fn clear(&mut self) {
+        if self.last_drawn.is_some() {
+            eprint!("\r{:70}\r", "");
+        }
     }
 }
 
@@ -260,6 +315,7 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         viewer.as_ref(),
         opts.quiet,
         s.stall_timeout(),
+        ProgressLine::for_run(s, opts.quiet, realtime.is_some()),
     );
     // The emulator has ended (or we asked everyone to): nodes end on Stop, on SIGTERM, or on
     // noticing the emulator is gone. Give them a moment, then make sure.
