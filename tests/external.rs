@@ -417,6 +417,17 @@ fn malformed_frames_are_clear_errors_never_a_panic_or_a_hang() {
         err.contains("it sends at tick 3 after promising quiet until tick 1000"),
         "{err}"
     );
+    // A promise taken back by a later reply: the emulator had relied on it for its window.
+    let err = misbehaving(
+        "ext-lowered",
+        "sn.serve(N())",
+        "        late = t.tick >= 20\n        return sn.Reply(t.tick, heading_speed=(0.0, 0.5), quiet_until=0 if late else 1000, quiet_despite_receptions=True, \
+         messages=[sn.Message.state(t.t_s, 0, 0, 0, 0)] if t.tick == 21 else [])",
+    );
+    assert!(
+        err.contains("it sends at tick 21, but a reply before promised quiet until tick 1000"),
+        "{err}"
+    );
     // A command that is not finite.
     let err = misbehaving(
         "ext-nan",

@@ -178,6 +178,11 @@ pub struct ExternalLogic {
     current_now_mps: [f64; 2],
     promise: Promise,
     heard_since_promise: bool,
+    /// The promises last handed to the emulator (at a window's end), which it relies on until
+    /// they run out: a later reply may not take them back, so sends are checked against them
+    /// too. Cells, since the runner reads the promises through `&self`.
+    told: std::cell::Cell<Promise>,
+    heard_since_told: std::cell::Cell<bool>,
     stats: Stats,
 }
 
@@ -246,6 +251,12 @@ impl ExternalLogic {
                 min_packet_bytes: 1,
             },
             heard_since_promise: false,
+            told: std::cell::Cell::new(Promise {
+                quiet_until: 0,
+                despite_receptions: false,
+                min_packet_bytes: 1,
+            }),
+            heard_since_told: std::cell::Cell::new(false),
             stats: Stats::default(),
             setup,
         })
@@ -426,16 +437,31 @@ impl ExternalLogic {
                 exit::FAILURE,
             );
         }
+        // The promise the emulator was given may outlast the reply that made it.
+        let told = self.told.get();
+        if !reply.messages.is_empty()
+            && tick < told.quiet_until
+            && (told.despite_receptions || !self.heard_since_told.get())
+        {
+            self.link.fail(
+                &format!(
+                    "it sends at tick {tick}, but a reply before promised quiet until tick {} (a later reply may not take a promise back: Shoal had relied on it)",
+                    told.quiet_until
+                ),
+                exit::FAILURE,
+            );
+        }
+        let min_bytes = p.min_packet_bytes.max(told.min_packet_bytes);
         if let Some(m) = reply
             .messages
             .iter()
-            .find(|m| m.airtime_bytes() < p.min_packet_bytes as usize)
+            .find(|m| m.airtime_bytes() < min_bytes as usize)
         {
             self.link.fail(
                 &format!(
                     "it sends a {}-byte message after promising none under {} bytes",
                     m.airtime_bytes(),
-                    p.min_packet_bytes
+                    min_bytes
                 ),
                 exit::FAILURE,
             );
@@ -615,6 +641,7 @@ impl NodeLogic for ExternalLogic {
         }
         if !inbox.is_empty() {
             self.heard_since_promise = true;
+            self.heard_since_told.set(true);
         }
         let current_mps = self.setup.world.current_at(t_s);
         self.current_now_mps = current_mps;
@@ -774,7 +801,13 @@ impl NodeLogic for ExternalLogic {
     }
 
     fn quiet_until(&self, next_tick: u64) -> u64 {
-        self.promise.quiet_until.max(next_tick)
+        let quiet_until = self.promise.quiet_until.max(next_tick);
+        self.told.set(Promise {
+            quiet_until,
+            ..self.promise
+        });
+        self.heard_since_told.set(false);
+        quiet_until
     }
 
     fn quiet_despite_receptions(&self) -> bool {
