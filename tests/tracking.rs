@@ -8,7 +8,7 @@ use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
 
-fn run(scenario: &str, extra: &[&str]) -> (Value, std::path::PathBuf) {
+fn run(scenario: &str, extra: &[&str]) -> (Value, common::TestDir) {
     let out = common::run_thesis(scenario, extra);
     (common::read_summary(&out), out)
 }

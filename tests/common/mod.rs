@@ -23,15 +23,16 @@ pub fn thesis_scenario(name: &str) -> PathBuf {
         .join(format!("{name}.toml"))
 }
 
-/// `shoal run` of a thesis scenario into a fresh folder, which must succeed; the folder.
-pub fn run_thesis(scenario: &str, extra: &[&str]) -> PathBuf {
-    let out = unique_out(scenario);
+/// `shoal run` of a thesis scenario into a fresh folder, which must succeed; the folder,
+/// removed when the test is done with it (even when the test fails).
+pub fn run_thesis(scenario: &str, extra: &[&str]) -> TestDir {
+    let out = TestDir(unique_out(scenario));
     let o = Command::new(SHOAL)
         .arg("run")
         .arg(thesis_scenario(scenario))
         .arg("-q")
         .arg("--out")
-        .arg(&out)
+        .arg(&out.0)
         .args(extra)
         .output()
         .unwrap();
@@ -62,6 +63,18 @@ impl TestDir {
 impl std::ops::Deref for TestDir {
     type Target = Path;
     fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for TestDir {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl AsRef<Path> for TestDir {
+    fn as_ref(&self) -> &Path {
         &self.0
     }
 }
