@@ -305,44 +305,40 @@ pub fn raster_chart_styled(
     s + "</svg>\n"
 }
 
+/// The canvas drawing the browser pages share (replay, live view): `niceStep` (the rule of
+/// [`nice_step`]) and `metreAxes` (grid, ticks, labels and a scale bar in metres), inserted at
+/// their `/*CANVAS*/` mark, so both pages draw their axes with one piece of code.
+pub const CANVAS_JS: &str = r##"function niceStep(span) {
+  const raw = span / 5, mag = Math.pow(10, Math.floor(Math.log10(Math.max(Math.abs(raw), 1e-12)))), n = raw / mag;
+  return mag * (n < 1.5 ? 1 : n < 3.5 ? 2 : n < 7.5 ? 5 : 10);
+}
+// Grid, ticks and labels in metres, and a scale bar of `step` m, on canvas `cv` (context
+// `g`, margin `M` px) whose view starts at (x0, y0) m with `sc` px/m; X and Y map metres to px.
+// Returns how many ticks it drew.
+function metreAxes(g, cv, M, X, Y, x0, y0, sc, step) {
+  g.font = "11px sans-serif"; g.fillStyle = "#555"; g.strokeStyle = "#eee"; g.lineWidth = 1;
+  let ticks = 0;
+  for (let v = Math.ceil(x0 / step) * step; X(v) <= cv.width; v += step) {
+    g.beginPath(); g.moveTo(X(v), 0); g.lineTo(X(v), cv.height - M); g.stroke();
+    g.fillText(Math.round(v * 100) / 100, X(v) - 8, cv.height - M + 14); ticks++;
+  }
+  for (let v = Math.ceil(y0 / step) * step; Y(v) >= 0; v += step) {
+    g.beginPath(); g.moveTo(M, Y(v)); g.lineTo(cv.width, Y(v)); g.stroke();
+    g.fillText(Math.round(v * 100) / 100, 2, Y(v) + 4); ticks++;
+  }
+  g.fillText("x (m)", cv.width / 2, cv.height - 8); g.fillText("y (m)", 2, 12);
+  // Scale bar.
+  g.strokeStyle = "#222"; g.lineWidth = 3; g.beginPath();
+  g.moveTo(cv.width - 20 - step * sc, cv.height - M - 12); g.lineTo(cv.width - 20, cv.height - M - 12); g.stroke();
+  g.fillStyle = "#222"; g.fillText(step + " m", cv.width - 20 - step * sc, cv.height - M - 18); g.lineWidth = 1;
+  return ticks;
+}
+"##;
+
 /// The palette as a JavaScript array literal, for the pages that draw in the browser.
 pub fn palette_js() -> String {
     let quoted: Vec<String> = COLORS.iter().map(|c| format!("\"{c}\"")).collect();
     format!("[{}]", quoted.join(","))
-}
-
-/// A named group of labelled points: (name, [(x, y, label)]).
-#[allow(dead_code)] // The sweep figure now uses `range_point_chart`.
-pub type PointGroup = (String, Vec<(f64, f64, String)>);
-
-/// Labelled points joined by a line per named group.
-#[allow(dead_code)] // The sweep figure now uses `range_point_chart`.
-pub fn point_chart(title: &str, xl: &str, yl: &str, groups: &[PointGroup]) -> String {
-    let finite = |p: &&(f64, f64, String)| p.0.is_finite() && p.1.is_finite();
-    let mut f = Frame::new(
-        groups
-            .iter()
-            .flat_map(|(_, p)| p.iter().filter(finite).map(|p| (p.0, p.1))),
-        false,
-    );
-    // Counts and bounds start at zero.
-    f.x0 = f.x0.min(0.0);
-    f.y0 = f.y0.min(0.0);
-    let mut s = String::new();
-    axes(&mut s, &f, title, xl, yl);
-    let mut names = Vec::new();
-    for (i, (name, pts)) in groups.iter().enumerate() {
-        let c = COLORS[i % COLORS.len()];
-        let line: Vec<(f64, f64)> = pts.iter().filter(finite).map(|p| (p.0, p.1)).collect();
-        polyline(&mut s, &f, &line, c, false);
-        for (x, y, label) in pts.iter().filter(finite) {
-            let (px, py) = (f.sx(*x), f.sy(*y));
-            let _ = writeln!(s, "<circle cx=\"{px:.1}\" cy=\"{py:.1}\" r=\"3\" fill=\"{c}\"><title>{label}</title></circle><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"{c}\">{label}</text>", px + 4.0, py - 4.0);
-        }
-        names.push((name.clone(), c, false));
-    }
-    legend(&mut s, &names);
-    s + "</svg>\n"
 }
 
 /// A point with its spread: (mean, min, max) on each axis, a label drawn beside it and a
@@ -358,7 +354,7 @@ pub struct RangePoint {
 pub type RangeGroup = (String, Vec<RangePoint>);
 
 /// Labelled mean points joined by a line per named group, with min–max bars on both axes
-/// (drawn only where min and max differ). The sweep's figure; separate from `point_chart`.
+/// (drawn only where min and max differ). The sweep's figure.
 pub fn range_point_chart(title: &str, xl: &str, yl: &str, groups: &[RangeGroup]) -> String {
     let fin = |p: &&RangePoint| p.x.0.is_finite() && p.y.0.is_finite();
     let mut f = Frame::new(
@@ -852,15 +848,18 @@ mod tests {
     }
 
     #[test]
-    fn point_charts_draw_every_finite_point() {
-        let svg = point_chart(
+    fn range_point_charts_draw_every_finite_point() {
+        let point = |x: f64, tooltip: &str| RangePoint {
+            x: (x, x, x),
+            y: (2.0, 1.5, 2.5),
+            label: tooltip.into(),
+            tooltip: tooltip.into(),
+        };
+        let svg = range_point_chart(
             "t",
             "x",
             "y",
-            &[(
-                "a".into(),
-                vec![(1.0, 2.0, "p".into()), (f64::NAN, 1.0, "q".into())],
-            )],
+            &[("a".into(), vec![point(1.0, "p"), point(f64::NAN, "q")])],
         );
         assert_eq!(svg.matches("<circle").count(), 1);
         assert!(svg.contains("<title>p</title>"));

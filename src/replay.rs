@@ -94,6 +94,7 @@ pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result
         "rx": rx.iter().map(|(t, a, b, c)| json!([(t * 1000.0).round() / 1000.0, a, b, c])).collect::<Vec<_>>(),
     });
     let page = TEMPLATE
+        .replace("/*CANVAS*/", crate::figure::CANVAS_JS)
         .replace("/*PALETTE*/null", &crate::figure::palette_js())
         .replace("/*DATA*/null", &serde_json::to_string(&data).expect("json"));
     std::fs::write(out.join("replay.html"), page)
@@ -143,10 +144,7 @@ function placed(pa, a, t) {
   const h = pa.h0 + pa.w * t, c = Math.cos(h), s = Math.sin(h);
   return pa.pts.map(p => [a[0] + c * p[0] - s * p[1], a[1] + s * p[0] + c * p[1]]);
 }
-function niceStep(span) {
-  const raw = span / 5, mag = Math.pow(10, Math.floor(Math.log10(Math.max(Math.abs(raw), 1e-12)))), n = raw / mag;
-  return mag * (n < 1.5 ? 1 : n < 3.5 ? 2 : n < 7.5 ? 5 : 10);
-}
+/*CANVAS*/
 // The view: the fleet's box now (follow) or the whole run's, padded, zoomed, equal scale.
 function viewBox() {
   let b = whole;
@@ -166,20 +164,7 @@ function draw() {
   g.clearRect(0, 0, cv.width, cv.height);
   // Axes: grid and ticks in metres, and a scale bar.
   const step = niceStep((cv.width - M) / sc);
-  g.font = "11px sans-serif"; g.fillStyle = "#555"; g.strokeStyle = "#eee"; g.lineWidth = 1;
-  let ticks = 0;
-  for (let v = Math.ceil(V.x0 / step) * step; X(v) <= cv.width; v += step) {
-    g.beginPath(); g.moveTo(X(v), 0); g.lineTo(X(v), cv.height - M); g.stroke();
-    g.fillText(Math.round(v * 100) / 100, X(v) - 8, cv.height - M + 14); ticks++;
-  }
-  for (let v = Math.ceil(V.y0 / step) * step; Y(v) >= 0; v += step) {
-    g.beginPath(); g.moveTo(M, Y(v)); g.lineTo(cv.width, Y(v)); g.stroke();
-    g.fillText(Math.round(v * 100) / 100, 2, Y(v) + 4); ticks++;
-  }
-  g.fillText("x (m)", cv.width / 2, cv.height - 8); g.fillText("y (m)", 2, 12);
-  g.strokeStyle = "#222"; g.lineWidth = 3; g.beginPath();
-  g.moveTo(cv.width - 20 - step * sc, cv.height - M - 12); g.lineTo(cv.width - 20, cv.height - M - 12); g.stroke();
-  g.fillStyle = "#222"; g.fillText(step + " m", cv.width - 20 - step * sc, cv.height - M - 18); g.lineWidth = 1;
+  const ticks = metreAxes(g, cv, M, X, Y, V.x0, V.y0, sc, step);
   document.body.dataset.axisTicks = ticks;
   delete document.body.dataset.carried;
   D.paths.forEach((pa, k) => {

@@ -232,7 +232,8 @@ fn respond(
         ("GET", "/") | ("GET", "/index.html") => (
             "200 OK",
             "text/html; charset=utf-8",
-            PAGE.replace("/*PALETTE*/null", &crate::figure::palette_js()),
+            PAGE.replace("/*CANVAS*/", crate::figure::CANVAS_JS)
+                .replace("/*PALETTE*/null", &crate::figure::palette_js()),
         ),
         ("GET", "/state") => ("200 OK", JSON, state_json(&state.lock().unwrap())),
         ("GET", "/trails") => (
@@ -332,10 +333,7 @@ function togglePause() {
   document.getElementById("paused").textContent = paused ? "view paused (the fleet runs on; trails keep growing)" : "";
   document.body.dataset.paused = paused;
 }
-function niceStep(span) {
-  const raw = span / 5, mag = Math.pow(10, Math.floor(Math.log10(Math.max(Math.abs(raw), 1e-12)))), n = raw / mag;
-  return mag * (n < 1.5 ? 1 : n < 3.5 ? 2 : n < 7.5 ? 5 : 10);
-}
+/*CANVAS*/
 function fit(x, y) {
   if (x === null) return;
   if (!box) box = [x, x, y, y];
@@ -352,21 +350,7 @@ function draw() {
   g.clearRect(0, 0, cv.width, cv.height);
   // Axes: grid and ticks in metres (equal scale on both).
   const step = niceStep(Math.max((cv.width - M) / sc, (cv.height - M) / sc));
-  g.font = "11px sans-serif"; g.fillStyle = "#555"; g.strokeStyle = "#eee"; g.lineWidth = 1;
-  let ticks = 0;
-  for (let v = Math.ceil(x0 / step) * step; X(v) <= cv.width; v += step) {
-    g.beginPath(); g.moveTo(X(v), 0); g.lineTo(X(v), cv.height - M); g.stroke();
-    g.fillText(Math.round(v * 100) / 100, X(v) - 8, cv.height - M + 14); ticks++;
-  }
-  for (let v = Math.ceil(y0 / step) * step; Y(v) >= 0; v += step) {
-    g.beginPath(); g.moveTo(M, Y(v)); g.lineTo(cv.width, Y(v)); g.stroke();
-    g.fillText(Math.round(v * 100) / 100, 2, Y(v) + 4); ticks++;
-  }
-  g.fillText("x (m)", cv.width / 2, cv.height - 8); g.fillText("y (m)", 2, 12);
-  // Scale bar.
-  g.strokeStyle = "#222"; g.lineWidth = 3; g.beginPath();
-  g.moveTo(cv.width - 20 - step * sc, cv.height - M - 12); g.lineTo(cv.width - 20, cv.height - M - 12); g.stroke();
-  g.fillStyle = "#222"; g.fillText(step + " m", cv.width - 20 - step * sc, cv.height - M - 18); g.lineWidth = 1;
+  const ticks = metreAxes(g, cv, M, X, Y, x0, y0, sc, step);
   document.body.dataset.axisTicks = ticks; document.body.dataset.scaleBarM = step;
   S.paths.forEach((pa, k) => {
     const n = pa.anchor === null ? null : S.nodes[pa.anchor];

@@ -16,7 +16,6 @@ use crate::exit;
 use crate::transport::RunIpc;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 use shoal_agents::config::{ModelConfig, TargetConfig, VehicleConfig, WorldConfig};
 use shoal_agents::dynamics::{self, Dynamics, InnerLoopCommand};
 use shoal_agents::message::Message;
@@ -340,14 +339,7 @@ impl ExternalLogic {
     }
 
     fn noisy(&mut self, x: [f64; 2], sigma: f64) -> [f64; 2] {
-        if sigma <= 0.0 {
-            return x;
-        }
-        let n = Normal::new(0.0, sigma).expect("sigma is positive");
-        [
-            x[0] + n.sample(&mut self.noise),
-            x[1] + n.sample(&mut self.noise),
-        ]
+        shoal_agents::vehicle::with_noise(&mut self.noise, x, sigma)
     }
 
     /// The tick's measurements of the simulated body (zero for a full node).

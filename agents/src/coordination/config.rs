@@ -322,13 +322,7 @@ pub fn make_policy(
     };
     let max_silence_s = c.policy.max_silence_s();
     if max_silence_s > 0.0 {
-        Box::new(WithHeartbeat {
-            inner,
-            max_silence_s,
-            jitter,
-            tick_s,
-            broadcasts: 0,
-        })
+        Box::new(WithHeartbeat::new(inner, max_silence_s, jitter, tick_s))
     } else {
         inner
     }

@@ -172,14 +172,36 @@ pub struct WithHeartbeat {
     pub jitter: crate::node::Jitter,
     pub tick_s: f64,
     /// Broadcasts so far (every `fire` that says yes is one).
-    pub broadcasts: u64,
+    broadcasts: u64,
+    /// How late the next heartbeat is, s: the draw for `broadcasts`, made once per broadcast
+    /// rather than every tick.
+    late_s: f64,
+}
+impl WithHeartbeat {
+    pub fn new(
+        inner: Box<dyn TriggerPolicy>,
+        max_silence_s: f64,
+        jitter: crate::node::Jitter,
+        tick_s: f64,
+    ) -> Self {
+        Self {
+            inner,
+            max_silence_s,
+            jitter,
+            tick_s,
+            broadcasts: 0,
+            late_s: jitter.delay_ticks(0) as f64 * tick_s,
+        }
+    }
 }
 impl TriggerPolicy for WithHeartbeat {
     fn fire(&mut self, tick: u64, t_s: f64, err: f64, silence_s: f64) -> bool {
-        let late_s = self.jitter.delay_ticks(self.broadcasts) as f64 * self.tick_s;
         let fire = self.inner.fire(tick, t_s, err, silence_s)
-            || silence_s >= self.max_silence_s + late_s - 1e-9;
-        self.broadcasts += u64::from(fire);
+            || silence_s >= self.max_silence_s + self.late_s - 1e-9;
+        if fire {
+            self.broadcasts += 1;
+            self.late_s = self.jitter.delay_ticks(self.broadcasts) as f64 * self.tick_s;
+        }
         fire
     }
 }

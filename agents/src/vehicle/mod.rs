@@ -51,6 +51,17 @@ pub fn gamma_map(cfg: &VehicleConfig, path: Option<&Path>) -> GammaMap {
     }
 }
 
+/// A measurement of `x` with Gaussian noise of standard deviation `sigma` on each component
+/// (GPS-like position, DVL-like velocity), drawn from `rng`; exact when `sigma` is 0. The one
+/// noise model of every simulated body, Shoal's vehicles and external controllers' alike.
+pub fn with_noise(rng: &mut ChaCha8Rng, x: [f64; 2], sigma: f64) -> [f64; 2] {
+    if sigma <= 0.0 {
+        return x;
+    }
+    let n = Normal::new(0.0, sigma).expect("sigma is positive");
+    [x[0] + n.sample(rng), x[1] + n.sample(rng)]
+}
+
 pub struct Vehicle {
     cfg: VehicleConfig,
     world: WorldConfig,
@@ -135,14 +146,7 @@ impl Vehicle {
     }
 
     fn noisy(&mut self, x: [f64; 2], sigma: f64) -> [f64; 2] {
-        if sigma <= 0.0 {
-            return x;
-        }
-        let n = Normal::new(0.0, sigma).expect("sigma is positive");
-        [
-            x[0] + n.sample(&mut self.rng),
-            x[1] + n.sample(&mut self.rng),
-        ]
+        with_noise(&mut self.rng, x, sigma)
     }
 
     fn fault(&self, kind: FaultKind, t: f64) -> Option<&FaultConfig> {
