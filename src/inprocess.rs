@@ -142,7 +142,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let mut progress =
         crate::launcher::ProgressLine::for_run(s, opts.quiet, opts.realtime.is_some());
     drive(&mut core, &mut runners, |core, runners, window_start| {
-        pacer.wait_until(window_start as f64 * s.sim.tick_s);
+        pacer.wait_until(shoal_base::tick_time_s(window_start, s.sim.tick_s));
         if let Some(line) = &mut progress {
             line.show(window_start);
         }

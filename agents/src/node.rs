@@ -79,7 +79,8 @@ pub trait NodeLogic {
 /// The phase of member `rank` of `n` that share a period: rank·period/n, rounded to a tick, so
 /// that periodic senders that start together do not all talk at once (and collide) forever.
 pub fn spread_phase_s(rank: usize, n: usize, period_s: f64, tick_s: f64) -> f64 {
-    ((rank as f64 * period_s / n.max(1) as f64) / tick_s).round() * tick_s
+    let ticks = ((rank as f64 * period_s / n.max(1) as f64) / tick_s).round();
+    shoal_base::tick_time_s(ticks as u64, tick_s)
 }
 
 /// Seed stream of node i's state-broadcast jitter (3000 + i).

@@ -215,7 +215,7 @@ impl EmulatorCore {
 
     /// Simulated time of the window running (or the next one), s.
     pub fn current_time_s(&self) -> f64 {
-        self.current.map_or(self.next_tick, |c| c.0) as f64 * self.tick_s
+        shoal_base::tick_time_s(self.current.map_or(self.next_tick, |c| c.0), self.tick_s)
     }
 
     /// Every live node has reported the granted window (`None` for dead nodes).

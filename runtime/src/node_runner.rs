@@ -179,7 +179,7 @@ impl NodeRunner {
         let mut next = 0;
         for k in 0..down.window_len as u64 {
             let tick = down.window_start + k;
-            let t = tick as f64 * self.tick_s;
+            let t = shoal_base::tick_time_s(tick, self.tick_s);
             next = self.receive(&down.deliveries, next, tick);
             self.age_news(t);
             ticks.push(self.step(tick, t));
@@ -278,7 +278,7 @@ impl NodeRunner {
         let mut min_packet_bytes = self.logic.min_packet_bytes();
         for (f, p) in &self.faults {
             let fire = p.next_fire(next);
-            if fire != u64::MAX && (fire as f64 * self.tick_s) < f.to_s {
+            if fire != u64::MAX && shoal_base::tick_time_s(fire, self.tick_s) < f.to_s {
                 quiet_until = quiet_until.min(fire);
                 min_packet_bytes = 1;
             }

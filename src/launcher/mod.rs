@@ -164,7 +164,7 @@ impl ProgressLine {
             return;
         }
         self.last_drawn = Some(Instant::now());
-        let t = tick as f64 * self.tick_s;
+        let t = shoal_base::tick_time_s(tick, self.tick_s);
         let wall = self.started.elapsed().as_secs_f64().max(1e-9);
         eprint!(
             "\r  t = {t:.1} s of {:.1} s ({:.0} %), {:.1}x real time   ",

@@ -134,7 +134,12 @@ pub fn coordination_report(data: &RunData, s: &Scenario, threshold: f64) -> Coor
     };
     let formation_time = |last: Option<f64>| match last {
         None if ticks > 0 => Some(0.0),
-        Some(t) if t < end => Some(t + s.sim.tick_s),
+        // The tick after the last bad one, as every tick's time is stamped (not t + tick_s,
+        // which rounds twice).
+        Some(t) if t < end => Some(shoal_base::tick_time_s(
+            (t / s.sim.tick_s).round() as u64 + 1,
+            s.sim.tick_s,
+        )),
         _ => None,
     };
     let formation = formation_time(last_bad);

@@ -190,7 +190,7 @@ impl WithHeartbeat {
             jitter,
             tick_s,
             broadcasts: 0,
-            late_s: jitter.delay_ticks(0) as f64 * tick_s,
+            late_s: shoal_base::tick_time_s(jitter.delay_ticks(0), tick_s),
         }
     }
 }
@@ -200,7 +200,8 @@ impl TriggerPolicy for WithHeartbeat {
             || silence_s >= self.max_silence_s + self.late_s - 1e-9;
         if fire {
             self.broadcasts += 1;
-            self.late_s = self.jitter.delay_ticks(self.broadcasts) as f64 * self.tick_s;
+            self.late_s =
+                shoal_base::tick_time_s(self.jitter.delay_ticks(self.broadcasts), self.tick_s);
         }
         fire
     }

@@ -66,7 +66,7 @@ impl LinkModel {
             if tick == u64::MAX {
                 f64::INFINITY
             } else {
-                tick as f64 * self.tick_s
+                shoal_base::tick_time_s(tick, self.tick_s)
             }
         };
         let (t_first, t_second) = (known_until(first.0), known_until(second));
@@ -180,11 +180,10 @@ impl LinkModel {
     /// no earlier than the earliest pending `arrival_start`, and a packet still to be ingested
     /// starts (and is sensed, and is heard) no earlier than the first tick not yet ingested.
     fn prune(&mut self) {
-        let horizon = self
-            .pending
-            .iter()
-            .map(|a| a.arrival_start)
-            .fold(self.ingested_until as f64 * self.tick_s, f64::min);
+        let horizon = self.pending.iter().map(|a| a.arrival_start).fold(
+            shoal_base::tick_time_s(self.ingested_until, self.tick_s),
+            f64::min,
+        );
         for m in &mut self.modems {
             m.prune(horizon);
         }

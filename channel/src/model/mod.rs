@@ -124,7 +124,7 @@ impl LinkModel {
     /// The mission ends at tick `end_tick`: packets whose transmission would start at or after
     /// it are not transmitted (sender drop `in_flight`).
     pub fn set_end_tick(&mut self, end_tick: u64) {
-        self.end_s = end_tick as f64 * self.tick_s;
+        self.end_s = shoal_base::tick_time_s(end_tick, self.tick_s);
     }
 
     /// Rows recorded since the last call, in the canonical order, whatever the windows: by
@@ -157,7 +157,7 @@ impl LinkModel {
         );
         for k in 0..ticks as usize {
             let tick = window_start + k as u64;
-            let t = tick as f64 * self.tick_s;
+            let t = shoal_base::tick_time_s(tick, self.tick_s);
             // The positions at the end of tick k first: the sound of a packet handed at its
             // start then travels along the true track of the tick (at tick 0 too, where the
             // initial sample alone would take every node for stationary).
@@ -263,7 +263,8 @@ impl LinkModel {
                 t_handed: t,
                 t_tx: start,
                 arrival_start: arrive,
-                heard_end: (arrive + airtime).min(delivery_tick as f64 * self.tick_s),
+                heard_end: (arrive + airtime)
+                    .min(shoal_base::tick_time_s(delivery_tick, self.tick_s)),
                 t_rx,
                 delivery_tick,
                 in_range,
