@@ -114,6 +114,58 @@ fn write_processes_json(opts: &RunOptions, wall0: Instant) -> Result<(), String>
     .map_err(|e| format!("processes.json: {e}"))
 }
 
+/// What the fleet hands the writer thread: node `i`'s new trace rows (row-major), or the
+/// packet records of the windows since the last chunk.
+enum Chunk {
+    Rows(usize, Vec<f64>),
+    Packets(Vec<shoal_channel::model::PacketRecord>),
+}
+
+/// Trace rows and packet records go to the writer thread every this many ticks: formatting
+/// them (shortest round-trip floats) cost as much as stepping the fleet, so it runs on the
+/// other core while the fleet steps.
+const CHUNK_TICKS: u64 = 500;
+
+/// The writer thread: formats every chunk exactly as the multi-process shells do (the header
+/// of a trace with its first rows, then `push_csv_row` per row; `packet_rows`), writes it,
+/// and returns every packet record, in order, for the summary and the figures.
+fn write_chunks(
+    chunks: std::sync::mpsc::Receiver<Chunk>,
+    mut traces: Vec<(std::io::BufWriter<std::fs::File>, Option<String>, usize)>,
+    mut csv: std::io::BufWriter<std::fs::File>,
+    names: Vec<String>,
+) -> Result<Vec<shoal_channel::model::PacketRecord>, String> {
+    let mut text = String::new();
+    let mut packets = Vec::new();
+    for chunk in chunks {
+        text.clear();
+        match chunk {
+            Chunk::Rows(i, values) => {
+                let (file, header, width) = &mut traces[i];
+                if let Some(h) = header.take() {
+                    text.push_str(&h);
+                }
+                for row in values.chunks((*width).max(1)) {
+                    shoal_runtime::trace::push_csv_row(&mut text, row);
+                }
+                file.write_all(text.as_bytes())
+                    .map_err(|e| format!("trace: {e}"))?;
+            }
+            Chunk::Packets(recs) => {
+                shoal_runtime::records::packet_rows(&recs, &names, &mut text);
+                csv.write_all(text.as_bytes())
+                    .map_err(|e| format!("packets.csv: {e}"))?;
+                packets.extend(recs);
+            }
+        }
+    }
+    for (file, _, _) in &mut traces {
+        file.flush().map_err(|e| format!("trace: {e}"))?;
+    }
+    csv.flush().map_err(|e| format!("packets.csv: {e}"))?;
+    Ok(packets)
+}
+
 pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let s = &loaded.scenario;
     let out = &opts.out;
@@ -124,49 +176,79 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         move |e: std::io::Error| format!("{what}: {e}")
     };
     let mut core = fleet::emulator_core(s);
-    core.keep_records();
+    core.keep_records_only();
     let names = s.node_names();
     // Every series stays in memory: summary, figures and replay read it from there.
     let mut runners: Vec<_> = (0..names.len())
         .map(|i| fleet::node_runner(s, i).keep_trace())
         .collect();
-    let mut traces = names
+    let traces = names
         .iter()
-        .map(|n| std::fs::File::create(node_paths(out, n).0).map(std::io::BufWriter::new))
+        .zip(&runners)
+        .map(|(n, r)| {
+            std::fs::File::create(node_paths(out, n).0).map(|f| {
+                let t = r.trace();
+                (
+                    std::io::BufWriter::new(f),
+                    Some(t.csv_header()),
+                    t.columns().len(),
+                )
+            })
+        })
         .collect::<Result<Vec<_>, _>>()
         .map_err(io("trace"))?;
     let mut csv = std::io::BufWriter::new(
         std::fs::File::create(out.join("packets.csv")).map_err(io("packets.csv"))?,
     );
+    csv.write_all(shoal_runtime::records::PACKETS_CSV_HEADER.as_bytes())
+        .map_err(io("packets.csv"))?;
     let signals = Signals::register()?;
     let mut progress =
         crate::launcher::ProgressLine::for_run(s, opts.quiet, opts.realtime.is_some());
-    drive(&mut core, &mut runners, |core, runners, window_start| {
+    let (tx, chunks) = std::sync::mpsc::channel();
+    let writer = {
+        let names = names.clone();
+        std::thread::spawn(move || write_chunks(chunks, traces, csv, names))
+    };
+    // Rows of each trace already handed to the writer; the tick of the last chunk.
+    let mut sent = vec![0usize; runners.len()];
+    let mut chunk_tick = 0u64;
+    let mut windows = 0u64;
+    let send_rows = |runners: &[shoal_runtime::NodeRunner], sent: &mut [usize]| {
+        for (i, r) in runners.iter().enumerate() {
+            let t = r.trace();
+            // A send fails only if the writer has stopped on an error, which its join reports.
+            let _ = tx.send(Chunk::Rows(i, t.rows_from(sent[i]).to_vec()));
+            sent[i] = t.len();
+        }
+    };
+    let driven = drive(&mut core, &mut runners, |core, runners, window_start| {
         pacer.wait_until(window_start as f64 * s.sim.tick_s);
         if let Some(line) = &mut progress {
             line.show(window_start);
         }
-        for (i, r) in runners.iter_mut().enumerate() {
-            traces[i]
-                .write_all(r.take_trace().as_bytes())
-                .map_err(io("trace"))?;
+        windows += 1;
+        let next = core.next_tick();
+        if windows == 1 || next - chunk_tick >= CHUNK_TICKS {
+            chunk_tick = next;
+            send_rows(runners, &mut sent);
+            let _ = tx.send(Chunk::Packets(core.take_records()));
         }
-        csv.write_all(core.take_csv().as_bytes())
-            .map_err(io("packets.csv"))?;
         Ok(signals.code().is_none())
-    })?;
+    });
     if let Some(line) = &mut progress {
         line.clear();
     }
     let code = signals.code().unwrap_or(shoal_runtime::exit::OK);
-    let part = core.finish(code == shoal_runtime::exit::OK);
-    csv.write_all(core.take_csv().as_bytes())
-        .map_err(io("packets.csv"))?;
-    csv.flush().map_err(io("packets.csv"))?;
-    let nodes = runners.iter().map(|r| r.summary()).collect::<Vec<_>>();
-    for r in &mut traces {
-        r.flush().map_err(io("trace"))?;
+    let part = driven.map(|()| core.finish(code == shoal_runtime::exit::OK));
+    if windows > 0 {
+        send_rows(&runners, &mut sent);
     }
+    let _ = tx.send(Chunk::Packets(core.take_records()));
+    drop(tx);
+    let packets = writer.join().expect("the writer thread does not panic")?;
+    let part = part?;
+    let nodes = runners.iter().map(|r| r.summary()).collect::<Vec<_>>();
     let parts = Parts {
         channel: Some(part),
         nodes: nodes
@@ -177,7 +259,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let data = RunData {
         broadcast_times_s: nodes.into_iter().map(|n| n.broadcast_times_s).collect(),
         traces: runners.into_iter().map(|r| r.into_trace()).collect(),
-        packets: core.take_records(),
+        packets,
     };
     let summary = crate::run::write_outputs(out, s, &[], &parts, &data, opts)?;
     write_processes_json(opts, wall0)?;

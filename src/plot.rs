@@ -26,8 +26,23 @@ impl Written<'_> {
     }
 }
 
-/// Draw every figure of the run in `out`; returns the files written.
+/// Draw every figure of the run in `out`; returns the files written. The replay page is
+/// built on a second thread while the figures are drawn (each reads `data` only), so that
+/// the post-run outputs of a run use both cores.
 pub fn plot_run(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result<Vec<String>> {
+    std::thread::scope(|scope| {
+        let replay = scope.spawn(|| crate::replay::write_replay(out, s, data));
+        let figures = figures(out, s, data);
+        let replay = replay.join().expect("the replay thread does not panic");
+        let mut files = figures?;
+        replay?;
+        files.push("replay.html".to_string());
+        Ok(files)
+    })
+}
+
+/// Every SVG figure of the run, in order.
+fn figures(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result<Vec<String>> {
     let names = s.node_names();
     let mut w = Written { out, files: vec![] };
     w.put("fig-trajectories.svg", trajectories(s, data, &names))?;
@@ -50,8 +65,6 @@ pub fn plot_run(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result<Vec
     }
     w.put("fig-broadcasts.svg", broadcasts(s, data, &names))?;
     w.put("fig-channel.svg", channel(s, data, &names))?;
-    crate::replay::write_replay(out, s, data)?;
-    w.files.push("replay.html".to_string());
     Ok(w.files)
 }
 

@@ -7,7 +7,6 @@
 
 use crate::rundata::RunData;
 use crate::scenario::Scenario;
-use serde_json::json;
 use shoal_runtime::trace::Trace;
 use std::path::Path;
 
@@ -49,7 +48,7 @@ pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result
     // sender), at most MAX_RECEPTIONS of them (drops first).
     let mut tx: Vec<(f64, usize)> = Vec::new();
     let mut drops: std::collections::BTreeMap<&str, u64> = Default::default();
-    let mut seen = std::collections::BTreeSet::new();
+    let mut seen = std::collections::HashSet::new();
     let mut outcomes: Vec<&str> = vec!["delivered"];
     let mut rx: Vec<(f64, u32, i64, usize)> = Vec::new();
     for r in &data.packets {
@@ -85,14 +84,44 @@ pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result
     }
     rx.sort_by(|a, b| a.0.total_cmp(&b.0));
     tx.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let data = json!({
-        "scenario": s.name, "duration_s": s.sim.duration_s, "sound_speed_mps": s.channel.sound_speed(),
-        "ring_slowdown": RING_SLOWDOWN,
-        "names": names, "kinds": kinds, "tracks": tracks, "paths": crate::view::paths_json(s),
-        "tx": tx.iter().map(|(t, i)| json!([t, i])).collect::<Vec<_>>(), "drops": drops,
-        "outcomes": outcomes, "receptions_total": receptions_total,
-        "rx": rx.iter().map(|(t, a, b, c)| json!([(t * 1000.0).round() / 1000.0, a, b, c])).collect::<Vec<_>>(),
-    });
+    let rx: Vec<(f64, u32, i64, usize)> = rx
+        .into_iter()
+        .map(|(t, a, b, c)| ((t * 1000.0).round() / 1000.0, a, b, c))
+        .collect();
+    // Serialised straight from the vectors (a `serde_json::Value` per sample cost most of
+    // the page's time); the fields in the order a JSON object's sorted keys give, so the text
+    // is the one `json!` wrote.
+    #[derive(serde::Serialize)]
+    struct Data<'a> {
+        drops: &'a std::collections::BTreeMap<&'a str, u64>,
+        duration_s: f64,
+        kinds: &'a [&'a str],
+        names: &'a [String],
+        outcomes: &'a [&'a str],
+        paths: Vec<serde_json::Value>,
+        receptions_total: usize,
+        ring_slowdown: f64,
+        rx: &'a [(f64, u32, i64, usize)],
+        scenario: &'a str,
+        sound_speed_mps: f64,
+        tracks: &'a [Vec<[f64; 4]>],
+        tx: &'a [(f64, usize)],
+    }
+    let data = Data {
+        drops: &drops,
+        duration_s: s.sim.duration_s,
+        kinds: &kinds,
+        names: &names,
+        outcomes: &outcomes,
+        paths: crate::view::paths_json(s),
+        receptions_total,
+        ring_slowdown: RING_SLOWDOWN,
+        rx: &rx,
+        scenario: &s.name,
+        sound_speed_mps: s.channel.sound_speed(),
+        tracks: &tracks,
+        tx: &tx,
+    };
     let page = TEMPLATE
         .replace("/*CANVAS*/", crate::figure::CANVAS_JS)
         .replace("/*PALETTE*/null", &crate::figure::palette_js())

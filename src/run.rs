@@ -63,7 +63,8 @@ pub fn node_paths(out: &Path, name: &str) -> (PathBuf, PathBuf) {
 }
 
 /// Write `summary.json` and (unless `no_plots`) the figures and the replay page; returns the
-/// summary. The same for both modes.
+/// summary. The same for both modes. The summary is computed on a thread of its own while the
+/// figures are drawn: they only read `data`, and the machine has more than one core.
 pub fn write_outputs(
     out: &Path,
     s: &Scenario,
@@ -72,14 +73,17 @@ pub fn write_outputs(
     data: &RunData,
     opts: &RunOptions,
 ) -> Result<Value, String> {
-    let summary = crate::report::write_summary(out, s, process_deaths, parts, data)
-        .map_err(|e| format!("summary.json: {e}"))?;
-    if !opts.no_plots {
-        if let Err(e) = crate::plot::plot_run(out, s, data) {
-            eprintln!("shoal: figures not drawn: {e}");
+    let summary = std::thread::scope(|scope| {
+        let summary =
+            scope.spawn(|| crate::report::write_summary(out, s, process_deaths, parts, data));
+        if !opts.no_plots {
+            if let Err(e) = crate::plot::plot_run(out, s, data) {
+                eprintln!("shoal: figures not drawn: {e}");
+            }
         }
-    }
-    Ok(summary)
+        summary.join().expect("the summary thread does not panic")
+    });
+    summary.map_err(|e| format!("summary.json: {e}"))
 }
 
 #[cfg(test)]

@@ -69,18 +69,51 @@ impl RunData {
         Self::read_files(out, s, times)
     }
 
+    /// Every file is parsed once; the traces and `packets.csv` on as many threads as there
+    /// are cores (parsing is the launcher's main cost after a run).
     fn read_files(out: &Path, s: &Scenario, broadcast_times_s: Vec<Vec<f64>>) -> Self {
         let names = s.node_names();
-        let traces = names
-            .iter()
-            .map(|n| {
-                let text = std::fs::read_to_string(out.join(crate::fleet::trace_file(n)));
-                Trace::parse_csv(&text.unwrap_or_default())
-            })
-            .collect();
-        let packets = std::fs::read_to_string(out.join("packets.csv"))
-            .map(|t| parse_packets(&t, &names))
-            .unwrap_or_default();
+        let read_trace = |n: &String| {
+            let text = std::fs::read_to_string(out.join(crate::fleet::trace_file(n)));
+            Trace::parse_csv(&text.unwrap_or_default())
+        };
+        let read_packets = || {
+            std::fs::read_to_string(out.join("packets.csv"))
+                .map(|t| parse_packets(&t, &names))
+                .unwrap_or_default()
+        };
+        let workers = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .clamp(1, names.len() + 1);
+        let (traces, packets) = std::thread::scope(|scope| {
+            // Worker w parses traces w, w + workers, ...; the packets go to the last worker,
+            // whose share of traces is the smallest.
+            let handles: Vec<_> = (0..workers)
+                .map(|w| {
+                    let (names, read_trace, read_packets) = (&names, &read_trace, &read_packets);
+                    scope.spawn(move || {
+                        let traces: Vec<(usize, Trace)> = (w..names.len())
+                            .step_by(workers)
+                            .map(|i| (i, read_trace(&names[i])))
+                            .collect();
+                        let packets = (w + 1 == workers).then(read_packets);
+                        (traces, packets)
+                    })
+                })
+                .collect();
+            let mut traces: Vec<Trace> = vec![Trace::default(); names.len()];
+            let mut packets = Vec::new();
+            for h in handles {
+                let (t, p) = h.join().expect("a reader thread does not panic");
+                for (i, tr) in t {
+                    traces[i] = tr;
+                }
+                if let Some(p) = p {
+                    packets = p;
+                }
+            }
+            (traces, packets)
+        });
         Self {
             traces,
             packets,

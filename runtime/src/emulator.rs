@@ -48,6 +48,8 @@ pub struct EmulatorCore {
     /// With [`EmulatorCore::keep_records`]: every packet row, for an in-process run's summary
     /// and figures.
     kept_records: Option<Vec<shoal_channel::model::PacketRecord>>,
+    /// False after [`EmulatorCore::keep_records_only`]: packet rows are kept, not formatted.
+    format_rows: bool,
     /// The `ideal` option: nodes whose true state every grant carries, and the newest truths.
     oracle_sources: Vec<u32>,
     truths: Vec<OracleState>,
@@ -94,6 +96,7 @@ impl EmulatorCore {
             deaths: Vec::new(),
             csv: PACKETS_CSV_HEADER.to_string(),
             kept_records: None,
+            format_rows: true,
             oracle_sources: Vec::new(),
             truths: nodes
                 .iter()
@@ -246,10 +249,21 @@ impl EmulatorCore {
 
     fn record_rows(&mut self) {
         let recs = self.model.drain_records();
-        packet_rows(&recs, &self.names, &mut self.csv);
+        if self.format_rows {
+            packet_rows(&recs, &self.names, &mut self.csv);
+        }
         if let Some(kept) = &mut self.kept_records {
             kept.extend(recs);
         }
+    }
+
+    /// Keep every packet row as a record and format none: [`EmulatorCore::take_csv`] stays
+    /// empty, and the caller writes `packets.csv` from the records (an in-process run formats
+    /// them on another thread while the fleet runs).
+    pub fn keep_records_only(&mut self) {
+        self.keep_records();
+        self.format_rows = false;
+        self.csv.clear();
     }
 
     /// Keep every packet row in memory as well (see [`EmulatorCore::take_records`]).

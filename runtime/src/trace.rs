@@ -36,6 +36,10 @@ impl Trace {
         let w = self.columns.len();
         &self.values[k * w..(k + 1) * w]
     }
+    /// The values of rows `from..`, row-major.
+    pub fn rows_from(&self, from: usize) -> &[f64] {
+        &self.values[(from * self.columns.len()).min(self.values.len())..]
+    }
     /// Forget the rows (a node process keeps none once written).
     pub fn clear_rows(&mut self) {
         self.values.clear();
