@@ -33,10 +33,28 @@ pub fn emulator_core(s: &Scenario) -> EmulatorCore {
     );
     if let Some(t) = s.tracking.as_ref().filter(|t| t.ideal) {
         if let Some(k) = s.node_names().iter().position(|n| *n == t.target) {
-            core.set_oracle_sources(vec![k as u32]);
+            core.set_oracle(vec![(k as u32, oracle_model(s, k))]);
         }
     }
     core
+}
+
+/// The `ideal` oracle's own model of node `k`, built as its node is, when its motion depends
+/// on nothing it may receive: a Shoal target (not external) without Algorithm 1's speed
+/// adjustment. With one, the emulator knows the target's truth at every tick of a window,
+/// and windows need not be one tick (`Scenario::resolve`).
+pub fn oracle_model(s: &Scenario, k: usize) -> Option<Box<dyn shoal_agents::NodeLogic>> {
+    oracle_predictable(s, k).then(|| {
+        let t = &s.targets[k - s.vehicles.len()];
+        Box::new(Target::new(t, s.sim.tick_s, s.seed, k)) as Box<dyn shoal_agents::NodeLogic>
+    })
+}
+
+/// Whether [`oracle_model`] has a model of node `k`.
+pub fn oracle_predictable(s: &Scenario, k: usize) -> bool {
+    k.checked_sub(s.vehicles.len())
+        .and_then(|i| s.targets.get(i))
+        .is_some_and(|t| t.external.is_none() && t.speed_adjust.is_none())
 }
 
 /// Vehicles that coordinate their path parameters: the trackers when tracking, else all.

@@ -67,8 +67,8 @@ pub trait NodeLogic {
     fn quiet_despite_receptions(&self) -> bool {
         false
     }
-    /// The `ideal` option: the true states the emulator hands over at a window's start
-    /// (thesis reproduction only; default: ignored).
+    /// The `ideal` option: the true states the emulator hands over at the start of each tick,
+    /// before its step (thesis reproduction only; default: ignored).
     fn oracle(&mut self, _states: &[OracleState]) {}
     /// The shortest packet the node may ever hand its modem, bytes (default 1: no promise).
     fn min_packet_bytes(&self) -> usize {

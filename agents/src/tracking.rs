@@ -239,7 +239,8 @@ pub struct TrackingConfig {
     /// The node whose state defines the path frame {P} (a `[[target]]` or a vehicle).
     pub target: String,
     /// The thesis' assumption: trackers read the target's true state every tick (outside the
-    /// acoustic channel; forces one-tick synchronisation windows). Otherwise they know it only
+    /// acoustic channel; one-tick synchronisation windows unless the target's motion depends
+    /// on nothing it receives: ARCHITECTURE.md). Otherwise they know it only
     /// from the state messages it broadcasts.
     #[serde(default)]
     pub ideal: bool,

@@ -10,6 +10,7 @@
 use crate::frames::{Downlink, OracleState, Uplink};
 use crate::records::{packet_rows, stats_json, PACKETS_CSV_HEADER};
 use serde_json::{json, Value};
+use shoal_agents::NodeLogic;
 use shoal_channel::config::ChannelConfig;
 use shoal_channel::model::{
     latency_ticks, safe_window_ticks, DropCounts, DropReason, LinkModel, NodeSpec,
@@ -53,6 +54,17 @@ pub struct EmulatorCore {
     /// The `ideal` option: nodes whose true state every grant carries, and the newest truths.
     oracle_sources: Vec<u32>,
     truths: Vec<OracleState>,
+    /// Per oracle source, its own pure model when its motion depends on nothing it may
+    /// receive (a Shoal target without Algorithm 1): the core steps it through each window
+    /// to hand over the truth at every tick, so windows need not be one tick. None: the
+    /// scenario keeps one-tick windows and the truths come from the reports.
+    oracle_models: Vec<Option<Box<dyn NodeLogic>>>,
+    /// The truths the models gave in the window running, tick-major, and the sources' truths
+    /// at its start (checked against, and in case of a death restored from, the reports).
+    oracle_predicted: Vec<OracleState>,
+    oracle_at_start: Vec<OracleState>,
+    /// Ticks at which a source's report differed from its model (a bug if ever non-zero).
+    oracle_mismatches: u64,
 }
 
 impl EmulatorCore {
@@ -98,6 +110,10 @@ impl EmulatorCore {
             kept_records: None,
             format_rows: true,
             oracle_sources: Vec::new(),
+            oracle_models: Vec::new(),
+            oracle_predicted: Vec::new(),
+            oracle_at_start: Vec::new(),
+            oracle_mismatches: 0,
             truths: nodes
                 .iter()
                 .enumerate()
@@ -110,10 +126,92 @@ impl EmulatorCore {
         }
     }
 
-    /// The `ideal` option: hand every node the true state of `sources` in each grant. Exact
-    /// only with one-tick windows (the scenario enforces that).
+    /// The `ideal` option: hand every node the true state of `sources` at every tick of each
+    /// grant, from the sources' reports. Exact only with one-tick windows (the scenario
+    /// enforces that for sources without a model).
     pub fn set_oracle_sources(&mut self, sources: Vec<u32>) {
+        self.set_oracle(sources.into_iter().map(|j| (j, None)).collect());
+    }
+
+    /// The `ideal` option, with each source's own model where its motion is known in
+    /// advance (see `oracle_models`): a model must be built exactly as the source's node is
+    /// (same configuration, seed and index), so that stepping it alone gives the true state
+    /// the node will report, tick by tick. Any window length is then exact.
+    pub fn set_oracle(&mut self, sources: Vec<(u32, Option<Box<dyn NodeLogic>>)>) {
+        let (sources, models) = sources.into_iter().unzip();
         self.oracle_sources = sources;
+        self.oracle_models = models;
+    }
+
+    /// The oracle of the window `start..start + len`: per tick, the sources' truths at its
+    /// start (the state after the previous tick, as that tick's report gives it; the initial
+    /// position at rest before the first). Sources with a model are stepped through the
+    /// window as their node will step (no inbox: nothing it receives changes its motion).
+    fn oracle_window(&mut self, start: u64, len: u32) -> Vec<OracleState> {
+        if self.oracle_sources.is_empty() {
+            return Vec::new();
+        }
+        self.oracle_at_start = self
+            .oracle_sources
+            .iter()
+            .map(|&j| self.truths[j as usize])
+            .collect();
+        let mut states = Vec::with_capacity(len as usize * self.oracle_sources.len());
+        let mut outbox = Vec::new();
+        self.oracle_predicted.clear();
+        for k in 0..len as u64 {
+            let tick = start + k;
+            for (&j, model) in self.oracle_sources.iter().zip(&mut self.oracle_models) {
+                let truth = &mut self.truths[j as usize];
+                states.push(*truth);
+                if let Some(m) = model {
+                    outbox.clear();
+                    m.step(tick, tick as f64 * self.tick_s, &[], &mut outbox);
+                    let t = m.truth();
+                    truth.position_m = t.position_m;
+                    truth.velocity_mps = t.velocity_mps;
+                    self.oracle_predicted.push(*truth);
+                }
+            }
+        }
+        states
+    }
+
+    /// Check the modelled sources' truths against their reports of the window; a source
+    /// that did not report (dead) keeps its truth at the window's start from now on, as a
+    /// source without a model does.
+    fn oracle_check(&mut self, uplinks: &[Option<Uplink>]) {
+        let modelled: Vec<(usize, u32)> = self
+            .oracle_sources
+            .iter()
+            .enumerate()
+            .filter(|(s, _)| self.oracle_models[*s].is_some())
+            .map(|(s, &j)| (s, j))
+            .collect();
+        let n = modelled.len();
+        for (m, &(s, j)) in modelled.iter().enumerate() {
+            match &uplinks[j as usize] {
+                Some(u) => {
+                    for (k, r) in u.ticks.iter().enumerate() {
+                        let p = self.oracle_predicted[k * n + m];
+                        if p.position_m != r.position_m || p.velocity_mps != r.velocity_mps {
+                            if self.oracle_mismatches == 0 {
+                                eprintln!(
+                                    "shoal: the ideal oracle's model of {} differs from its report at tick {} (a bug)",
+                                    self.names[j as usize],
+                                    u.window_start + k as u64
+                                );
+                            }
+                            self.oracle_mismatches += 1;
+                        }
+                    }
+                }
+                None => {
+                    self.truths[j as usize] = self.oracle_at_start[s];
+                    self.oracle_models[s] = None;
+                }
+            }
+        }
     }
 
     pub fn names(&self) -> &[String] {
@@ -144,17 +242,14 @@ impl EmulatorCore {
             due.iter().flatten().all(|d| d.tick >= start),
             "a delivery fell before its window: the lookahead promise was broken"
         );
+        let oracle = self.oracle_window(start, len);
         let downlinks = due
             .into_iter()
             .map(|deliveries| Downlink {
                 window_start: start,
                 window_len: len,
                 deliveries,
-                oracle: self
-                    .oracle_sources
-                    .iter()
-                    .map(|&j| self.truths[j as usize])
-                    .collect(),
+                oracle: oracle.clone(),
             })
             .collect();
         self.current = Some((start, len));
@@ -229,13 +324,14 @@ impl EmulatorCore {
             .map(|u| u.as_ref().map(|u| u.ticks.as_slice()))
             .collect();
         self.model.ingest_window(start, len, &reports);
+        self.oracle_check(uplinks);
         for (i, u) in uplinks.iter().enumerate() {
             // A node that did not report (dead) sends nothing more.
             self.quiet_until[i] = u.as_ref().map_or(u64::MAX, |u| u.quiet_until);
             self.quiet_despite_receptions[i] =
                 u.as_ref().is_some_and(|u| u.quiet_despite_receptions);
             if let Some(u) = u {
-                if let Some(last) = u.ticks.last().filter(|_| !self.oracle_sources.is_empty()) {
+                if let Some(last) = u.ticks.last().filter(|_| self.oracle_reported(i)) {
                     self.truths[i].position_m = last.position_m;
                     self.truths[i].velocity_mps = last.velocity_mps;
                 }
@@ -245,6 +341,22 @@ impl EmulatorCore {
         }
         self.next_tick = start + len as u64;
         self.record_rows();
+    }
+
+    /// Whether node `i`'s truths come from its reports (every node's, unless the oracle
+    /// models it).
+    fn oracle_reported(&self, i: usize) -> bool {
+        !self.oracle_sources.is_empty()
+            && !self
+                .oracle_sources
+                .iter()
+                .zip(&self.oracle_models)
+                .any(|(&j, m)| j as usize == i && m.is_some())
+    }
+
+    /// Ticks at which an oracle model and its source's report differed (0 unless a bug).
+    pub fn oracle_mismatches(&self) -> u64 {
+        self.oracle_mismatches
     }
 
     fn record_rows(&mut self) {

@@ -108,7 +108,8 @@ pub struct Downlink {
     /// Sorted by tick, then arrival time, then sender.
     pub deliveries: Vec<Delivery>,
     /// The `ideal` option only (thesis reproduction): the true state of the nodes the
-    /// scenario names, at the window's start. Outside the acoustic channel, and explicit.
+    /// scenario names at the start of every tick of the window, tick-major (`window_len`
+    /// groups of one state per source). Outside the acoustic channel, and explicit.
     pub oracle: Vec<OracleState>,
 }
 

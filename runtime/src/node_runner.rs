@@ -172,14 +172,18 @@ impl NodeRunner {
 
     /// Run the window the downlink grants and report it.
     pub fn run_window(&mut self, down: &Downlink) -> Uplink {
-        if !down.oracle.is_empty() {
-            self.logic.oracle(&down.oracle);
-        }
         let mut ticks = Vec::with_capacity(down.window_len as usize);
         let mut next = 0;
+        // The `ideal` oracle: each tick's true states (tick-major, see `Downlink::oracle`).
+        let per_tick = down.oracle.len() / (down.window_len as usize).max(1);
         for k in 0..down.window_len as u64 {
             let tick = down.window_start + k;
             let t = tick as f64 * self.tick_s;
+            if per_tick > 0 {
+                let k = k as usize;
+                self.logic
+                    .oracle(&down.oracle[k * per_tick..(k + 1) * per_tick]);
+            }
             next = self.receive(&down.deliveries, next, tick);
             self.age_news(t);
             ticks.push(self.step(tick, t));

@@ -183,9 +183,14 @@ impl Scenario {
     /// Fill in what the file may leave to the launcher: the broadcast phases (node i of N at
     /// i·period/N, rounded to a tick, so that periodic broadcasts do not all start at once).
     pub(super) fn resolve(&mut self) {
-        // The ideal option hands over true states at window starts: exact only per tick.
-        if self.tracking.as_ref().is_some_and(|t| t.ideal) {
-            self.sim.max_sync_window_ticks = 1;
+        // The ideal option hands over the target's true state at every tick: from the
+        // emulator's own model of it when its motion is known in advance (any window is
+        // exact), else from its reports, exact only with one-tick windows.
+        if let Some(t) = self.tracking.as_ref().filter(|t| t.ideal) {
+            let k = self.node_names().iter().position(|n| *n == t.target);
+            if !k.is_some_and(|k| crate::fleet::oracle_predictable(self, k)) {
+                self.sim.max_sync_window_ticks = 1;
+            }
         }
         let n = self.node_count();
         let tick = self.sim.tick_s;
