@@ -115,7 +115,8 @@ fn every_scenario_gives_the_same_outputs_for_any_window() {
 }
 
 /// The shipped scenarios use ALOHA, FIFO queues and no modulation, and half of them the ideal
-/// option (one-tick windows anyway): the channel's other parts are checked here, on the
+/// option (one-tick windows anyway with continuous broadcasts): the channel's other parts are
+/// checked here, on the
 /// event-triggered ring and the chapter-6 mission known through the channel.
 #[test]
 fn every_mac_queue_policy_and_physical_layer_gives_the_same_outputs_for_any_window() {

@@ -441,3 +441,52 @@ fn an_ideal_tracking_run_is_identical_in_process_and_as_processes() {
     let _ = std::fs::remove_dir_all(a);
     let _ = std::fs::remove_dir_all(b);
 }
+
+/// The ideal oracle when the emulator models the target's motion (a Shoal target without
+/// Algorithm 1): a chapter-5 mission (no messages) on a target following a circle in a
+/// rotating frame runs in windows of many ticks, in both modes, with the outputs of one-tick
+/// windows, and the model never differs from the target's own reports.
+#[test]
+fn an_ideal_oracle_of_a_modelled_target_is_exact_over_long_windows() {
+    let run = |extra: &[&str]| {
+        let out = common::TestDir(common::unique_out("ideal-model"));
+        let o = std::process::Command::new(common::SHOAL)
+            .arg("run")
+            .arg(common::thesis_scenario("fig5-02-encircle-k2"))
+            .args(["-q", "--no-plots", "--duration", "120", "--out"])
+            .arg(&out.0)
+            .args([
+                "--set",
+                "target.0.path={ type = \"circle\", center_m = [10.0, 0.0], radius_m = 10.0 }",
+                "--set",
+                "target.0.frame_rate_rad_s=0.01",
+            ])
+            .args(extra)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(o.status.success(), "{err}");
+        assert!(!err.contains("differs from its report"), "{err}");
+        out
+    };
+    let multi = run(&[]);
+    let inproc = run(&["--in-process"]);
+    let one_tick = run(&["--in-process", "--set", "sim.max_sync_window_ticks=1"]);
+    let windows = |d: &std::path::Path| common::read_summary(d)["sync_windows"].as_u64().unwrap();
+    let ticks = common::read_summary(&one_tick)["ticks_run"]
+        .as_u64()
+        .unwrap();
+    assert_eq!(windows(&one_tick), ticks);
+    assert!(windows(&multi) * 4 < ticks, "{} windows", windows(&multi));
+    assert_eq!(windows(&inproc), windows(&multi));
+    for f in [
+        "trace-v1.csv",
+        "trace-v2.csv",
+        "trace-target.csv",
+        "packets.csv",
+    ] {
+        let a = std::fs::read(multi.join(f)).unwrap();
+        assert_eq!(a, std::fs::read(inproc.join(f)).unwrap(), "{f}");
+        assert_eq!(a, std::fs::read(one_tick.join(f)).unwrap(), "{f}");
+    }
+}
