@@ -13,6 +13,8 @@ const BASE: &str = include_str!("../scenarios/thesis/fig6-05-cmpf-medusa.toml");
 
 /// The agreement the issue asks of Tables 6.1 (R = 4..10 m) and 6.2, m.
 pub const TOLERANCE_M: f64 = 0.10;
+/// Table 6.3's ellipse: semi-axes along the x and y axes of {P}, m.
+pub const ELLIPSE_SEMI_AXES_M: [f64; 2] = [4.5, 5.5];
 /// The agreement asked of Table 6.3 (the ellipse), m.
 pub const ELLIPSE_TOLERANCE_M: f64 = 0.25;
 
@@ -99,7 +101,8 @@ fn cases(table: Option<&str>) -> Vec<Case> {
                 "6.3",
                 format!("ellipse, omega_P = {w:.2} rad/s, v_P = [{s:.2}, {s:.2}] m/s"),
                 (lo, hi),
-                false,
+                // The rows without rotation agree; the rotating ones do not (docs/fidelity-ch4-ch6.md).
+                w == 0.0,
             )
         });
     }
@@ -128,10 +131,14 @@ fn scenario_for(c: &Case, overrides: &[scenario::Override]) -> Result<Scenario, 
             return Err("the base's vehicles follow circles".into());
         };
         if c.ellipse {
-            // "axis lengths of 4.5 m and 5.5 m", read as semi-axes about the R = 5 m circle.
+            // "axis lengths of 4.5 m and 5.5 m", read as semi-axes about the R = 5 m circle, in
+            // that order along x and y. The thesis gives no orientation; it matters only for the
+            // translating rows (v_P = [0.05, 0.05] at 45° to the axes), and the one of them that
+            // does not rotate picks it: [4.5, 5.5] gives [−1.08, +1.00] m against ±1.00, the
+            // major axis along x [−1.15, +1.49] (docs/fidelity-ch4-ch6.md, Table 6.3).
             v.path = Some(PathConfig::Ellipse(EllipsePath {
                 center_m: circle.center_m,
-                semi_axes_m: [5.5, 4.5],
+                semi_axes_m: ELLIPSE_SEMI_AXES_M,
                 rotation_deg: 0.0,
                 clockwise: circle.clockwise,
                 speeds_mps: circle.speeds_mps.clone(),

@@ -392,6 +392,41 @@ fn reproduce_prints_tables_6_1_and_6_2_within_a_decimetre() {
 }
 
 #[test]
+fn reproduce_table_6_3_agrees_on_the_ellipses_that_do_not_rotate() {
+    let o = Command::new(SHOAL)
+        .args(["reproduce", "--table", "6.3", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = doc["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 7);
+    for r in rows {
+        let d = &r["difference_m"];
+        let worst = d[0]
+            .as_f64()
+            .unwrap()
+            .abs()
+            .max(d[1].as_f64().unwrap().abs());
+        assert_eq!(r["tolerance_m"].as_f64(), Some(0.25), "{r}");
+        assert_eq!(r["within_tolerance"].as_bool().unwrap(), worst <= 0.25);
+        // The static ellipse and the translating one (semi-axes 4.5 m along x, 5.5 m along y)
+        // agree within 0.25 m; the rotating rows are expected not to (docs/fidelity-ch4-ch6.md).
+        let static_frame = r["condition"].as_str().unwrap().contains("omega_P = 0.00");
+        assert_eq!(r["tolerance_expected"].as_bool(), Some(static_frame), "{r}");
+        if static_frame {
+            assert!(worst <= 0.25, "{r}");
+        }
+    }
+    // The worst deviation is over all seven rows.
+    let w = &doc["worst_per_table"][0];
+    assert_eq!(
+        (w["table"].as_str(), w["rows"].as_u64()),
+        (Some("6.3"), Some(7))
+    );
+}
+
+#[test]
 fn tracking_scenarios_are_validated_before_anything_starts() {
     let cases = [
         ("--set", "tracking.target=nobody", "tracking.target"),
