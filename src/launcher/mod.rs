@@ -223,6 +223,8 @@ fn write_processes_json(
             "name": p.name, "role": p.role, "pid": p.pid,
             "exit_code": p.exit_code(), "signal": p.signal(),
             "max_rss_kib": p.max_rss_kib,
+            "user_cpu_s": p.cpu_s.map(|c| c.0),
+            "system_cpu_s": p.cpu_s.map(|c| c.1),
             "wall_s": p.ended.map(|e| (e - p.started).as_secs_f64()),
         })).collect::<Vec<_>>(),
     });
