@@ -291,6 +291,14 @@ impl EmulatorCore {
         std::mem::take(&mut self.csv)
     }
 
+    /// Write the CSV rows recorded since the last call to `w`, keeping the buffer's capacity
+    /// (no allocation per window once it has grown).
+    pub fn write_csv(&mut self, w: &mut impl std::io::Write) -> std::io::Result<()> {
+        w.write_all(self.csv.as_bytes())?;
+        self.csv.clear();
+        Ok(())
+    }
+
     /// End the run; everything still in the water is counted `in_flight`. Returns the
     /// channel's part of `summary.json`.
     pub fn finish(&mut self, completed: bool) -> Value {

@@ -91,18 +91,53 @@ fn tell_launcher(p: Progress) {
     let _ = out.flush();
 }
 
-/// Node's report for the window starting at `window_start`, if it has arrived (decoded, or the
-/// decoding error of a broken one).
+/// Node's report for the window starting at `window_start`, if it has arrived (decoded in
+/// place from shared memory, or the decoding error of a broken one).
 fn take_report(
     sub: &transport::FrameSubscriber,
     window_start: u64,
 ) -> Result<Option<Result<Uplink, codec::DecodeError>>, String> {
-    while let Some((h, body)) = transport::receive_frame(sub)? {
+    while let Some(sample) = transport::receive_frame(sub)? {
+        let h = sample.user_header();
         if h.kind == FrameKind::Report && h.window_start == window_start {
-            return Ok(Some(codec::decode::<Uplink>(&body)));
+            return Ok(Some(codec::decode::<Uplink>(sample.payload())));
         }
     }
     Ok(None)
+}
+
+/// What the lockstep loop reuses from window to window, so that a steady run allocates none of
+/// it: whom the emulator waits for, the event ids a wait drained, the encoding buffer.
+struct Scratch {
+    /// Node i's report for the granted window is still awaited.
+    waiting: Vec<bool>,
+    /// How many `waiting` are true.
+    remaining: usize,
+    /// The ids (node indices) the last wait drained from the uplink event.
+    ids: Vec<usize>,
+    /// A grant, encoded.
+    buf: Vec<u8>,
+}
+
+impl Scratch {
+    fn new(n: usize) -> Self {
+        Self {
+            waiting: vec![false; n],
+            remaining: 0,
+            ids: Vec::with_capacity(n),
+            buf: Vec::with_capacity(4096),
+        }
+    }
+    /// Node i is no longer waited for.
+    fn done(&mut self, i: usize) {
+        if self.waiting[i] {
+            self.waiting[i] = false;
+            self.remaining -= 1;
+        }
+    }
+    fn recount(&mut self) {
+        self.remaining = self.waiting.iter().filter(|w| **w).count();
+    }
 }
 
 /// Run the emulator process: create every service, print `READY`, wait for every node's hello,
@@ -169,9 +204,16 @@ impl Ports {
         })
     }
 
-    /// Send node `i` a frame and wake it; false if its subscriber is gone.
-    fn send(&self, i: usize, header: FrameHeader, body: &[u8]) -> Result<bool, String> {
-        if transport::send_frame(&self.pubs[i], header, body)? == 0 {
+    /// Send node `i` a frame (`value` encoded into `buf`) and wake it; false if its
+    /// subscriber is gone.
+    fn send<T: serde::Serialize>(
+        &self,
+        i: usize,
+        header: FrameHeader,
+        value: &T,
+        buf: &mut Vec<u8>,
+    ) -> Result<bool, String> {
+        if transport::send_encoded(&self.pubs[i], header, value, buf)? == 0 {
             return Ok(false);
         }
         self.wakers[i]
@@ -180,8 +222,9 @@ impl Ports {
         Ok(true)
     }
 
-    fn wait(&self) -> Result<Wake, String> {
-        transport::wait_on(&self.listener, LIVENESS_CHECK)
+    /// Wait for the uplink event; the nodes that notified are pushed onto `ids`.
+    fn wait(&self, ids: &mut Vec<usize>) -> Result<Wake, String> {
+        transport::wait_ids(&self.listener, LIVENESS_CHECK, ids)
     }
 }
 
@@ -205,8 +248,7 @@ impl Outputs {
         })
     }
     fn write_rows(&mut self, core: &mut EmulatorCore) -> Result<(), String> {
-        self.csv
-            .write_all(core.take_csv().as_bytes())
+        core.write_csv(&mut self.csv)
             .map_err(|e| format!("packets.csv: {e}"))
     }
     fn finish(&mut self, core: &mut EmulatorCore, part: &Value) -> Result<(), String> {
@@ -224,7 +266,8 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
     println!("READY");
     let _ = std::io::stdout().flush();
     let mut watch = Watch::new(n, shell.stall_timeout);
-    if let Some(code) = await_hellos(core, shell, &ports, &mut watch)? {
+    let mut scratch = Scratch::new(n);
+    if let Some(code) = await_hellos(core, shell, &ports, &mut watch, &mut scratch.ids)? {
         return Ok(code);
     }
     tell_launcher(Progress::Started);
@@ -259,13 +302,10 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
         // Pacing to the wall clock is progress, not a stall: the launcher is told first.
         watch.beat(grant.window_start, pacer.due_in(t_now));
         pacer.wait_until(t_now);
-        let mut waiting = match send_grants(core, &ports, &grant, &mut uplinks)? {
-            Ok(waiting) => waiting,
-            Err(w) => {
-                exit = exit_code(w);
-                break;
-            }
-        };
+        if let Err(w) = send_grants(core, &ports, &grant, &mut uplinks, &mut scratch)? {
+            exit = exit_code(w);
+            break;
+        }
         let reports = collect_reports(
             core,
             shell,
@@ -273,7 +313,7 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
             &mut watch,
             &grant,
             &mut uplinks,
-            &mut waiting,
+            &mut scratch,
         )?;
         if let Some(w) = reports {
             exit = exit_code(w);
@@ -299,35 +339,38 @@ fn exit_code(w: Wake) -> i32 {
 
 /// Startup: wait (event-driven) for every node's hello; then every port has its peer.
 /// Returns an exit code if a signal ended the wait.
+///
+/// Each wake looks only at the nodes whose ids the uplink event carried (O(N) in all, not a
+/// scan of the fleet per hello); a wait that really timed out looks at every node not heard yet.
 fn await_hellos(
     core: &EmulatorCore,
     shell: &EmulatorShell,
     ports: &Ports,
     watch: &mut Watch,
+    ids: &mut Vec<usize>,
 ) -> Result<Option<i32>, String> {
     let n = core.names().len();
     let mut hello = vec![false; n];
-    // Nodes not heard yet: each wake looks only at those (no scan of the whole fleet per hello).
-    let mut pending: Vec<usize> = (0..n).collect();
+    let mut heard = 0;
     let started = Instant::now();
-    while !pending.is_empty() {
-        match ports.wait()? {
+    while heard < n {
+        ids.clear();
+        let wake = ports.wait(ids)?;
+        match wake {
             w @ (Wake::Terminate | Wake::Interrupt) => return Ok(Some(exit_code(w))),
-            Wake::Ready | Wake::Timeout => {}
-        }
-        watch.beat(0, Duration::ZERO);
-        for &i in &pending {
-            while let Some((h, body)) = transport::receive_frame(&ports.subs[i])? {
-                if h.kind == FrameKind::Hello {
-                    hello[i] = true;
-                    if let Ok(Hello { pid }) = codec::decode::<Hello>(&body) {
-                        watch.peers[i] = Some(Watched::new(pid as i32));
-                    }
+            Wake::Ready => {
+                for &i in ids.iter().filter(|&&i| i < n) {
+                    heard += take_hello(ports, i, &mut hello, watch)?;
+                }
+            }
+            Wake::Timeout => {
+                for i in 0..n {
+                    heard += take_hello(ports, i, &mut hello, watch)?;
                 }
             }
         }
-        pending.retain(|&i| !hello[i]);
-        if started.elapsed() > shell.startup_timeout {
+        watch.beat(0, Duration::ZERO);
+        if heard < n && started.elapsed() > shell.startup_timeout {
             let missing: Vec<&str> = (0..n)
                 .filter(|&i| !hello[i])
                 .map(|i| core.names()[i].as_str())
@@ -348,6 +391,26 @@ fn await_hellos(
         }
     }
     Ok(None)
+}
+
+/// Node i's hello, if it has come and was not heard before (1: heard now); its pid is watched.
+fn take_hello(
+    ports: &Ports,
+    i: usize,
+    hello: &mut [bool],
+    watch: &mut Watch,
+) -> Result<usize, String> {
+    let mut new = 0;
+    while let Some(sample) = transport::receive_frame(&ports.subs[i])? {
+        if sample.user_header().kind == FrameKind::Hello && !hello[i] {
+            hello[i] = true;
+            new = 1;
+            if let Ok(Hello { pid }) = codec::decode::<Hello>(sample.payload()) {
+                watch.peers[i] = Some(Watched::new(pid as i32));
+            }
+        }
+    }
+    Ok(new)
 }
 
 /// The live view: take a pace change from the page, publish the fleet's counters.
@@ -374,18 +437,19 @@ fn publish_status(
     }
 }
 
-/// Send every live node its grant; returns whom to wait for, or the signal that ended the run
-/// (a node that is gone because the run's signal stopped it is not dead).
+/// Send every live node its grant; afterwards `scratch.waiting` says whom to wait for. Returns
+/// the signal that ended the run, if one did (a node that is gone because the run's signal
+/// stopped it is not dead).
 fn send_grants(
     core: &mut EmulatorCore,
     ports: &Ports,
     grant: &Grant,
     uplinks: &mut [Option<Uplink>],
-) -> Result<Result<Vec<bool>, Wake>, String> {
-    let n = uplinks.len();
-    let mut waiting = vec![false; n];
-    for i in 0..n {
-        uplinks[i] = None;
+    scratch: &mut Scratch,
+) -> Result<Result<(), Wake>, String> {
+    scratch.waiting.fill(false);
+    for (i, up) in uplinks.iter_mut().enumerate() {
+        *up = None;
         if !core.is_alive(i) {
             continue;
         }
@@ -395,24 +459,51 @@ fn send_grants(
             window_start: grant.window_start,
             window_len: grant.window_len,
         };
-        if !ports.send(i, header, &codec::encode(&grant.downlinks[i]))? {
+        if !ports.send(i, header, &grant.downlinks[i], &mut scratch.buf)? {
             if let Some(w) = transport::signalled() {
                 return Ok(Err(w));
             }
             core.node_died(i);
             continue;
         }
-        waiting[i] = true;
+        scratch.waiting[i] = true;
     }
-    Ok(Ok(waiting))
+    scratch.recount();
+    Ok(Ok(()))
 }
 
-/// Wait for every node in `waiting` to report the granted window, noticing the ones that died.
-/// Returns the signal that ended the wait, if one did.
+/// Take node i's report if it has come: stored in `uplinks`, or, if it does not decode, the
+/// node is dropped as broken. Either way it is no longer waited for.
+fn take_from(
+    core: &mut EmulatorCore,
+    ports: &Ports,
+    grant: &Grant,
+    uplinks: &mut [Option<Uplink>],
+    scratch: &mut Scratch,
+    i: usize,
+) -> Result<(), String> {
+    match take_report(&ports.subs[i], grant.window_start)? {
+        Some(Ok(u)) => uplinks[i] = Some(u),
+        // A report that does not decode is a broken node: treat it as dead.
+        Some(Err(e)) => {
+            eprintln!("shoal emulator: bad report from {}: {e}", core.names()[i]);
+            core.node_died(i);
+        }
+        None => return Ok(()),
+    }
+    scratch.done(i);
+    Ok(())
+}
+
+/// Wait for every node in `scratch.waiting` to report the granted window, noticing the ones
+/// that died. Returns the signal that ended the wait, if one did.
 ///
-/// The wait is event-driven; once a liveness interval has really passed, the emulator tells
-/// the launcher it is alive, checks the processes it waits for (pidfds), and kills as stalled
-/// those that have not reported within the stall timeout of their grant.
+/// The wait is event-driven, and each wake looks only at the nodes whose ids the uplink event
+/// carried (node i notifies with id i): O(N) per window, where looking at every node still
+/// waited for on every wake was O(N^2). Once a liveness interval has really passed, the
+/// emulator looks at every node still waited for (the safety net, should a wake-up ever be
+/// missed), tells the launcher it is alive, checks the processes it waits for (pidfds), and
+/// kills as stalled those that have not reported within the stall timeout of their grant.
 fn collect_reports(
     core: &mut EmulatorCore,
     shell: &EmulatorShell,
@@ -420,38 +511,44 @@ fn collect_reports(
     watch: &mut Watch,
     grant: &Grant,
     uplinks: &mut [Option<Uplink>],
-    waiting: &mut [bool],
+    scratch: &mut Scratch,
 ) -> Result<Option<Wake>, String> {
     let stall = StallClock::new(shell.stall_timeout);
-    while waiting.iter().any(|w| *w) {
-        for i in 0..waiting.len() {
-            if !waiting[i] {
-                continue;
+    let n = uplinks.len();
+    while scratch.remaining > 0 {
+        let mut ids = std::mem::take(&mut scratch.ids);
+        ids.clear();
+        let wake = ports.wait(&mut ids);
+        for &i in &ids {
+            if i < n && scratch.waiting[i] {
+                take_from(core, ports, grant, uplinks, scratch, i)?;
             }
-            match take_report(&ports.subs[i], grant.window_start)? {
-                Some(Ok(u)) => uplinks[i] = Some(u),
-                // A report that does not decode is a broken node: treat it as dead.
-                Some(Err(e)) => {
-                    eprintln!("shoal emulator: bad report from {}: {e}", core.names()[i]);
-                    core.node_died(i);
-                }
-                None => continue,
-            }
-            waiting[i] = false;
         }
-        if !waiting.iter().any(|w| *w) {
-            break;
-        }
-        match ports.wait()? {
+        scratch.ids = ids;
+        match wake? {
             w @ (Wake::Terminate | Wake::Interrupt) => return Ok(Some(w)),
             Wake::Ready | Wake::Timeout => {}
         }
-        if watch.check_due() {
-            watch.beat(grant.window_start, Duration::ZERO);
-            notice_dead(core, shell, ports, watch, grant, uplinks, waiting)?;
-            if stall.expired() {
-                kill_stalled(core, shell, watch, waiting);
+        if scratch.remaining > 0 && watch.check_due() {
+            for i in 0..n {
+                if scratch.waiting[i] {
+                    take_from(core, ports, grant, uplinks, scratch, i)?;
+                }
             }
+            watch.beat(grant.window_start, Duration::ZERO);
+            notice_dead(
+                core,
+                shell,
+                ports,
+                watch,
+                grant,
+                uplinks,
+                &mut scratch.waiting,
+            )?;
+            if stall.expired() {
+                kill_stalled(core, shell, watch, &mut scratch.waiting);
+            }
+            scratch.recount();
         }
     }
     Ok(None)

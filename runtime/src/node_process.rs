@@ -51,6 +51,8 @@ struct Ports {
     listener: transport::WakeListener,
     notifier: transport::WakeNotifier,
     odometry: Option<transport::OdometryPublisher>,
+    /// This node's index: its event id on the shared uplink event.
+    index: usize,
 }
 
 impl Ports {
@@ -85,17 +87,31 @@ impl Ports {
             listener,
             notifier,
             odometry,
+            index: i,
         })
     }
 
-    /// Send a frame to the emulator and wake it.
-    fn send(&self, header: FrameHeader, body: &[u8]) -> Result<usize, String> {
-        let n = transport::send_frame(&self.publisher, header, body)?;
-        self.notifier
-            .notify()
-            .map_err(|e| format!("notify: {e:?}"))?;
+    /// Send a frame (`value` encoded into `buf`) to the emulator and wake it, saying who we
+    /// are (our index as the event id).
+    fn send<T: serde::Serialize>(
+        &self,
+        header: FrameHeader,
+        value: &T,
+        buf: &mut Vec<u8>,
+    ) -> Result<usize, String> {
+        let n = transport::send_encoded(&self.publisher, header, value, buf)?;
+        transport::notify_node_id(&self.notifier, self.index)?;
         Ok(n)
     }
+}
+
+/// What the node reuses from window to window, so that a steady run allocates none of it: its
+/// report, the encoding buffer, the trace's text.
+#[derive(Default)]
+struct Scratch {
+    report: crate::frames::Uplink,
+    buf: Vec<u8>,
+    trace: String,
 }
 
 /// What the node writes: its trace as it goes, and its summary part at the end.
@@ -105,13 +121,15 @@ struct Outputs<'a> {
 }
 
 impl Outputs<'_> {
-    fn write_trace(&mut self, runner: &mut NodeRunner) -> Result<(), String> {
+    fn write_trace(&mut self, runner: &mut NodeRunner, text: &mut String) -> Result<(), String> {
+        text.clear();
+        runner.append_trace(text);
         self.trace
-            .write_all(runner.take_trace().as_bytes())
+            .write_all(text.as_bytes())
             .map_err(|e| format!("trace: {e}"))
     }
     fn finish(&mut self, runner: &mut NodeRunner) -> Result<(), String> {
-        self.write_trace(runner)?;
+        self.write_trace(runner, &mut String::new())?;
         self.trace.flush().map_err(|e| format!("trace: {e}"))?;
         let json = serde_json::to_string_pretty(&runner.summary()).expect("summary serialises");
         std::fs::write(self.part_path, json)
@@ -139,10 +157,11 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
     let me = Hello {
         pid: std::process::id(),
     };
-    if ports.send(hello, &codec::encode(&me))? == 0 {
+    let mut scratch = Scratch::default();
+    if ports.send(hello, &me, &mut scratch.buf)? == 0 {
         return Err("the emulator's subscriber is missing".into());
     }
-    let code = lockstep(runner, shell, &ports, &mut outputs)?;
+    let code = lockstep(runner, shell, &ports, &mut outputs, &mut scratch)?;
     outputs.finish(runner)?;
     Ok(code)
 }
@@ -154,17 +173,20 @@ fn lockstep(
     shell: &NodeShell,
     ports: &Ports,
     outputs: &mut Outputs,
+    scratch: &mut Scratch,
 ) -> Result<i32, String> {
     let emulator = shell.emulator_pid.map(Watched::new);
     let mut last_check = Instant::now();
     loop {
-        while let Some((h, body)) = transport::receive_frame(&ports.subscriber)? {
-            match h.kind {
+        while let Some(sample) = transport::receive_frame(&ports.subscriber)? {
+            match sample.user_header().kind {
                 FrameKind::Grant => {
+                    // Decoded in place from shared memory; the sample is released at once.
                     let down: Downlink =
-                        codec::decode(&body).map_err(|e| format!("bad grant: {e}"))?;
-                    run_granted_window(runner, shell, ports, &down)?;
-                    outputs.write_trace(runner)?;
+                        codec::decode(sample.payload()).map_err(|e| format!("bad grant: {e}"))?;
+                    drop(sample);
+                    run_granted_window(runner, shell, ports, &down, scratch)?;
+                    outputs.write_trace(runner, &mut scratch.trace)?;
                 }
                 FrameKind::Stop => return Ok(exit::OK),
                 _ => {}
@@ -204,15 +226,16 @@ fn run_granted_window(
     shell: &NodeShell,
     ports: &Ports,
     down: &Downlink,
+    scratch: &mut Scratch,
 ) -> Result<(), String> {
-    let report = runner.run_window(down);
+    runner.run_window_into(down, &mut scratch.report);
     let header = FrameHeader {
         kind: FrameKind::Report,
         node: runner.index as u32,
         window_start: down.window_start,
         window_len: down.window_len,
     };
-    ports.send(header, &codec::encode(&report))?;
+    ports.send(header, &scratch.report, &mut scratch.buf)?;
     if let Some(p) = &ports.odometry {
         let t = (down.window_start + down.window_len as u64) as f64 * shell.tick_s;
         if let Ok(sample) = p.loan_uninit() {

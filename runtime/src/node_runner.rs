@@ -172,27 +172,34 @@ impl NodeRunner {
 
     /// Run the window the downlink grants and report it.
     pub fn run_window(&mut self, down: &Downlink) -> Uplink {
+        let mut up = Uplink::default();
+        self.run_window_into(down, &mut up);
+        up
+    }
+
+    /// [`NodeRunner::run_window`] into a report the caller keeps from window to window: its
+    /// `ticks` keep their capacity, so a steady run allocates no report.
+    pub fn run_window_into(&mut self, down: &Downlink, up: &mut Uplink) {
         if !down.oracle.is_empty() {
             self.logic.oracle(&down.oracle);
         }
-        let mut ticks = Vec::with_capacity(down.window_len as usize);
+        up.ticks.clear();
+        up.ticks.reserve(down.window_len as usize);
         let mut next = 0;
         for k in 0..down.window_len as u64 {
             let tick = down.window_start + k;
             let t = tick as f64 * self.tick_s;
             next = self.receive(&down.deliveries, next, tick);
             self.age_news(t);
-            ticks.push(self.step(tick, t));
+            let report = self.step(tick, t);
+            up.ticks.push(report);
         }
         let (quiet_until, min_packet_bytes) =
             self.promises(down.window_start + down.window_len as u64);
-        Uplink {
-            window_start: down.window_start,
-            ticks,
-            quiet_until,
-            quiet_despite_receptions: self.logic.quiet_despite_receptions(),
-            min_packet_bytes,
-        }
+        up.window_start = down.window_start;
+        up.quiet_until = quiet_until;
+        up.quiet_despite_receptions = self.logic.quiet_despite_receptions();
+        up.min_packet_bytes = min_packet_bytes;
     }
 
     /// Decode the deliveries due by `tick` (from index `next` on) into the inbox; returns the
@@ -330,19 +337,23 @@ impl NodeRunner {
     /// CSV text of the trace rows recorded since the last call (the header first), for the
     /// shell to write out.
     pub fn take_trace(&mut self) -> String {
-        let mut out = if self.header_taken {
-            String::new()
-        } else {
-            self.trace.csv_header()
-        };
+        let mut out = String::new();
+        self.append_trace(&mut out);
+        out
+    }
+
+    /// [`NodeRunner::take_trace`], appended to `out` (a buffer the caller reuses).
+    pub fn append_trace(&mut self, out: &mut String) {
+        if !self.header_taken {
+            out.push_str(&self.trace.csv_header());
+        }
         self.header_taken = true;
-        self.trace.csv_rows(self.trace_taken, &mut out);
+        self.trace.csv_rows(self.trace_taken, out);
         if self.keep_trace {
             self.trace_taken = self.trace.len();
         } else {
             self.trace.clear_rows();
         }
-        out
     }
 
     /// The trace recorded so far (every row with [`NodeRunner::keep_trace`]).

@@ -138,7 +138,11 @@ pub fn frame_subscriber(service: &FrameService) -> Result<FrameSubscriber, Trans
         .map_err(err("create subscriber"))
 }
 
-/// Open (or create) a wake-up event service for up to `nodes` notifiers.
+/// Open (or create) a wake-up event service for up to `nodes` notifiers. Event ids run from 0
+/// to `nodes - 1`: on the shared uplink event node i notifies with id i
+/// ([`notify_node_id`]), so that the emulator's wait says who reported and it looks at those
+/// nodes only (iceoryx2 0.10's default largest id is 255; the listener's bit set is sized by it,
+/// so a one-notifier event keeps a bit set of 2).
 pub fn wake_service(
     node: &Node<ipc::Service>,
     name: &str,
@@ -149,8 +153,16 @@ pub fn wake_service(
         .max_notifiers(nodes + 1)
         .max_listeners(1)
         .max_nodes(nodes + 2)
+        .event_id_max_value(nodes.max(1))
         .open_or_create()
         .map_err(err(name))
+}
+
+/// Wake the emulator on the shared uplink event, saying that node `index` has a frame for it.
+pub fn notify_node_id(n: &WakeNotifier, index: usize) -> Result<(), TransportError> {
+    n.notify_with_custom_event_id(EventId::new(index))
+        .map(|_| ())
+        .map_err(err("notify"))
 }
 
 pub fn tx_name(i: usize) -> String {
@@ -164,7 +176,8 @@ pub fn rx_event_name(i: usize) -> String {
 }
 pub const UPLINK_EVENT: &str = "shoal/uplink_ev";
 
-/// Send one frame; returns how many subscribers got it.
+/// Send one frame; returns how many subscribers got it. The body is copied once, into the
+/// loaned shared-memory sample.
 pub fn send_frame(
     p: &FramePublisher,
     header: FrameHeader,
@@ -176,14 +189,27 @@ pub fn send_frame(
     sample.send().map_err(err("send"))
 }
 
-/// Receive one frame, if any: its header and a copy of its body.
-pub fn receive_frame(
-    s: &FrameSubscriber,
-) -> Result<Option<(FrameHeader, Vec<u8>)>, TransportError> {
-    match s.receive().map_err(err("receive"))? {
-        Some(sample) => Ok(Some((*sample.user_header(), sample.payload().to_vec()))),
-        None => Ok(None),
-    }
+/// Encode `value` with Shoal's codec into `buf` (cleared first; its capacity is kept from
+/// window to window, so a steady run allocates nothing here) and send it as one frame.
+pub fn send_encoded<T: serde::Serialize>(
+    p: &FramePublisher,
+    header: FrameHeader,
+    value: &T,
+    buf: &mut Vec<u8>,
+) -> Result<usize, TransportError> {
+    buf.clear();
+    bincode::serde::encode_into_std_write(value, buf, shoal_base::codec::WIRE_CONFIG)
+        .map_err(err("encode"))?;
+    send_frame(p, header, buf)
+}
+
+/// A received frame, still in shared memory: its header and body are read in place (decode
+/// from [`FrameSample::payload`]; nothing is copied out).
+pub type FrameSample = iceoryx2::sample::Sample<ipc::Service, [u8], FrameHeader>;
+
+/// Receive one frame, if any.
+pub fn receive_frame(s: &FrameSubscriber) -> Result<Option<FrameSample>, TransportError> {
+    s.receive().map_err(err("receive"))
 }
 
 /// Why a wait ended.
@@ -211,12 +237,36 @@ pub fn signalled() -> Option<Wake> {
 }
 
 /// Block until `listener` fires or `timeout` passes, and drain it so the next wait blocks
-/// again. Event-driven, no polling.
+/// again. Event-driven, no polling. Every event id the wait drained is pushed onto `ids` (on
+/// the uplink event: the nodes that notified).
 ///
 /// Why not a WaitSet: with several notifiers on one event service, iceoryx2 0.10's listener can
 /// be left in its "notified" state with the wake-up datagram already consumed; an epoll-based
 /// WaitSet then never fires again for that listener (every later wait runs into its timeout),
-/// whereas the listener's own wait takes its fast path on that state and recovers.
+/// whereas the listener's own wait takes its fast path on that state and recovers. (The ids
+/// themselves are bits set before the wake-up is sent and read after it is taken, so a wait
+/// that returns has every id notified before it; callers still rescan on a real timeout.)
+pub fn wait_ids(
+    listener: &WakeListener,
+    timeout: std::time::Duration,
+    ids: &mut Vec<usize>,
+) -> Result<Wake, TransportError> {
+    let before = ids.len();
+    match listener.timed_wait(|a| ids.push(a.id.as_value()), timeout) {
+        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
+        Err(e) => return Err(format!("wait: {e:?}")),
+    }
+    if let Some(w) = signalled() {
+        return Ok(w);
+    }
+    Ok(if ids.len() > before {
+        Wake::Ready
+    } else {
+        Wake::Timeout
+    })
+}
+
+/// [`wait_ids`] for a listener whose ids do not matter.
 pub fn wait_on(
     listener: &WakeListener,
     timeout: std::time::Duration,
