@@ -137,8 +137,43 @@ impl Outputs<'_> {
     }
 }
 
+/// The environment variable that names the start gate's descriptor (see
+/// [`pass_start_gate`]).
+pub const START_FD_ENV: &str = "SHOAL_START_FD";
+
+/// The launcher starts the node processes while the emulator is still creating the run's
+/// services, so that their own start-up overlaps the emulator's; a node then waits here, before
+/// it opens any port, until the launcher lets it through (one byte on an inherited pipe, written
+/// once the emulator is READY). End-of-file means the launcher is gone. Without
+/// [`START_FD_ENV`] (a node started by hand) there is no gate.
+fn pass_start_gate() -> Result<(), String> {
+    let Some(fd) = std::env::var(START_FD_ENV)
+        .ok()
+        .and_then(|v| v.parse::<i32>().ok())
+    else {
+        return Ok(());
+    };
+    let mut byte = 0u8;
+    let got = loop {
+        // SAFETY: reading one byte into a local from a descriptor the launcher gave us.
+        let r = unsafe { libc::read(fd, (&mut byte as *mut u8).cast(), 1) };
+        if r < 0 && std::io::Error::last_os_error().kind() == std::io::ErrorKind::Interrupted {
+            continue;
+        }
+        break r;
+    };
+    // SAFETY: the descriptor is ours and not used again (nothing we start inherits it).
+    unsafe { libc::close(fd) };
+    match got {
+        1 => Ok(()),
+        0 => Err("the launcher ended before the channel emulator was ready".into()),
+        _ => Err(format!("start gate: {}", std::io::Error::last_os_error())),
+    }
+}
+
 fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
     let i = runner.index;
+    pass_start_gate()?;
     let ports = Ports::open(shell, i)?;
     let mut outputs = Outputs {
         trace: std::io::BufWriter::new(

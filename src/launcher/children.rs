@@ -160,12 +160,64 @@ pub(super) fn started(name: String, role: &'static str, pid: u32) -> Proc {
     }
 }
 
-/// Start the emulator and wait for its READY line: the nodes may only start once its services
-/// exist. On failure nothing is left running and the run's IPC files are removed.
+/// The start gate of the node processes (start-up in parallel with the emulator's): a pipe
+/// whose read end every child inherits (its number in `SHOAL_START_FD`). A node process does
+/// its own start-up (exec, the scenario, its runner), then reads one byte before it opens its
+/// ports; the launcher writes one byte per node once the emulator has said READY (its
+/// services exist). Its write end is the launcher's alone: if the launcher dies, the nodes read
+/// end-of-file and exit.
+pub(super) struct StartGate {
+    read: std::os::fd::OwnedFd,
+    write: Option<std::fs::File>,
+}
+
+impl StartGate {
+    pub(super) fn new() -> Result<Self, String> {
+        use std::os::fd::FromRawFd;
+        let mut fds = [0; 2];
+        // SAFETY: pipe(2) writes two new descriptors into `fds`.
+        if unsafe { libc::pipe(fds.as_mut_ptr()) } != 0 {
+            return Err(format!("start gate: {}", std::io::Error::last_os_error()));
+        }
+        // SAFETY: the descriptors were just created and are ours alone.
+        let (read, write) = unsafe {
+            (
+                std::os::fd::OwnedFd::from_raw_fd(fds[0]),
+                std::fs::File::from_raw_fd(fds[1]),
+            )
+        };
+        // Only the read end is inherited by the children.
+        // SAFETY: fcntl on our own descriptor.
+        unsafe { libc::fcntl(fds[1], libc::F_SETFD, libc::FD_CLOEXEC) };
+        Ok(Self {
+            read,
+            write: Some(write),
+        })
+    }
+
+    /// `SHOAL_START_FD` for a child.
+    fn fd(&self) -> String {
+        use std::os::fd::AsRawFd;
+        self.read.as_raw_fd().to_string()
+    }
+
+    /// Let `n` node processes through.
+    pub(super) fn open(&mut self, n: usize) -> Result<(), String> {
+        use std::io::Write;
+        if let Some(mut w) = self.write.take() {
+            w.write_all(&vec![1u8; n])
+                .map_err(|e| format!("start gate: {e}"))?;
+        }
+        Ok(())
+    }
+}
+
+/// Start the emulator; its READY line is awaited by [`await_ready`], so that the node
+/// processes start meanwhile.
 pub(super) fn start_emulator(
     cmd: &ChildCommand,
     realtime: Option<f64>,
-) -> Result<Children, String> {
+) -> Result<(Children, Option<std::process::ChildStdout>), String> {
     let mut emu = cmd.command(&["__emulator"]);
     if let Some(f) = realtime {
         emu.arg("--realtime").arg(f.to_string());
@@ -174,14 +226,26 @@ pub(super) fn start_emulator(
         .stdout(Stdio::piped())
         .spawn()
         .map_err(|e| format!("cannot start the emulator: {e}"))?;
-    let (tell, emulator_progress) = std::sync::mpsc::channel();
-    let mut children = Children {
+    let (_, emulator_progress) = std::sync::mpsc::channel();
+    let children = Children {
         procs: vec![started("emulator".into(), "emulator", child.id())],
         emulator_progress,
         first_tick: None,
     };
+    Ok((children, child.stdout.take()))
+}
+
+/// Wait for the emulator's READY line (its services exist), then follow its progress lines. On
+/// failure every child is killed and reaped and the run's IPC files are removed.
+pub(super) fn await_ready(
+    children: &mut Children,
+    cmd: &ChildCommand,
+    stdout: Option<std::process::ChildStdout>,
+) -> Result<(), String> {
+    let (tell, emulator_progress) = std::sync::mpsc::channel();
+    children.emulator_progress = emulator_progress;
     let mut line = String::new();
-    let mut stdout = child.stdout.take().map(std::io::BufReader::new);
+    let mut stdout = stdout.map(std::io::BufReader::new);
     let ready = stdout
         .as_mut()
         .is_some_and(|o| o.read_line(&mut line).is_ok() && line.trim() == "READY");
@@ -202,13 +266,13 @@ pub(super) fn start_emulator(
     if !ready {
         std::thread::sleep(Duration::from_millis(50));
         children.procs[0].poll();
+        let how = children.emulator().how();
+        children.signal_all(libc::SIGKILL);
+        children.wait_all(Duration::from_secs(2));
         cleanup_run(cmd.ipc);
-        return Err(format!(
-            "the channel emulator did not start ({})",
-            children.emulator().how()
-        ));
+        return Err(format!("the channel emulator did not start ({how})"));
     }
-    Ok(children)
+    Ok(())
 }
 
 /// Start one process per node. If one cannot start, every child is killed and reaped and the
@@ -217,13 +281,16 @@ pub(super) fn start_nodes(
     children: &mut Children,
     cmd: &ChildCommand,
     s: &crate::scenario::Scenario,
+    gate: &StartGate,
 ) -> Result<(), String> {
+    let gate_fd = gate.fd();
     let emulator_pid = children.emulator().pid.to_string();
     for (i, name) in s.node_names().iter().enumerate() {
         let index = i.to_string();
         match cmd
             .command(&["__node", "--index", &index])
             .args(["--emulator-pid", &emulator_pid])
+            .env(shoal_runtime::node_process::START_FD_ENV, &gate_fd)
             .spawn()
         {
             Ok(c) => {

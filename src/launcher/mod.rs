@@ -9,7 +9,7 @@ mod viewer;
 use crate::report;
 use crate::run::RunOptions;
 use crate::scenario::Loaded;
-use children::{start_emulator, start_nodes, ChildCommand, Children, Proc};
+use children::{await_ready, start_emulator, start_nodes, ChildCommand, Children, Proc, StartGate};
 pub use ipc::cleanup_stale;
 use ipc::{cleanup_run, run_ipc};
 use serde_json::json;
@@ -305,8 +305,13 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         ipc: &ipc,
         view: opts.view.is_some(),
     };
-    let mut children = start_emulator(&cmd, realtime)?;
-    start_nodes(&mut children, &cmd, s)?;
+    // The nodes start while the emulator creates the services; they open their ports once it
+    // has (the start gate).
+    let (mut children, emulator_stdout) = start_emulator(&cmd, realtime)?;
+    let mut gate = StartGate::new()?;
+    start_nodes(&mut children, &cmd, s, &gate)?;
+    await_ready(&mut children, &cmd, emulator_stdout)?;
+    gate.open(s.node_count())?;
     let viewer = match opts.view {
         Some(port) => Some(Viewer::start(port, &ipc, s)?),
         None => None,
