@@ -147,12 +147,17 @@ pub const START_FD_ENV: &str = "SHOAL_START_FD";
 /// once the emulator is READY). End-of-file means the launcher is gone. Without
 /// [`START_FD_ENV`] (a node started by hand) there is no gate.
 fn pass_start_gate() -> Result<(), String> {
-    let Some(fd) = std::env::var(START_FD_ENV)
+    match std::env::var(START_FD_ENV)
         .ok()
         .and_then(|v| v.parse::<i32>().ok())
-    else {
-        return Ok(());
-    };
+    {
+        Some(fd) => pass_gate(fd),
+        None => Ok(()),
+    }
+}
+
+/// Read the one byte that lets us through from `fd`, then close it.
+fn pass_gate(fd: i32) -> Result<(), String> {
     let mut byte = 0u8;
     let got = loop {
         // SAFETY: reading one byte into a local from a descriptor the launcher gave us.
@@ -278,4 +283,31 @@ fn run_granted_window(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pass_gate;
+
+    fn pipe() -> (i32, i32) {
+        let mut fds = [0; 2];
+        // SAFETY: pipe(2) writes two new descriptors into `fds`.
+        assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+        (fds[0], fds[1])
+    }
+
+    #[test]
+    fn the_start_gate_lets_one_node_through_per_byte_and_fails_once_the_launcher_is_gone() {
+        let (r1, w1) = pipe();
+        let (r2, w2) = pipe();
+        // SAFETY: writing to and closing our own descriptors.
+        unsafe {
+            assert_eq!(libc::write(w1, [1u8].as_ptr().cast(), 1), 1);
+            libc::close(w1);
+            libc::close(w2);
+        }
+        assert_eq!(pass_gate(r1), Ok(()));
+        let e = pass_gate(r2).unwrap_err();
+        assert!(e.contains("launcher ended"), "{e}");
+    }
 }

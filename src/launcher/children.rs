@@ -89,6 +89,25 @@ impl Children {
         &self.procs[1..]
     }
 
+    /// Has any child of the launcher ended and not been reaped yet? One `waitid` that reaps
+    /// nothing (WNOWAIT), so that the watch loop calls `wait4` on each child only when one
+    /// has ended, not every child every 5 ms.
+    pub(super) fn any_child_ended() -> bool {
+        // SAFETY: waitid with a zeroed siginfo it fills; WNOWAIT leaves the child waitable.
+        let mut info: libc::siginfo_t = unsafe { std::mem::zeroed() };
+        let r = unsafe {
+            libc::waitid(
+                libc::P_ALL,
+                0,
+                &mut info,
+                libc::WEXITED | libc::WNOHANG | libc::WNOWAIT,
+            )
+        };
+        // An error (no children left) also means: look.
+        // SAFETY: si_pid is set by a successful waitid (0 if no child is waitable).
+        r != 0 || unsafe { info.si_pid() } != 0
+    }
+
     pub(super) fn signal_all(&self, sig: i32) {
         for p in &self.procs {
             p.signal_it(sig);

@@ -94,8 +94,9 @@ fn watch(
                 }
             }
         }
+        let look = Children::any_child_ended();
         for (k, p) in children.procs.iter_mut().enumerate() {
-            let ended = p.poll();
+            let ended = if look { p.poll() } else { !p.running() };
             if k > 0 && ended && !announced[k] && p.exit_code() != Some(0) {
                 announced[k] = true;
                 if !quiet && !stalls.emulator {
