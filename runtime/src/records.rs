@@ -3,7 +3,6 @@
 
 use serde_json::{json, Value};
 use shoal_channel::model::{ChannelStats, Counters, DropCounts, DropReason, PacketRecord};
-use std::fmt::Write;
 
 pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s,outcome,reason\n";
 
@@ -11,34 +10,51 @@ pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s
 /// ([`crate::trace::push_float`]); a dropped packet has no `t_rx_s` (it was never received).
 pub fn packet_rows(records: &[PacketRecord], names: &[String], out: &mut String) {
     use crate::trace::push_float;
+    // Plain pushes, not `write!`: one row per receiver of every packet makes this the
+    // emulator's busiest text (the bytes are the same as Display's).
     for r in records {
         push_float(out, r.t_handed);
         out.push(',');
         if let Some(t) = r.t_tx {
             push_float(out, t);
         }
-        let _ = write!(
-            out,
-            ",{},{},{},{},",
-            names[r.src as usize],
-            r.dst.map(|d| names[d as usize].as_str()).unwrap_or("-"),
-            r.seq,
-            r.bytes,
-        );
+        out.push(',');
+        out.push_str(&names[r.src as usize]);
+        out.push(',');
+        out.push_str(r.dst.map(|d| names[d as usize].as_str()).unwrap_or("-"));
+        out.push(',');
+        push_u64(out, r.seq as u64);
+        out.push(',');
+        push_u64(out, r.bytes as u64);
+        out.push(',');
         if let (Some(t), None) = (r.t_rx, r.reason) {
             push_float(out, t);
         }
-        let _ = writeln!(
-            out,
-            ",{},{}",
-            if r.reason.is_none() {
-                "delivered"
-            } else {
-                "dropped"
-            },
-            r.reason.map(|x| x.as_str()).unwrap_or("")
-        );
+        out.push(',');
+        out.push_str(if r.reason.is_none() {
+            "delivered"
+        } else {
+            "dropped"
+        });
+        out.push(',');
+        out.push_str(r.reason.map(|x| x.as_str()).unwrap_or(""));
+        out.push('\n');
     }
+}
+
+/// `v` in decimal, as `Display` writes it.
+fn push_u64(out: &mut String, mut v: u64) {
+    let mut digits = [0u8; 20];
+    let mut k = digits.len();
+    loop {
+        k -= 1;
+        digits[k] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    out.push_str(std::str::from_utf8(&digits[k..]).expect("ASCII digits"));
 }
 
 fn latency(c: &Counters) -> Value {
@@ -166,4 +182,18 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
             "latency_s": latency(&fleet),
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::push_u64;
+
+    #[test]
+    fn integers_are_written_as_display_writes_them() {
+        for v in [0, 7, 10, 99, 1234567890, u32::MAX as u64, u64::MAX] {
+            let mut s = String::from("x");
+            push_u64(&mut s, v);
+            assert_eq!(s, format!("x{v}"));
+        }
+    }
 }
