@@ -51,6 +51,8 @@ struct Ports {
     listener: transport::WakeListener,
     notifier: transport::WakeNotifier,
     odometry: Option<transport::OdometryPublisher>,
+    /// This node's index: its event id on the shared uplink event.
+    index: usize,
 }
 
 impl Ports {
@@ -85,17 +87,31 @@ impl Ports {
             listener,
             notifier,
             odometry,
+            index: i,
         })
     }
 
-    /// Send a frame to the emulator and wake it.
-    fn send(&self, header: FrameHeader, body: &[u8]) -> Result<usize, String> {
-        let n = transport::send_frame(&self.publisher, header, body)?;
-        self.notifier
-            .notify()
-            .map_err(|e| format!("notify: {e:?}"))?;
+    /// Send a frame (`value` encoded into `buf`) to the emulator and wake it, saying who we
+    /// are (our index as the event id).
+    fn send<T: serde::Serialize>(
+        &self,
+        header: FrameHeader,
+        value: &T,
+        buf: &mut Vec<u8>,
+    ) -> Result<usize, String> {
+        let n = transport::send_encoded(&self.publisher, header, value, buf)?;
+        transport::notify_node_id(&self.notifier, self.index)?;
         Ok(n)
     }
+}
+
+/// What the node reuses from window to window, so that a steady run allocates none of it: its
+/// report, the encoding buffer, the trace's text.
+#[derive(Default)]
+struct Scratch {
+    report: crate::frames::Uplink,
+    buf: Vec<u8>,
+    trace: String,
 }
 
 /// What the node writes: its trace as it goes, and its summary part at the end.
@@ -105,13 +121,15 @@ struct Outputs<'a> {
 }
 
 impl Outputs<'_> {
-    fn write_trace(&mut self, runner: &mut NodeRunner) -> Result<(), String> {
+    fn write_trace(&mut self, runner: &mut NodeRunner, text: &mut String) -> Result<(), String> {
+        text.clear();
+        runner.append_trace(text);
         self.trace
-            .write_all(runner.take_trace().as_bytes())
+            .write_all(text.as_bytes())
             .map_err(|e| format!("trace: {e}"))
     }
     fn finish(&mut self, runner: &mut NodeRunner) -> Result<(), String> {
-        self.write_trace(runner)?;
+        self.write_trace(runner, &mut String::new())?;
         self.trace.flush().map_err(|e| format!("trace: {e}"))?;
         let json = serde_json::to_string_pretty(&runner.summary()).expect("summary serialises");
         std::fs::write(self.part_path, json)
@@ -119,8 +137,48 @@ impl Outputs<'_> {
     }
 }
 
+/// The environment variable that names the start gate's descriptor (see
+/// [`pass_start_gate`]).
+pub const START_FD_ENV: &str = "SHOAL_START_FD";
+
+/// The launcher starts the node processes while the emulator is still creating the run's
+/// services, so that their own start-up overlaps the emulator's; a node then waits here, before
+/// it opens any port, until the launcher lets it through (one byte on an inherited pipe, written
+/// once the emulator is READY). End-of-file means the launcher is gone. Without
+/// [`START_FD_ENV`] (a node started by hand) there is no gate.
+fn pass_start_gate() -> Result<(), String> {
+    match std::env::var(START_FD_ENV)
+        .ok()
+        .and_then(|v| v.parse::<i32>().ok())
+    {
+        Some(fd) => pass_gate(fd),
+        None => Ok(()),
+    }
+}
+
+/// Read the one byte that lets us through from `fd`, then close it.
+fn pass_gate(fd: i32) -> Result<(), String> {
+    let mut byte = 0u8;
+    let got = loop {
+        // SAFETY: reading one byte into a local from a descriptor the launcher gave us.
+        let r = unsafe { libc::read(fd, (&mut byte as *mut u8).cast(), 1) };
+        if r < 0 && std::io::Error::last_os_error().kind() == std::io::ErrorKind::Interrupted {
+            continue;
+        }
+        break r;
+    };
+    // SAFETY: the descriptor is ours and not used again (nothing we start inherits it).
+    unsafe { libc::close(fd) };
+    match got {
+        1 => Ok(()),
+        0 => Err("the launcher ended before the channel emulator was ready".into()),
+        _ => Err(format!("start gate: {}", std::io::Error::last_os_error())),
+    }
+}
+
 fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
     let i = runner.index;
+    pass_start_gate()?;
     let ports = Ports::open(shell, i)?;
     let mut outputs = Outputs {
         trace: std::io::BufWriter::new(
@@ -139,10 +197,11 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
     let me = Hello {
         pid: std::process::id(),
     };
-    if ports.send(hello, &codec::encode(&me))? == 0 {
+    let mut scratch = Scratch::default();
+    if ports.send(hello, &me, &mut scratch.buf)? == 0 {
         return Err("the emulator's subscriber is missing".into());
     }
-    let code = lockstep(runner, shell, &ports, &mut outputs)?;
+    let code = lockstep(runner, shell, &ports, &mut outputs, &mut scratch)?;
     outputs.finish(runner)?;
     Ok(code)
 }
@@ -154,17 +213,20 @@ fn lockstep(
     shell: &NodeShell,
     ports: &Ports,
     outputs: &mut Outputs,
+    scratch: &mut Scratch,
 ) -> Result<i32, String> {
     let emulator = shell.emulator_pid.map(Watched::new);
     let mut last_check = Instant::now();
     loop {
-        while let Some((h, body)) = transport::receive_frame(&ports.subscriber)? {
-            match h.kind {
+        while let Some(sample) = transport::receive_frame(&ports.subscriber)? {
+            match sample.user_header().kind {
                 FrameKind::Grant => {
+                    // Decoded in place from shared memory; the sample is released at once.
                     let down: Downlink =
-                        codec::decode(&body).map_err(|e| format!("bad grant: {e}"))?;
-                    run_granted_window(runner, shell, ports, &down)?;
-                    outputs.write_trace(runner)?;
+                        codec::decode(sample.payload()).map_err(|e| format!("bad grant: {e}"))?;
+                    drop(sample);
+                    run_granted_window(runner, shell, ports, &down, scratch)?;
+                    outputs.write_trace(runner, &mut scratch.trace)?;
                 }
                 FrameKind::Stop => return Ok(exit::OK),
                 _ => {}
@@ -204,15 +266,16 @@ fn run_granted_window(
     shell: &NodeShell,
     ports: &Ports,
     down: &Downlink,
+    scratch: &mut Scratch,
 ) -> Result<(), String> {
-    let report = runner.run_window(down);
+    runner.run_window_into(down, &mut scratch.report);
     let header = FrameHeader {
         kind: FrameKind::Report,
         node: runner.index as u32,
         window_start: down.window_start,
         window_len: down.window_len,
     };
-    ports.send(header, &codec::encode(&report))?;
+    ports.send(header, &scratch.report, &mut scratch.buf)?;
     if let Some(p) = &ports.odometry {
         let t = (down.window_start + down.window_len as u64) as f64 * shell.tick_s;
         if let Ok(sample) = p.loan_uninit() {
@@ -220,4 +283,31 @@ fn run_granted_window(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pass_gate;
+
+    fn pipe() -> (i32, i32) {
+        let mut fds = [0; 2];
+        // SAFETY: pipe(2) writes two new descriptors into `fds`.
+        assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+        (fds[0], fds[1])
+    }
+
+    #[test]
+    fn the_start_gate_lets_one_node_through_per_byte_and_fails_once_the_launcher_is_gone() {
+        let (r1, w1) = pipe();
+        let (r2, w2) = pipe();
+        // SAFETY: writing to and closing our own descriptors.
+        unsafe {
+            assert_eq!(libc::write(w1, [1u8].as_ptr().cast(), 1), 1);
+            libc::close(w1);
+            libc::close(w2);
+        }
+        assert_eq!(pass_gate(r1), Ok(()));
+        let e = pass_gate(r2).unwrap_err();
+        assert!(e.contains("launcher ended"), "{e}");
+    }
 }

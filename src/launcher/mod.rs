@@ -9,7 +9,7 @@ mod viewer;
 use crate::report;
 use crate::run::RunOptions;
 use crate::scenario::Loaded;
-use children::{start_emulator, start_nodes, ChildCommand, Children, Proc};
+use children::{await_ready, start_emulator, start_nodes, ChildCommand, Children, Proc, StartGate};
 pub use ipc::cleanup_stale;
 use ipc::{cleanup_run, run_ipc};
 use serde_json::json;
@@ -94,8 +94,9 @@ fn watch(
                 }
             }
         }
+        let look = Children::any_child_ended();
         for (k, p) in children.procs.iter_mut().enumerate() {
-            let ended = p.poll();
+            let ended = if look { p.poll() } else { !p.running() };
             if k > 0 && ended && !announced[k] && p.exit_code() != Some(0) {
                 announced[k] = true;
                 if !quiet && !stalls.emulator {
@@ -223,6 +224,8 @@ fn write_processes_json(
             "name": p.name, "role": p.role, "pid": p.pid,
             "exit_code": p.exit_code(), "signal": p.signal(),
             "max_rss_kib": p.max_rss_kib,
+            "user_cpu_s": p.cpu_s.map(|c| c.0),
+            "system_cpu_s": p.cpu_s.map(|c| c.1),
             "wall_s": p.ended.map(|e| (e - p.started).as_secs_f64()),
         })).collect::<Vec<_>>(),
     });
@@ -303,8 +306,13 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         ipc: &ipc,
         view: opts.view.is_some(),
     };
-    let mut children = start_emulator(&cmd, realtime)?;
-    start_nodes(&mut children, &cmd, s)?;
+    // The nodes start while the emulator creates the services; they open their ports once it
+    // has (the start gate).
+    let (mut children, emulator_stdout) = start_emulator(&cmd, realtime)?;
+    let mut gate = StartGate::new()?;
+    start_nodes(&mut children, &cmd, s, &gate)?;
+    await_ready(&mut children, &cmd, emulator_stdout)?;
+    gate.open(s.node_count())?;
     let viewer = match opts.view {
         Some(port) => Some(Viewer::start(port, &ipc, s)?),
         None => None,
