@@ -6,6 +6,7 @@ mod figure;
 mod fleet;
 mod folder;
 mod inprocess;
+mod keys;
 mod launcher;
 mod link;
 mod load;
@@ -144,6 +145,9 @@ enum Cmd {
     /// Compare two finished runs: the metrics of their summary.json that differ, and an
     /// overlay of their trajectories.
     Compare(compare::CompareArgs),
+    /// List every scenario key with its type, unit, default, allowed range and doc, or print
+    /// the JSON Schema of scenario files (for editors).
+    Keys(keys::KeysArgs),
     /// Print a shell completion script, e.g. `shoal completions bash > ~/.local/share/bash-completion/completions/shoal`.
     Completions {
         /// bash, zsh, fish, elvish or powershell.
@@ -287,6 +291,7 @@ fn main() {
             | Cmd::Link(_)
             | Cmd::Compare(_)
             | Cmd::Completions { .. }
+            | Cmd::Keys(_)
     ) {
         // Commands that only print end quietly when their reader goes (`shoal check x | head`),
         // as Unix tools do; the others keep Rust's default (a write error, not a signal), so
@@ -311,6 +316,7 @@ fn main() {
         Cmd::Link(args) => link::run(&args),
         Cmd::Plot { run_dir } => plot_again(&run_dir),
         Cmd::Compare(args) => compare::run(&args),
+        Cmd::Keys(args) => keys::run(&args),
         Cmd::Completions { shell } => {
             use clap::CommandFactory;
             clap_complete::generate(shell, &mut Cli::command(), "shoal", &mut std::io::stdout());

@@ -10,6 +10,7 @@ use std::f64::consts::PI;
 
 /// Which reference generator a tracker runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum ReferenceKind {
     /// The decentralised exosystem (5.3)–(5.4); its heading phi travels through the channel.
@@ -21,6 +22,7 @@ pub enum ReferenceKind {
 
 /// Phase of tracker i of N in (5.20).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum PhaseConvention {
     /// (i−1)·2π/N: uniform for every N.
@@ -33,29 +35,36 @@ pub enum PhaseConvention {
 /// `[tracking.encircle]`: chapter 5's parameters. Values the thesis does not give are
 /// marked chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct EncircleConfig {
     pub reference: ReferenceKind,
     /// Radius R of the circle about the target, m (thesis: 5 in ch. 6; chosen 5 here too).
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1e5)))]
     pub radius_m: f64,
     /// Angular velocity omega_0 of the circular motion, rad/s; its sign sets the direction
     /// (positive: counter-clockwise). Chosen: 0.1 (0.5 m/s on R = 5 m).
+    #[cfg_attr(feature = "schema", schemars(range(min = -10.0, max = 10.0)))]
     pub omega0_rad_s: f64,
     /// delta of (5.6): the tracked point lies delta ahead of the vehicle, m (thesis: 0.2).
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 100.0)))]
     pub delta_m: f64,
     /// Diagonal of K in (5.8), 1/s (thesis: 2 and 8).
     pub gain_per_s: [f64; 2],
     /// The circular law's gain k of (5.4), written dimensionless: the law uses
     /// k = kappa / (omega_0·R)², the unit-speed form of Sepulchre's beacon control. Chosen: 0.5
     /// (faster to the circle than 1 or more, which overshoot with the potential).
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1000.0)))]
     pub circle_gain: f64,
     /// k_u of the potential (5.4), rad/s. Chosen: 0.05.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 100.0)))]
     pub potential_gain_rad_s: f64,
     /// Section 5.5: use the vehicles' own headings in the potential instead of the virtual
     /// vehicles' (not backed by analysis, as the thesis says).
     pub heading_feedback: bool,
     pub phase: PhaseConvention,
     /// Period of each tracker's broadcast of phi, s (chosen: 1).
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 86_400.0)))]
     pub exchange_period_s: f64,
 }
 

@@ -136,16 +136,22 @@ impl TargetTrack {
 /// drops by the decrease rate (cumulative); once lowered it is held until the error falls
 /// below `reset_below_m`, then the nominal speed returns; never below `min_speed_mps`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SpeedAdjustConfig {
     /// Fraction removed per report (thesis: 0.10).
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1.0)))]
     pub decrease_rate: f64,
     /// Threshold1 and Threshold2 of Algorithm 1, m (thesis: 1.2 and 2.0).
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1e6)))]
     pub threshold1_m: f64,
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1e6)))]
     pub threshold2_m: f64,
     /// Threshold3: the lowest speed, m/s (thesis: 0.05).
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 20.0)))]
     pub min_speed_mps: f64,
     /// The hysteresis: the nominal speed returns below this error, m (thesis: 0.65).
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1e6)))]
     pub reset_below_m: f64,
 }
 
@@ -234,6 +240,7 @@ pub fn formation_cross_track_error(errors_m: &[f64]) -> f64 {
 
 /// How the trackers steer (guidance law "cmpf" or "encircle").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TrackingConfig {
     /// The node whose state defines the path frame {P} (a `[[target]]` or a vehicle).
@@ -248,6 +255,7 @@ pub struct TrackingConfig {
     pub propagate_target: bool,
     /// K of (6.12): bound of the virtual frame's correction speed, m/s (thesis: 0.05).
     #[serde(default = "default_frame_gain")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 10.0)))]
     pub frame_gain_mps: f64,
     /// Follow the virtual frame {VP} (6.9); false: the path frame {P} itself (6.7).
     #[serde(default = "yes")]
@@ -256,14 +264,17 @@ pub struct TrackingConfig {
     /// straight to it; {VP} starts at the formation centre when it comes closer, m. 0: start
     /// {VP} at once at the initial formation centre (Fig. 6.4).
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1e6)))]
     pub approach_threshold_m: f64,
     /// Speed of the straight approach, m/s.
     #[serde(default = "default_approach_speed")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 5.0)))]
     pub approach_speed_mps: f64,
     /// Algorithm 1: every tracker reports its cross-track error to the leader at this
     /// interval, and the leader relays the formation error (6.13) to the target, s (chosen:
     /// 10 s; 0 = no reports).
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 86_400.0)))]
     pub report_interval_s: f64,
     /// The leading (relaying) tracker; absent: the first vehicle.
     #[serde(default, skip_serializing_if = "Option::is_none")]

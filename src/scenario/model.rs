@@ -6,27 +6,33 @@ use shoal_agents::{FaultConfig, TargetConfig, VehicleConfig, WorldConfig};
 use shoal_channel::ChannelConfig;
 
 /// The `[sim]` table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
     /// Mission length, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0), range(max = 2_592_000.0))]
     pub duration_s: f64,
     /// Control period: one lockstep tick, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0), range(max = 10.0))]
     pub tick_s: f64,
     /// Physics integration steps per tick (fixed-step RK4).
+    #[schemars(range(min = 1, max = 1000))]
     pub physics_substeps: u32,
     /// Upper bound on the synchronisation window, ticks. The emulator uses the largest window
     /// the channel and the nodes' promises allow, up to this (1 = synchronise every tick). An
     /// execution setting: it changes only how often the processes synchronise, never an
     /// outcome (see ARCHITECTURE.md).
+    #[schemars(range(min = 1, max = 10_000))]
     pub max_sync_window_ticks: u32,
     /// Final part of the mission over which steady-state figures are taken, s.
+    #[schemars(extend("exclusiveMinimum" = 0.0))]
     pub final_window_s: f64,
     /// Stall watchdog, s of wall time: a node that does not report a granted window, or an
     /// emulator that shows no progress, for this long is killed as stalled (0: off; absent:
     /// [`DEFAULT_STALL_TIMEOUT_S`]). An execution setting: it never changes an outcome of a
     /// run that does not stall, and is left out of the resolved scenario unless set.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(range(min = 0.0, max = 86_400.0), extend("default" = DEFAULT_STALL_TIMEOUT_S))]
     pub stall_timeout_s: Option<f64>,
 }
 
@@ -55,7 +61,7 @@ impl Default for SimConfig {
 }
 
 /// A whole scenario file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Short name, used for the default output folder.
@@ -65,6 +71,7 @@ pub struct Scenario {
     /// Seed of every random source of the run: any u64. TOML integers stop at 2^63 − 1, so a
     /// larger seed is written as a quoted decimal string (`seed = "18446744073709551615"`).
     #[serde(default = "default_seed", with = "seed_u64")]
+    #[schemars(schema_with = "seed_u64::schema")]
     pub seed: u64,
     #[serde(default)]
     pub sim: SimConfig,
@@ -102,6 +109,17 @@ mod seed_u64 {
             Ok(v) => s.serialize_i64(v),
             Err(_) => s.serialize_str(&seed.to_string()),
         }
+    }
+
+    /// An integer in 0..=2^63 − 1, or a decimal string for any u64.
+    pub fn schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "anyOf": [
+                { "type": "integer", "minimum": 0 },
+                { "type": "string", "pattern": "^\\s*[0-9]{1,20}\\s*$" }
+            ],
+            "default": super::default_seed()
+        })
     }
 
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {

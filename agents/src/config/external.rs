@@ -7,6 +7,7 @@ use shoal_base::FieldError;
 
 /// Which part the external process plays.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum ExternalKind {
     /// Shoal simulates the body (the vehicle's `model`, noise, current); the process commands it.
@@ -17,6 +18,7 @@ pub enum ExternalKind {
 
 /// An external node: started by Shoal (`command`) or waited for (`attach`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ExternalConfig {
     pub kind: ExternalKind,
@@ -30,6 +32,7 @@ pub struct ExternalConfig {
     pub attach: bool,
     /// How long to wait for the process's hello, and for each of its replies, s.
     #[serde(default = "default_timeout")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 3600.0)))]
     pub timeout_s: f64,
 }
 

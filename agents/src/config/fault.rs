@@ -8,6 +8,7 @@ use shoal_base::FieldError;
 
 /// What a `[[fault]]` does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum FaultKind {
     /// The node hands its modem 1 to 40 random bytes once per `period_s` (a corrupted stack):
@@ -29,28 +30,35 @@ impl FaultKind {
 /// One `[[fault]]` as the scenario file writes it: tagged by `kind`, each kind with only its
 /// own fields besides the common `node`, `from_s` and `to_s`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum FaultSpec {
     GarbagePackets {
         node: String,
+        #[cfg_attr(feature = "schema", schemars(range(min = 0.0)))]
         from_s: f64,
         to_s: f64,
         /// Period of the random packets, s.
         #[serde(default = "default_fault_period")]
+        #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 86_400.0)))]
         period_s: f64,
     },
     ForcedSpeed {
         node: String,
+        #[cfg_attr(feature = "schema", schemars(range(min = 0.0)))]
         from_s: f64,
         to_s: f64,
         /// Forced speed, m/s.
+        #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 100.0)))]
         speed_mps: f64,
     },
     HeadingOffset {
         node: String,
+        #[cfg_attr(feature = "schema", schemars(range(min = 0.0)))]
         from_s: f64,
         to_s: f64,
         /// Heading offset, degrees.
+        #[cfg_attr(feature = "schema", schemars(range(min = -360.0, max = 360.0)))]
         offset_deg: f64,
     },
 }
@@ -59,6 +67,7 @@ pub enum FaultSpec {
 /// exactly for `forced_speed`, `offset_deg` for `heading_offset`. (`period_s` is that of
 /// `garbage_packets`, 1 s for the other kinds, which send nothing.)
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(from = "FaultSpec", into = "FaultSpec")]
 pub struct FaultConfig {
     pub kind: FaultKind,

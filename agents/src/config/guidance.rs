@@ -7,6 +7,7 @@ use shoal_base::FieldError;
 
 /// The guidance law, tagged by `law`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "law", rename_all = "lowercase")]
 pub enum GuidanceConfig {
     /// Line of sight (3.15) on the tangent line at the projection.
@@ -76,10 +77,12 @@ impl GuidanceConfig {
 
 /// `{ law = "los", lookahead_m }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct LosConfig {
     /// LOS look-ahead distance d_LOS of (3.15c), m.
     #[serde(default = "default_lookahead")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 10_000.0)))]
     pub lookahead_m: f64,
 }
 
@@ -106,15 +109,18 @@ impl LosConfig {
 
 /// `{ law = "ilos", lookahead_m, sigma }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct IlosConfig {
     /// Look-ahead distance, m.
     #[serde(default = "default_lookahead")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 10_000.0)))]
     pub lookahead_m: f64,
     /// Integral gain sigma, in (0, 10]. The integral moves the look-ahead point by
     /// sigma·y_int (y_int in s, so sigma is in fact m/s); keep it well below the surge speed.
     /// See `guidance/ilos.rs`.
     #[serde(default = "default_ilos_sigma")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 10.0)))]
     pub sigma: f64,
 }
 
@@ -134,6 +140,7 @@ impl IlosConfig {
 
 /// `{ law = "maurya", omega_n_rad_s, zeta }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct MauryaConfig {
     /// Natural frequency of P. Maurya's law (3.21), rad/s (thesis: 0.08, 0.12, for ch. 3
@@ -141,9 +148,11 @@ pub struct MauryaConfig {
     /// measured by `shoal reproduce` (with u = v_d, section 6.6) that keeps Tables 6.1
     /// (R = 4..10 m) and 6.2 within 0.10 m (the window is about 0.0875–0.0925).
     #[serde(default = "default_omega_n")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 10.0)))]
     pub omega_n_rad_s: f64,
     /// Damping factor of P. Maurya's law (3.21).
     #[serde(default = "default_zeta")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 10.0)))]
     pub zeta: f64,
 }
 
@@ -172,6 +181,7 @@ impl MauryaConfig {
 /// `{ law = "reference", heading_schedule_deg, speed_schedule_mps }`: [time s, heading deg]
 /// and [time s, speed m/s] steps; at least one of them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ReferenceConfig {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -207,6 +217,7 @@ impl ReferenceConfig {
 
 /// `{ law = "cmpf", local = { law = "maurya", ... } }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CmpfConfig {
     /// The path-following law in the virtual frame {VP} (and on the approach line).
@@ -216,6 +227,7 @@ pub struct CmpfConfig {
 
 /// A tracker's local law, tagged by `law`: P. Maurya's (the thesis', the default) or LOS.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "law", rename_all = "lowercase")]
 pub enum LocalLaw {
     Maurya(MauryaConfig),
@@ -239,6 +251,7 @@ impl LocalLaw {
 
 /// `{ law = "encircle" }`: its parameters are the scenario's `[tracking.encircle]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct EncircleConfig {}
 

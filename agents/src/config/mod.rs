@@ -38,6 +38,7 @@ fn finite2(e: &mut Vec<FieldError>, path: String, v: [f64; 2]) {
 
 /// One `[[vehicle]]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct VehicleConfig {
     /// Unique node name.
@@ -49,12 +50,15 @@ pub struct VehicleConfig {
     pub position_m: [f64; 2],
     /// Initial heading, degrees from the x axis, counter-clockwise.
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = -360.0, max = 360.0)))]
     pub heading_deg: f64,
     /// Initial surge speed, m/s.
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 5.0)))]
     pub initial_speed_mps: f64,
     /// Desired surge speed where the path sets none, m/s.
     #[serde(default = "default_speed")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 3.0)))]
     pub speed_mps: f64,
     /// The guidance law and its parameters (absent: LOS with an 8 m look-ahead).
     #[serde(default)]
@@ -68,37 +72,46 @@ pub struct VehicleConfig {
     pub current_compensation: bool,
     /// Gains k3 (1/s) and k4 (1/s²) of the complementary filter (3.25).
     #[serde(default = "default_k3")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 100.0)))]
     pub filter_k3: f64,
     #[serde(default = "default_k4")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 100.0)))]
     pub filter_k4: f64,
     /// Standard deviations of the navigation noise: position (GPS-like), m, and water-relative
     /// velocity (DVL-like), m/s. Seeded from the scenario.
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 100.0)))]
     pub position_noise_m: f64,
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 10.0)))]
     pub velocity_noise_mps: f64,
     /// Period of the state broadcast, s (0 = never broadcast). When absent: 1 s, or 0 for a
     /// vehicle that coordinates (its coordination messages carry what its neighbours need, and
     /// State would take the channel from them and blur the broadcast counts k_c is tuned by);
     /// the launcher records the value ([`VehicleConfig::resolve_state_period`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 86_400.0)))]
     pub broadcast_period_s: Option<f64>,
     /// Time of the first broadcast within the period, s. When absent, the launcher spreads the
     /// nodes evenly over the period (node i of N at i·period/N) and records the value.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0)))]
     pub broadcast_phase_s: Option<f64>,
     /// Each state broadcast is delayed by a random whole number of ticks up to this, s
     /// (uniform, seeded: ChaCha8 stream 3000 + node index); 0 = on the period exactly. Keeps
     /// periodic senders from phase-locking; less than the period.
     #[serde(default, skip_serializing_if = "is_zero")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 86_400.0)))]
     pub broadcast_jitter_s: f64,
     /// Coordination: metres of path per unit of gamma (4.5)–(4.6). Absent: the radius for
     /// circles (gamma = S/R, rad), the mean semi-axis for ellipses, 1 for lines (gamma = S, m).
     /// For non-aligned lines (4.3) use 2·cos(alpha) on the second vehicle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1e9)))]
     pub gamma_scale: Option<f64>,
     /// Formation offset added to gamma (end of section 4.2), gamma units.
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = -1e9, max = 1e9)))]
     pub gamma_offset: f64,
     /// Present: the vehicle is an external process (docs/protocol.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -150,6 +163,7 @@ impl VehicleConfig {
 /// The `[world]` table: the ocean current of (3.23), optionally varying slowly:
 /// v_c(t) = current_mps + current_amplitude_mps·sin(2π t / current_period_s).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct WorldConfig {
     /// Mean current, m/s.
@@ -157,6 +171,7 @@ pub struct WorldConfig {
     /// Amplitude of its slow variation, m/s.
     pub current_amplitude_mps: [f64; 2],
     /// Period of the variation, s.
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1e9)))]
     pub current_period_s: f64,
 }
 
@@ -182,6 +197,7 @@ impl WorldConfig {
 
 /// One `[[target]]`: moves at constant velocity and broadcasts its state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TargetConfig {
     pub name: String,
@@ -192,12 +208,15 @@ pub struct TargetConfig {
     pub velocity_mps: [f64; 2],
     /// Period of the state broadcast, s (0 = never broadcast).
     #[serde(default = "default_target_period")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 86_400.0)))]
     pub broadcast_period_s: f64,
     /// See [`VehicleConfig::broadcast_phase_s`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0)))]
     pub broadcast_phase_s: Option<f64>,
     /// See [`VehicleConfig::broadcast_jitter_s`] (stream 3000 + node index).
     #[serde(default, skip_serializing_if = "is_zero")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 86_400.0)))]
     pub broadcast_jitter_s: f64,
     /// Present: the target moves along this path (line, waypoints, lawn-mower, ...) at
     /// `speed_mps` instead of at `velocity_mps`.
@@ -205,12 +224,15 @@ pub struct TargetConfig {
     pub path: Option<PathConfig>,
     /// Speed along `path`, m/s (absent: |velocity_mps|).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 20.0)))]
     pub speed_mps: Option<f64>,
     /// Rotation omega_P of the path frame {P} attached to the target (section 6.3), rad/s,
     /// and its initial orientation, degrees. Part of the mission plan every tracker knows.
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = -10.0, max = 10.0)))]
     pub frame_rate_rad_s: f64,
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = -360.0, max = 360.0)))]
     pub frame_heading_deg: f64,
     /// Algorithm 1 (section 6.6.5): lower the speed on the formation error reports.
     #[serde(default, skip_serializing_if = "Option::is_none")]

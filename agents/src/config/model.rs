@@ -8,6 +8,7 @@ use shoal_base::FieldError;
 
 /// The motion model, tagged by `type`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "type", rename_all = "lowercase")]
 pub enum ModelConfig {
     /// The MEDUSA 3-DOF dynamics (2.13)–(2.15) with its LQR heading loop and speed law.
@@ -38,6 +39,7 @@ impl ModelConfig {
 
 /// Normalisation presets of the heading LQR (3.7)–(3.9); both with tau_max = 5 N·m.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum HeadingLoop {
     /// psi_max = 80°, r_max = 2 rad/s, v_max = 1 m/s: the slow loop (about 0.4 rad/s) that
@@ -60,27 +62,35 @@ impl HeadingLoop {
 
 /// `model = { type = "medusa", ... }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct MedusaConfig {
     /// Heading-loop normalisation preset; the four fields after it override its values.
     #[serde(default)]
     pub heading_loop: HeadingLoop,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 180.0)))]
     pub psi_max_deg: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1000.0)))]
     pub r_max_rad_s: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1000.0)))]
     pub v_max_mps: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1000.0)))]
     pub tau_max_nm: Option<f64>,
     /// Surge speed about which (3.4) is linearised, m/s (the thesis: 1 m/s).
     #[serde(default = "default_lin_speed")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 3.0)))]
     pub linearization_surge_mps: f64,
     /// Thruster limits: common mode (surge force, N) and differential mode (yaw moment, N·m).
     /// 40 N holds about 1.25 m/s by (3.14); 5 N·m is the tau_max of both presets.
     #[serde(default = "default_max_force")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1000.0)))]
     pub max_surge_force_n: f64,
     #[serde(default = "default_max_moment")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1000.0)))]
     pub max_yaw_moment_nm: f64,
 }
 
@@ -158,13 +168,17 @@ impl MedusaConfig {
 /// `model = { type = "unicycle", ... }`: its limits, m/s and rad/s, and its heading-error
 /// gain, 1/s.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct UnicycleConfig {
     #[serde(default = "default_max_speed")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 20.0)))]
     pub max_speed_mps: f64,
     #[serde(default = "default_max_yaw_rate")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 10.0)))]
     pub max_yaw_rate_rad_s: f64,
     #[serde(default = "default_heading_gain")]
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 100.0)))]
     pub heading_gain_per_s: f64,
 }
 

@@ -9,6 +9,7 @@ use shoal_base::FieldError;
 
 /// A path, tagged by `type`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "type", rename_all = "lowercase")]
 pub enum PathConfig {
     /// A straight line through `start_m` and `end_m`, extending beyond both.
@@ -25,6 +26,7 @@ pub enum PathConfig {
 
 /// `{ type = "line", start_m, end_m }`: two points on the line, in the direction of travel, m.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct LinePath {
     pub start_m: [f64; 2],
@@ -35,6 +37,7 @@ pub struct LinePath {
 
 /// `{ type = "waypoints", points_m }`: at least two points, m.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct WaypointsPath {
     pub points_m: Vec<[f64; 2]>,
@@ -46,13 +49,18 @@ pub struct WaypointsPath {
 /// direction (degrees, default 0), leg length (m), spacing (m), number of legs, and which way
 /// the pattern steps (default left).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct LawnmowerPath {
     pub origin_m: [f64; 2],
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = -360.0, max = 360.0)))]
     pub heading_deg: f64,
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1e6)))]
     pub leg_length_m: f64,
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1e6)))]
     pub spacing_m: f64,
+    #[cfg_attr(feature = "schema", schemars(range(min = 1, max = 1000)))]
     pub legs: u32,
     #[serde(default = "default_true")]
     pub turn_left: bool,
@@ -62,9 +70,11 @@ pub struct LawnmowerPath {
 
 /// `{ type = "circle", center_m, radius_m }`, counter-clockwise unless `clockwise`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CirclePath {
     pub center_m: [f64; 2],
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1e6)))]
     pub radius_m: f64,
     #[serde(default)]
     pub clockwise: bool,
@@ -74,11 +84,13 @@ pub struct CirclePath {
 
 /// `{ type = "ellipse", center_m, semi_axes_m }`, rotated by `rotation_deg` (default 0).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct EllipsePath {
     pub center_m: [f64; 2],
     pub semi_axes_m: [f64; 2],
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = -360.0, max = 360.0)))]
     pub rotation_deg: f64,
     #[serde(default)]
     pub clockwise: bool,

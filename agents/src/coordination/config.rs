@@ -13,6 +13,7 @@ use shoal_base::FieldError;
 /// Laplacian term, which needs neighbours of neighbours; these are what every party can compute,
 /// so that the sender's estimate of itself evolves exactly as its neighbours' estimate of it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum EstimatorRate {
     /// gamma_hat' = v_r.
@@ -30,6 +31,7 @@ pub enum EstimatorRate {
 
 /// The coordination law, tagged by `type`. Absent: tanh with k_e = 0.2.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum LawConfig {
     /// (4.22): v_c = −k_e·tanh(zeta).
@@ -40,19 +42,24 @@ pub enum LawConfig {
 
 /// `{ type = "tanh", k_e }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct TanhConfig {
     /// Bound of the correction, gamma units/s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 100.0)))]
     pub k_e: f64,
 }
 
 /// `{ type = "saturated", k_c_gain, saturation }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct SaturatedConfig {
     /// Gain, 1/s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 100.0)))]
     pub k_c_gain: f64,
     /// Saturation, gamma units/s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 100.0)))]
     pub saturation: f64,
 }
 
@@ -77,6 +84,7 @@ impl Default for LawConfig {
 
 /// When a vehicle broadcasts, tagged by `type`. Absent: event-triggered, k_c = 0.15.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum PolicyConfig {
     /// Every tick.
@@ -91,36 +99,47 @@ pub enum PolicyConfig {
 
 /// `{ type = "continuous" }`: no parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ContinuousConfig {}
 
 /// `{ type = "periodic", period_s }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PeriodicConfig {
     /// Period, s (at least one tick).
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 86_400.0)))]
     pub period_s: f64,
 }
 
 /// `{ type = "event", k_c, max_silence_s }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct EventConfig {
     /// Threshold k_c of (6.14), gamma units.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1e6)))]
     pub k_c: f64,
     /// Heartbeat: broadcast anyway after this long without a broadcast, s (0 = none).
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 86_400.0)))]
     pub max_silence_s: f64,
 }
 
 /// `{ type = "decaying", c0, c1, alpha, max_silence_s }`: DSOR's MEDUSA software's threshold.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct DecayingConfig {
     /// c0 + c1·e^(−alpha·t): gamma units, gamma units, 1/s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1e6)))]
     pub c0: f64,
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1e6)))]
     pub c1: f64,
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 100.0)))]
     pub alpha: f64,
     /// Heartbeat, s (0 = none); see [`EventConfig::max_silence_s`].
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 86_400.0)))]
     pub max_silence_s: f64,
 }
 
@@ -161,10 +180,12 @@ impl PolicyConfig {
 
 /// The `[coordination]` table: present means the vehicles coordinate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct CoordinationConfig {
     /// Common rate of the path parameters v_r, gamma units/s (m/s on lines with
     /// gamma_scale_m = 1; rad/s on circles, where gamma = S/R).
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 100.0)))]
     pub v_r: f64,
     pub law: LawConfig,
     pub policy: PolicyConfig,
@@ -172,6 +193,7 @@ pub struct CoordinationConfig {
     /// i·first_broadcast_spread_s/N, so that a fleet that starts together does not talk at
     /// once. Absent: the periodic policy's period_s, otherwise 1 s.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 86_400.0)))]
     pub first_broadcast_spread_s: Option<f64>,
     pub estimator_rate: EstimatorRate,
     /// Propagate a received gamma over its age (t_now − the sender's stamp) at the rate of
@@ -182,11 +204,13 @@ pub struct CoordinationConfig {
     /// 259 broadcasts against 106 at 0 s; 109 with time stamps).
     pub timestamps: bool,
     /// Formation is reached once every |zeta_i| stays below this, gamma units.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1e6)))]
     pub formation_threshold: f64,
     /// Each heartbeat (`max_silence_s`) or periodic-policy broadcast is late by a random whole
     /// number of ticks up to this, s (uniform, seeded: ChaCha8 stream 4000 + node index);
     /// 0 = exactly on time. Keeps vehicles with one period from phase-locking.
     #[serde(skip_serializing_if = "is_zero")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 86_400.0)))]
     pub timing_jitter_s: f64,
 }
 

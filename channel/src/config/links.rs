@@ -6,6 +6,7 @@ use shoal_base::{check_range, FieldError};
 
 /// Who may decode whom. Sound ignores this graph: any transmission in range can collide.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum GraphKind {
     /// Every node hears every other node.
@@ -21,17 +22,22 @@ pub enum GraphKind {
 
 /// Two-state Gilbert–Elliott bursty loss, per directed link, stepped once per packet on the link.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct BurstConfig {
     /// Probability of going from the good to the bad state at a packet, in [0, 1].
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1.0)))]
     pub p_good_to_bad: f64,
     /// Probability of leaving the bad state at a packet, in (0, 1]; mean burst = 1/p packets.
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 1.0)))]
     pub p_bad_to_good: f64,
     /// Loss probability in the good state, in [0, 1].
     #[serde(default)]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1.0)))]
     pub loss_good: f64,
     /// Loss probability in the bad state, in [0, 1].
     #[serde(default = "one")]
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1.0)))]
     pub loss_bad: f64,
 }
 
@@ -41,6 +47,7 @@ fn one() -> f64 {
 
 /// A scheduled outage: a whole node (deaf and mute) or one undirected link, over [from_s, to_s).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct OutageConfig {
     /// Node name: the node's modem neither delivers nor receives.
@@ -50,6 +57,7 @@ pub struct OutageConfig {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub link: Option<[String; 2]>,
     /// Start of the outage, s of simulated time.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0)))]
     pub from_s: f64,
     /// End of the outage (exclusive), s.
     pub to_s: f64,

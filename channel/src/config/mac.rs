@@ -7,6 +7,7 @@ use shoal_base::{check_range, FieldError};
 
 /// The MAC, tagged by `type`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "type", rename_all = "lowercase")]
 pub enum Mac {
     /// Transmit as soon as the modem is free.
@@ -37,16 +38,20 @@ impl Mac {
 
 /// `{ type = "aloha" }`: no parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct AlohaConfig {}
 
 /// `{ type = "tdma", slot_s, guard_s, order }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct TdmaConfig {
     /// Slot length, s.
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0), range(max = 3600.0)))]
     pub slot_s: f64,
     /// Guard at the end of each slot (absorbs propagation), s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0)))]
     pub guard_s: f64,
     /// Slot order by node name, each once; nodes not listed take the following slots in
     /// scenario order (empty: scenario order). A frame has one slot per node.
@@ -87,11 +92,14 @@ impl TdmaConfig {
 
 /// `{ type = "csma", backoff_s, max_backoffs }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct CsmaConfig {
     /// Longest random back-off, s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 3600.0)))]
     pub backoff_s: f64,
     /// Back-offs before giving up (`backoff_exhausted`).
+    #[cfg_attr(feature = "schema", schemars(range(min = 0, max = 1000)))]
     pub max_backoffs: u32,
 }
 

@@ -12,23 +12,32 @@ use serde::{Deserialize, Serialize};
 
 /// The `[channel]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields, default)]
 pub struct ChannelConfig {
     /// Speed of sound in water, m/s (the nominal 1500; 1450–1550 in the sea).
+    #[cfg_attr(feature = "schema", schemars(range(min = 1400.0, max = 1600.0)))]
     pub sound_speed_mps: f64,
     /// Modem bit rate, bit/s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 1.0, max = 1e6)))]
     pub bitrate_bps: f64,
     /// Bits every transmission carries besides the payload (preamble, addresses, CRC), bits.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0, max = 100_000)))]
     pub header_bits: u32,
     /// Independent loss probability per reception attempt, in [0, 1].
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1.0)))]
     pub loss: f64,
     /// Extra delay added to every reception (modem processing, stack), s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 3600.0)))]
     pub extra_delay_s: f64,
     /// Seeded jitter added to every reception, uniform in [0, jitter_s], s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 3600.0)))]
     pub jitter_s: f64,
     /// Farthest distance at which a transmission is heard at all, m.
+    #[cfg_attr(feature = "schema", schemars(extend("exclusiveMinimum" = 0.0)))]
     pub max_range_m: f64,
     /// Packets a modem holds while it is transmitting another, packets.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0, max = 10_000)))]
     pub queue_capacity: u32,
     /// "fifo": waiting packets go out in order; "newest": a new packet replaces the waiting
     /// ones (dropped as `superseded`): state messages where only the latest matters.
@@ -45,11 +54,14 @@ pub struct ChannelConfig {
     /// "nanomodem".
     pub modem: String,
     /// Airtime overhead on the air before the payload (preamble, synchronisation), s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 60.0)))]
     pub preamble_s: f64,
     /// Receiver processing time added to every delivery, s.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 60.0)))]
     pub processing_s: f64,
     /// Longest payload the modem accepts, bytes, at most 1024 (a packet's frame); longer
     /// packets are dropped at the sender as `too_long`.
+    #[cfg_attr(feature = "schema", schemars(range(min = 1, max = shoal_base::codec::MAX_PACKET_BYTES)))]
     pub max_payload_bytes: u32,
     /// Measured airtime per payload size, [[bytes, seconds], ...] (interpolated, extrapolated
     /// from the last two points); replaces (8·bytes + header_bits)/bitrate when not empty.
@@ -60,28 +72,39 @@ pub struct ChannelConfig {
     pub modulation: Modulation,
     /// How far a real receiver falls short of the AWGN bound (multipath, Doppler), dB: the
     /// BER formulas see SINR minus this. Not applied to `per_table` (already measured).
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 100.0)))]
     pub implementation_loss_db: f64,
     /// Measured [[SNR dB, PER], ...] for `modulation = "table"`, by increasing SNR.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub per_table: Vec<[f64; 2]>,
     /// Source level, dB re 1 µPa at 1 m.
+    #[cfg_attr(feature = "schema", schemars(range(min = 100.0, max = 240.0)))]
     pub source_level_db: f64,
     /// Carrier frequency and bandwidth of the modem, kHz.
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.1, max = 1000.0)))]
     pub carrier_khz: f64,
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.01)))]
     pub bandwidth_khz: f64,
     /// Spreading factor k of the transmission loss: 1 cylindrical, 1.5 practical, 2 spherical.
+    #[cfg_attr(feature = "schema", schemars(range(min = 1.0, max = 2.0)))]
     pub spreading_factor: f64,
     /// Absorption model: "thorp" or "francois_garrison".
     pub absorption: Absorption,
     /// Sound speed: "constant" (`sound_speed_mps`) or "mackenzie" (from T, S, D).
     pub sound_speed_model: SoundSpeedModel,
     /// Water temperature (°C), salinity (ppt), depth (m), pH: for Mackenzie and Francois–Garrison.
+    #[cfg_attr(feature = "schema", schemars(range(min = -2.0, max = 40.0)))]
     pub temperature_c: f64,
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 45.0)))]
     pub salinity_ppt: f64,
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 11_000.0)))]
     pub depth_m: f64,
+    #[cfg_attr(feature = "schema", schemars(range(min = 6.0, max = 9.5)))]
     pub ph: f64,
     /// Ambient noise: wind speed (m/s) and shipping activity (0 to 1).
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 60.0)))]
     pub wind_mps: f64,
+    #[cfg_attr(feature = "schema", schemars(range(min = 0.0, max = 1.0)))]
     pub shipping: f64,
     /// Medium access, a table tagged by `type`: `{ type = "aloha" }` (transmit when the
     /// modem is free), `{ type = "tdma", ... }` (own slots), `{ type = "csma", ... }` (sense,
@@ -96,6 +119,7 @@ pub struct ChannelConfig {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum QueuePolicy {
     #[default]
@@ -104,6 +128,7 @@ pub enum QueuePolicy {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Modulation {
     #[default]
@@ -114,6 +139,7 @@ pub enum Modulation {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Absorption {
     #[default]
@@ -122,6 +148,7 @@ pub enum Absorption {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum SoundSpeedModel {
     #[default]
