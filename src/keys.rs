@@ -83,8 +83,13 @@ fn strip_null(v: &mut Value) {
                         continue;
                     };
                     o.remove(k);
-                    for (kk, vv) in only {
-                        o.entry(kk).or_insert(vv);
+                    if only.contains_key("$ref") {
+                        // Draft-07 ignores a `$ref`'s siblings (the description): wrap it.
+                        o.insert("allOf".into(), Value::Array(vec![Value::Object(only)]));
+                    } else {
+                        for (kk, vv) in only {
+                            o.entry(kk).or_insert(vv);
+                        }
                     }
                 }
             }

@@ -284,7 +284,6 @@ fn sample(k: &K) -> toml::Value {
     if let Some(d) = &k.default {
         return serde_json::from_value(d.clone()).unwrap();
     }
-    let int = k.ty == "integer";
     let n = match (k.lo, k.hi) {
         (Some((lo, false)), _) => lo,
         (Some((lo, true)), Some(hi)) => (lo + 1.0).min((lo + hi) / 2.0),
@@ -293,7 +292,7 @@ fn sample(k: &K) -> toml::Value {
     };
     match k.ty.as_str() {
         "number" => toml::Value::Float(n),
-        "integer" if int => toml::Value::Integer(n as i64),
+        "integer" => toml::Value::Integer(n as i64),
         "boolean" => toml::Value::Boolean(false),
         "string" => toml::Value::String("v1".into()),
         "[number, number]" => toml::Value::Array(vec![0.0.into(), 0.0.into()]),
