@@ -473,3 +473,15 @@ fn every_range_in_the_schema_is_the_one_validation_enforces() {
     assert!(checked > 200, "only {checked} values checked");
     eprintln!("{checked} values of {} keys checked", all.len());
 }
+
+#[test]
+fn the_shell_completions_know_keys_and_its_options() {
+    for shell in ["bash", "zsh", "fish"] {
+        let o = shoal(&["completions", shell]);
+        assert!(o.status.success());
+        let script = String::from_utf8(o.stdout).unwrap();
+        for word in ["keys", "json-schema", "markdown"] {
+            assert!(script.contains(word), "{shell}: no {word}");
+        }
+    }
+}
