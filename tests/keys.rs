@@ -453,13 +453,16 @@ fn every_range_in_the_schema_is_the_one_validation_enforces() {
                 "TOML syntax",
             ];
             if broken.iter().any(|b| err.contains(b)) {
-                failures.push(format!("{} = {x}: the test's file is wrong: {err}", k.key));
+                failures.push(format!(
+                    "{} = {x:?}: the test's file is wrong: {err}",
+                    k.key
+                ));
                 continue;
             }
             let rejected = err.contains(&format!(": {}: ", display(&k.key)));
             if rejected == ok {
                 failures.push(format!(
-                    "{} {:?} = {x}: schema says {}, validation {}:\n{err}",
+                    "{} {:?} = {x:?}: schema says {}, validation {}:\n{err}",
                     k.key,
                     k.when,
                     if ok { "inside" } else { "outside" },
