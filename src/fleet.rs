@@ -150,6 +150,17 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
         ))
     };
     NodeRunner::new(index, names, kind, logic, s.sim.tick_s, s.seed, faults)
+        .with_min_payload_bytes(min_payload_bytes(s, index))
+}
+
+/// Node `index`'s `min_payload_bytes`: its messages are padded to at least this size, bytes.
+pub fn min_payload_bytes(s: &Scenario, index: usize) -> usize {
+    let nv = s.vehicles.len();
+    (if index < nv {
+        s.vehicles[index].min_payload_bytes
+    } else {
+        s.targets[index - nv].min_payload_bytes
+    }) as usize
 }
 
 /// What node `index` is: "vehicle" (vehicles come first in node order) or "target".

@@ -102,11 +102,15 @@ pub fn offered_load(s: &Scenario) -> Load {
             let (src, event_triggered) = sources(s, i);
             let sources: Vec<Source> = src
                 .into_iter()
-                .map(|(kind, bytes, period_s)| Source {
-                    kind,
-                    bytes,
-                    period_s,
-                    airtime_s: s.channel.airtime_s(bytes),
+                .map(|(kind, bytes, period_s)| {
+                    // Padded to the node's min_payload_bytes, as its runner hands them.
+                    let bytes = bytes.max(crate::fleet::min_payload_bytes(s, i));
+                    Source {
+                        kind,
+                        bytes,
+                        period_s,
+                        airtime_s: s.channel.airtime_s(bytes),
+                    }
                 })
                 .collect();
             let busy = sources.iter().map(|x| x.airtime_s / x.period_s).sum();

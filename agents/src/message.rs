@@ -3,6 +3,11 @@
 //! The channel never looks inside a packet: it charges airtime for its encoded size (Shoal's
 //! one codec, [`shoal_base::codec`]) and delivers its bytes. A receiving node decodes them;
 //! bytes that do not decode are counted as its `decode_errors`.
+//!
+//! A node may pad its messages (`min_payload_bytes` of a `[[vehicle]]` or `[[target]]`): the
+//! encoding is followed by zero bytes up to that size ([`encode_padded`]), so that a peer's
+//! workload (say, 64-byte packets) can be expressed; airtime is charged for the padded size.
+//! The receiver decodes the message and accepts only zeros after it ([`decode_packet`]).
 
 use serde::{Deserialize, Serialize};
 pub use shoal_base::codec::{decode, encode, DecodeError};
@@ -51,6 +56,30 @@ impl Message {
             Message::Exosystem { .. } => "exosystem",
             Message::CrossTrack { .. } | Message::FormationError { .. } => "tracking",
         }
+    }
+}
+
+/// `m` encoded, followed by zero bytes up to `min_payload_bytes` (no padding when the
+/// encoding is already that long, or for 0): what the node hands its modem.
+pub fn encode_padded(m: &Message, min_payload_bytes: usize) -> Vec<u8> {
+    let mut bytes = encode(m);
+    if bytes.len() < min_payload_bytes {
+        bytes.resize(min_payload_bytes, 0);
+    }
+    bytes
+}
+
+/// Decode a received packet: a message, then nothing but zero padding ([`encode_padded`]).
+/// Truncation, a bad tag or any non-zero byte after the message is an error.
+pub fn decode_packet(bytes: &[u8]) -> Result<Message, DecodeError> {
+    let (m, used) = shoal_base::codec::decode_prefix::<Message>(bytes)?;
+    if bytes[used..].iter().all(|&b| b == 0) {
+        Ok(m)
+    } else {
+        Err(DecodeError(format!(
+            "non-zero bytes in the {} bytes after a {used}-byte message",
+            bytes.len() - used
+        )))
     }
 }
 
@@ -122,5 +151,31 @@ mod tests {
         );
         bytes.truncate(10);
         assert!(decode::<Message>(&bytes).is_err(), "truncation is rejected");
+        assert!(decode_packet(&bytes).is_err(), "truncation is rejected");
+    }
+
+    #[test]
+    fn padded_packets_decode_to_the_same_message() {
+        let m = Message::Coordination {
+            stamp_s: 3.0,
+            gamma: -1.0,
+            gamma_rate: 0.25,
+        };
+        assert_eq!(encode_padded(&m, 0), encode(&m));
+        assert_eq!(encode_padded(&m, 10), encode(&m), "never shortened");
+        let p = encode_padded(&m, 64);
+        assert_eq!(p.len(), 64);
+        assert_eq!(&p[..COORDINATION_MESSAGE_BYTES], &encode(&m)[..]);
+        assert!(p[COORDINATION_MESSAGE_BYTES..].iter().all(|&b| b == 0));
+        assert_eq!(decode_packet(&p).unwrap(), m);
+        assert_eq!(decode_packet(&encode(&m)).unwrap(), m);
+        // Anything but zeros after the message is not padding.
+        let mut q = p.clone();
+        q[40] = 1;
+        assert!(decode_packet(&q).is_err());
+        // A garbage packet of the stack faults (0xFF first) never decodes, padded or not.
+        let mut g = vec![0u8; 64];
+        g[0] = 0xFF;
+        assert!(decode_packet(&g).is_err());
     }
 }

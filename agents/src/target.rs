@@ -197,6 +197,7 @@ mod tests {
             frame_heading_deg: 0.0,
             speed_adjust: adjust,
             external: None,
+            min_payload_bytes: 0,
         };
         Target::new(&cfg, 0.1, 1, 0)
     }

@@ -30,6 +30,15 @@ pub fn decode<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, DecodeErr
     }
 }
 
+/// Decode a value from the start of `bytes`; also returns how many bytes it used (the rest is
+/// the caller's: e.g. a packet's padding).
+pub fn decode_prefix<T: for<'de> Deserialize<'de>>(
+    bytes: &[u8],
+) -> Result<(T, usize), DecodeError> {
+    bincode::serde::decode_from_slice::<T, _>(bytes, WIRE_CONFIG)
+        .map_err(|e| DecodeError(e.to_string()))
+}
+
 /// A packet or frame that does not decode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DecodeError(pub String);

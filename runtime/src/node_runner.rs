@@ -120,6 +120,8 @@ pub struct NodeRunner {
     /// The trace's `gamma` column and its latest value (NaN: none), for the odometry.
     gamma_column: Option<usize>,
     last_gamma: f64,
+    /// Messages are padded with zeros to at least this size, bytes (`min_payload_bytes`).
+    min_payload_bytes: usize,
 }
 
 impl NodeRunner {
@@ -167,7 +169,14 @@ impl NodeRunner {
             outbox: Vec::new(),
             gamma_column,
             last_gamma: f64::NAN,
+            min_payload_bytes: 0,
         }
+    }
+
+    /// Pad every message the node says to at least `bytes` (the node's `min_payload_bytes`).
+    pub fn with_min_payload_bytes(mut self, bytes: usize) -> Self {
+        self.min_payload_bytes = bytes;
+        self
     }
 
     /// Run the window the downlink grants and report it.
@@ -202,7 +211,7 @@ impl NodeRunner {
         while next < deliveries.len() && deliveries[next].tick <= tick {
             let d = &deliveries[next];
             next += 1;
-            match message::decode::<Message>(&d.bytes) {
+            match message::decode_packet(&d.bytes) {
                 Ok(message) => {
                     self.received += 1;
                     let n = &mut self.news[d.src as usize];
@@ -247,7 +256,10 @@ impl NodeRunner {
             *self.broadcasts_by_kind.entry(m.kind()).or_default() += 1;
             self.kinds_handed.push(kind_letter(m.kind()));
         }
-        let mut packets: Vec<Vec<u8>> = self.outbox.iter().map(message::encode).collect();
+        let pad = self.min_payload_bytes;
+        let mut packets: Vec<Vec<u8>> = (self.outbox.iter())
+            .map(|m| message::encode_padded(m, pad))
+            .collect();
         for (f, p) in &self.faults {
             if f.kind == FaultKind::GarbagePackets && t >= f.from_s && t < f.to_s && p.fires(tick) {
                 let len = self.rng.random_range(1..=40);
@@ -275,7 +287,7 @@ impl NodeRunner {
     /// unless it hears one first, and none shorter than this many bytes.
     fn promises(&self, next: u64) -> (u64, u32) {
         let mut quiet_until = self.logic.quiet_until(next);
-        let mut min_packet_bytes = self.logic.min_packet_bytes();
+        let mut min_packet_bytes = self.logic.min_packet_bytes().max(self.min_payload_bytes);
         for (f, p) in &self.faults {
             let fire = p.next_fire(next);
             if fire != u64::MAX && (fire as f64 * self.tick_s) < f.to_s {

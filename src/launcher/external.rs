@@ -115,5 +115,6 @@ pub fn node_runner(
         s.sim.tick_s,
         s.seed,
         faults,
-    ))
+    )
+    .with_min_payload_bytes(crate::fleet::min_payload_bytes(s, index)))
 }

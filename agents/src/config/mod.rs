@@ -103,6 +103,12 @@ pub struct VehicleConfig {
     /// Present: the vehicle is an external process (docs/protocol.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub external: Option<ExternalConfig>,
+    /// Every message the node sends is padded with zero bytes to at least this size, bytes
+    /// (0, the default: its encoded size, 17 to 41 bytes). Airtime is charged for the padded
+    /// size, so that a peer's workload (e.g. ns-3's 64-byte packets) can be expressed.
+    /// 0 to 1024 (the longest packet a modem takes).
+    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    pub min_payload_bytes: u32,
 }
 
 impl VehicleConfig {
@@ -128,6 +134,20 @@ fn default_broadcast_period() -> f64 {
 
 fn is_zero(v: &f64) -> bool {
     *v == 0.0
+}
+fn is_zero_u32(v: &u32) -> bool {
+    *v == 0
+}
+
+/// Push an error unless a `min_payload_bytes` fits in a modem's packet.
+fn check_payload(e: &mut Vec<FieldError>, p: &str, bytes: u32) {
+    let max = shoal_base::codec::MAX_PACKET_BYTES;
+    if bytes as usize > max {
+        e.push(FieldError::new(
+            format!("{p}.min_payload_bytes"),
+            format!("{bytes} is out of range: allowed 0 to {max} bytes (a modem's longest packet)"),
+        ));
+    }
 }
 
 impl VehicleConfig {
@@ -218,6 +238,9 @@ pub struct TargetConfig {
     /// Present: the target is an external process (docs/protocol.md; kind "full").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub external: Option<ExternalConfig>,
+    /// See [`VehicleConfig::min_payload_bytes`], bytes.
+    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    pub min_payload_bytes: u32,
 }
 
 impl TargetConfig {

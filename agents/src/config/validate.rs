@@ -129,6 +129,7 @@ impl VehicleConfig {
             1e9,
             false,
         );
+        check_payload(&mut e, p, self.min_payload_bytes);
         e
     }
 
@@ -165,6 +166,7 @@ impl TargetConfig {
         if let Some(x) = &self.external {
             e.extend(x.validate(&format!("{p}.external"), true));
         }
+        check_payload(&mut e, p, self.min_payload_bytes);
         if self.velocity_mps.iter().any(|v| v.abs() > 20.0) {
             e.push(FieldError::new(
                 format!("{p}.velocity_mps"),
