@@ -16,6 +16,8 @@ pub(super) struct Proc {
     pub(super) ended: Option<Instant>,
     pub(super) status: Option<i32>,
     pub(super) max_rss_kib: Option<i64>,
+    /// User plus system CPU time, s (from wait4).
+    pub(super) cpu_s: Option<f64>,
 }
 
 impl Proc {
@@ -45,6 +47,8 @@ impl Proc {
             self.status = Some(status);
             self.ended = Some(Instant::now());
             self.max_rss_kib = Some(usage.ru_maxrss);
+            let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+            self.cpu_s = Some(secs(usage.ru_utime) + secs(usage.ru_stime));
             true
         } else {
             r < 0
@@ -152,6 +156,7 @@ pub(super) fn started(name: String, role: &'static str, pid: u32) -> Proc {
         ended: None,
         status: None,
         max_rss_kib: None,
+        cpu_s: None,
     }
 }
 

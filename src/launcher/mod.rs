@@ -222,7 +222,7 @@ fn write_processes_json(
         "processes": children.procs.iter().map(|p| json!({
             "name": p.name, "role": p.role, "pid": p.pid,
             "exit_code": p.exit_code(), "signal": p.signal(),
-            "max_rss_kib": p.max_rss_kib,
+            "max_rss_kib": p.max_rss_kib, "cpu_s": p.cpu_s,
             "wall_s": p.ended.map(|e| (e - p.started).as_secs_f64()),
         })).collect::<Vec<_>>(),
     });
