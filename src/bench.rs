@@ -27,7 +27,7 @@ pub struct BenchArgs {
     #[arg(long)]
     quick: bool,
     /// Also run 128 and 256 vehicle processes (plus a target) through a whole mission, once
-    /// each (about 1.5 min for 600 s missions on 2 cores).
+    /// each, multi-process (600 s missions: 59 s and 174 s wall on 2 busy cores).
     #[arg(long)]
     scale: bool,
     /// Skip the comparison with ns-3 (run by default when its venv exists).
