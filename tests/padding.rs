@@ -193,3 +193,32 @@ fn a_payload_longer_than_a_packet_is_refused_where_it_is_written() {
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_file(&file);
 }
+
+#[test]
+fn shoal_check_counts_the_padded_size_in_the_load() {
+    let out = unique_out("padcheck");
+    std::fs::create_dir_all(&out).unwrap();
+    let file = out.with_extension("toml");
+    std::fs::write(&file, scenario(200, 0)).unwrap();
+    let o = Command::new(SHOAL)
+        .arg("check")
+        .arg(&file)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}");
+    let line = |node: &str| {
+        text.lines()
+            .find(|l| l.trim_start().starts_with(&format!("{node}:")))
+            .unwrap_or_else(|| panic!("no line for {node}: {text}"))
+            .to_string()
+    };
+    // 200 bytes at 1000 bit/s: 1.6 s on the air; b's 41 bytes unpadded.
+    assert!(
+        line("a").contains("state 200 B") && line("a").contains("1.60 s on the air"),
+        "{text}"
+    );
+    assert!(line("b").contains("state 41 B"), "{text}");
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_file(&file);
+}
