@@ -266,6 +266,14 @@ pub fn run(a: &BenchArgs) -> i32 {
         eprintln!("shoal bench: --duration must be at least 10 ticks and --tick positive");
         return shoal_runtime::exit::BAD_INPUT;
     }
+    if let Some(p) = a.ns3_python.as_ref().filter(|p| !p.exists()) {
+        eprintln!("shoal bench: --ns3-python {}: no such file", p.display());
+        return shoal_runtime::exit::BAD_INPUT;
+    }
+    if a.nodes.contains(&0) {
+        eprintln!("shoal bench: --nodes: a fleet has at least 1 node");
+        return shoal_runtime::exit::BAD_INPUT;
+    }
     let exe = match std::env::current_exe() {
         Ok(e) => e,
         Err(e) => {

@@ -123,7 +123,7 @@ enum Cmd {
         /// A run's output folder.
         run_dir: PathBuf,
     },
-    /// Measure ticks per second and memory for fleets of 1, 4, 16 and 32 nodes.
+    /// Measure speed and memory for fleets of 1 to 64 nodes (128 and 256 with --scale), the thesis mission and ns-3 on a static workload, against issue 14's targets.
     Bench(bench::BenchArgs),
     /// Run the thesis' Tables 6.1-6.3 again and print Shoal's bounds beside the thesis'.
     Reproduce {
