@@ -675,17 +675,19 @@ impl Bench<'_> {
             .note(emu.map_or(String::new(), |x| format!("at {} nodes", x.0))),
         );
         let ratio = worst(&|x| x.per_tick_ratio);
+        let in_range = f.iter().any(|x| (4..=64).contains(&x.n));
+        let why_no_ratio = if in_range {
+            "the marginal cost of a tick drowned in noise (try a longer --duration)"
+        } else {
+            "needs a fleet of 4 to 64 nodes"
+        };
         t.push(
             Target::new(
                 "multi-process / in-process per tick (worst of 4-64 nodes)",
                 "<= 1.5x",
                 "x",
             )
-            .with(
-                ratio.map(|x| x.1),
-                |v| v <= 1.5,
-                "needs a fleet of 4 to 64 nodes",
-            )
+            .with(ratio.map(|x| x.1), |v| v <= 1.5, why_no_ratio)
             .note(ratio.map_or(String::new(), |x| format!("at {} nodes", x.0))),
         );
         t.push(

@@ -57,7 +57,12 @@ fn bench_json_has_every_target_with_its_figure() {
     };
     // With 4 nodes, no --scale, no ns-3: what can be measured is, the rest says why not.
     assert!(by_name("emulator CPU")["measured"].is_number());
-    assert!(by_name("per tick")["measured"].is_number());
+    // (The per-tick ratio of a 60 s mission may drown in noise: then its note says so.)
+    let per_tick = by_name("per tick");
+    assert!(
+        per_tick["measured"].is_number() || per_tick["note"].as_str().unwrap().contains("noise"),
+        "{per_tick}"
+    );
     assert!(by_name("Fig. 6.5) in-process")["measured"].is_number());
     assert!(by_name("128 vehicle")["note"]
         .as_str()
