@@ -166,7 +166,12 @@ impl EmulatorCore {
                 states.push(*truth);
                 if let Some(m) = model {
                     outbox.clear();
-                    m.step(tick, shoal_base::tick_time_s(tick, self.tick_s), &[], &mut outbox);
+                    m.step(
+                        tick,
+                        shoal_base::tick_time_s(tick, self.tick_s),
+                        &[],
+                        &mut outbox,
+                    );
                     let t = m.truth();
                     truth.position_m = t.position_m;
                     truth.velocity_mps = t.velocity_mps;
