@@ -474,6 +474,11 @@ fn node(index: usize, c: ChildArgs) -> i32 {
     };
     let runner = match launcher::external::external_config(&s, index) {
         Some(ext) => {
+            // The gate first: the user's process must not inherit it.
+            if let Err(e) = shoal_runtime::node_process::pass_start_gate() {
+                eprintln!("shoal node {name}: {e}");
+                std::process::exit(shoal_runtime::exit::FAILURE);
+            }
             launcher::external::node_runner(&s, index, ext, &ipc, &c.out).unwrap_or_else(|e| {
                 eprintln!("shoal node {name}: {e}");
                 std::process::exit(shoal_runtime::exit::FAILURE)

@@ -146,11 +146,15 @@ pub const START_FD_ENV: &str = "SHOAL_START_FD";
 /// it opens any port, until the launcher lets it through (one byte on an inherited pipe, written
 /// once the emulator is READY). End-of-file means the launcher is gone. Without
 /// [`START_FD_ENV`] (a node started by hand) there is no gate.
-fn pass_start_gate() -> Result<(), String> {
-    match std::env::var(START_FD_ENV)
+/// Call it before starting any process of our own (an external node's command), so that
+/// nothing we start inherits the gate; a second call is a no-op.
+pub fn pass_start_gate() -> Result<(), String> {
+    let fd = std::env::var(START_FD_ENV)
         .ok()
-        .and_then(|v| v.parse::<i32>().ok())
-    {
+        .and_then(|v| v.parse::<i32>().ok());
+    // Not for our own children, and passed once (still single-threaded here).
+    std::env::remove_var(START_FD_ENV);
+    match fd {
         Some(fd) => pass_gate(fd),
         None => Ok(()),
     }
@@ -167,12 +171,15 @@ fn pass_gate(fd: i32) -> Result<(), String> {
         }
         break r;
     };
-    // SAFETY: the descriptor is ours and not used again (nothing we start inherits it).
+    // Before close(2), which may change errno.
+    let read_error = std::io::Error::last_os_error();
+    // SAFETY: the descriptor is ours and not used again (it closes on exec, and the gate is
+    // passed before the node starts any process of its own).
     unsafe { libc::close(fd) };
     match got {
         1 => Ok(()),
         0 => Err("the launcher ended before the channel emulator was ready".into()),
-        _ => Err(format!("start gate: {}", std::io::Error::last_os_error())),
+        _ => Err(format!("start gate: {read_error}")),
     }
 }
 
@@ -277,7 +284,7 @@ fn run_granted_window(
     };
     ports.send(header, &scratch.report, &mut scratch.buf)?;
     if let Some(p) = &ports.odometry {
-        let t = (down.window_start + down.window_len as u64) as f64 * shell.tick_s;
+        let t = shoal_base::tick_time_s(down.window_start + down.window_len as u64, shell.tick_s);
         if let Ok(sample) = p.loan_uninit() {
             let _ = sample.write_payload(runner.odometry(t)).send();
         }

@@ -194,8 +194,11 @@ impl StartGate {
     pub(super) fn new() -> Result<Self, String> {
         use std::os::fd::FromRawFd;
         let mut fds = [0; 2];
-        // SAFETY: pipe(2) writes two new descriptors into `fds`.
-        if unsafe { libc::pipe(fds.as_mut_ptr()) } != 0 {
+        // Both ends close on exec, so that no other process ever inherits them (the read end is
+        // handed to each node process by `start_nodes`' pre_exec, the write end to nobody: a
+        // node then sees end-of-file as soon as the launcher is gone).
+        // SAFETY: pipe2(2) writes two new descriptors into `fds`.
+        if unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) } != 0 {
             return Err(format!("start gate: {}", std::io::Error::last_os_error()));
         }
         // SAFETY: the descriptors were just created and are ours alone.
@@ -205,19 +208,16 @@ impl StartGate {
                 std::fs::File::from_raw_fd(fds[1]),
             )
         };
-        // Only the read end is inherited by the children.
-        // SAFETY: fcntl on our own descriptor.
-        unsafe { libc::fcntl(fds[1], libc::F_SETFD, libc::FD_CLOEXEC) };
         Ok(Self {
             read,
             write: Some(write),
         })
     }
 
-    /// `SHOAL_START_FD` for a child.
-    fn fd(&self) -> String {
+    /// The read end, for `SHOAL_START_FD`.
+    fn raw_fd(&self) -> i32 {
         use std::os::fd::AsRawFd;
-        self.read.as_raw_fd().to_string()
+        self.read.as_raw_fd()
     }
 
     /// Let `n` node processes through.
@@ -286,42 +286,64 @@ pub(super) fn await_ready(
         std::thread::sleep(Duration::from_millis(50));
         children.procs[0].poll();
         let how = children.emulator().how();
-        children.signal_all(libc::SIGKILL);
-        children.wait_all(Duration::from_secs(2));
-        cleanup_run(cmd.ipc);
-        return Err(format!("the channel emulator did not start ({how})"));
+        return Err(abandon(
+            children,
+            cmd,
+            format!("the channel emulator did not start ({how})"),
+        ));
     }
     Ok(())
 }
 
 /// Start one process per node. If one cannot start, every child is killed and reaped and the
 /// run's IPC files are removed.
+/// A start-up that cannot go on: kill and reap every child started so far, remove the run's
+/// iceoryx2 files, and hand back `why` (nothing is left behind).
+pub(super) fn abandon(children: &mut Children, cmd: &ChildCommand, why: String) -> String {
+    children.signal_all(libc::SIGKILL);
+    children.wait_all(Duration::from_secs(2));
+    cleanup_run(cmd.ipc);
+    why
+}
+
 pub(super) fn start_nodes(
     children: &mut Children,
     cmd: &ChildCommand,
     s: &crate::scenario::Scenario,
     gate: &StartGate,
 ) -> Result<(), String> {
-    let gate_fd = gate.fd();
+    use std::os::unix::process::CommandExt;
+    let gate_fd = gate.raw_fd();
     let emulator_pid = children.emulator().pid.to_string();
     for (i, name) in s.node_names().iter().enumerate() {
         let index = i.to_string();
-        match cmd
-            .command(&["__node", "--index", &index])
-            .args(["--emulator-pid", &emulator_pid])
-            .env(shoal_runtime::node_process::START_FD_ENV, &gate_fd)
-            .spawn()
-        {
+        let mut command = cmd.command(&["__node", "--index", &index]);
+        command.args(["--emulator-pid", &emulator_pid]).env(
+            shoal_runtime::node_process::START_FD_ENV,
+            gate_fd.to_string(),
+        );
+        // SAFETY: between fork and exec only fcntl(2), async-signal-safe, runs: the node (and
+        // only it) keeps the gate's read end across exec.
+        unsafe {
+            command.pre_exec(move || {
+                if libc::fcntl(gate_fd, libc::F_SETFD, 0) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        match command.spawn() {
             Ok(c) => {
                 children
                     .procs
                     .push(started(name.clone(), crate::fleet::node_kind(s, i), c.id()))
             }
             Err(e) => {
-                children.signal_all(libc::SIGKILL);
-                children.wait_all(Duration::from_secs(2));
-                cleanup_run(cmd.ipc);
-                return Err(format!("cannot start node {name}: {e}"));
+                return Err(abandon(
+                    children,
+                    cmd,
+                    format!("cannot start node {name}: {e}"),
+                ))
             }
         }
     }

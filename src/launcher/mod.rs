@@ -9,7 +9,9 @@ mod viewer;
 use crate::report;
 use crate::run::RunOptions;
 use crate::scenario::Loaded;
-use children::{await_ready, start_emulator, start_nodes, ChildCommand, Children, Proc, StartGate};
+use children::{
+    abandon, await_ready, start_emulator, start_nodes, ChildCommand, Children, Proc, StartGate,
+};
 pub use ipc::cleanup_stale;
 use ipc::{cleanup_run, run_ipc};
 use serde_json::json;
@@ -309,10 +311,15 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     // The nodes start while the emulator creates the services; they open their ports once it
     // has (the start gate).
     let (mut children, emulator_stdout) = start_emulator(&cmd, realtime)?;
-    let mut gate = StartGate::new()?;
+    let mut gate = match StartGate::new() {
+        Ok(g) => g,
+        Err(e) => return Err(abandon(&mut children, &cmd, e)),
+    };
     start_nodes(&mut children, &cmd, s, &gate)?;
     await_ready(&mut children, &cmd, emulator_stdout)?;
-    gate.open(s.node_count())?;
+    if let Err(e) = gate.open(s.node_count()) {
+        return Err(abandon(&mut children, &cmd, e));
+    }
     let viewer = match opts.view {
         Some(port) => Some(Viewer::start(port, &ipc, s)?),
         None => None,
