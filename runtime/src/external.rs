@@ -55,6 +55,9 @@ pub struct ExternalSetup {
     pub final_window_from_s: f64,
     /// How long to wait for the hello, and for each reply.
     pub hello_timeout: Duration,
+    /// The node's `min_payload_bytes`: the runner pads every message to it, so a message is
+    /// charged at least this many bytes, and promises are judged on the charged size.
+    pub min_payload_bytes: usize,
 }
 
 /// The iceoryx2 link to the external process, and the process if Shoal started it.
@@ -447,12 +450,12 @@ impl ExternalLogic {
         if let Some(m) = reply
             .messages
             .iter()
-            .find(|m| m.airtime_bytes() < min_bytes as usize)
+            .find(|m| m.airtime_bytes().max(self.setup.min_payload_bytes) < min_bytes as usize)
         {
             self.link.fail(
                 &format!(
                     "it sends a {}-byte message after promising none under {} bytes",
-                    m.airtime_bytes(),
+                    m.airtime_bytes().max(self.setup.min_payload_bytes),
                     min_bytes
                 ),
                 exit::FAILURE,

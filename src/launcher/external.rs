@@ -68,6 +68,7 @@ pub fn node_runner(
         substeps: s.sim.physics_substeps,
         final_window_from_s: s.final_window_from_s(),
         hello_timeout: Duration::from_secs_f64(ext.timeout_s),
+        min_payload_bytes: crate::fleet::min_payload_bytes(s, index),
     };
     let mut logic = ExternalLogic::open(setup)?;
     let env = environment(ipc, index, &name);
