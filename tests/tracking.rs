@@ -514,6 +514,13 @@ fn an_ideal_oracle_of_a_modelled_target_is_exact_over_long_windows() {
     assert_eq!(windows(&one_tick), ticks);
     assert!(windows(&multi) * 4 < ticks, "{} windows", windows(&multi));
     assert_eq!(windows(&inproc), windows(&multi));
+    for d in [&multi, &inproc] {
+        let summary = common::read_summary(d);
+        assert!(
+            summary.get("oracle_mismatched_ticks").is_none(),
+            "{summary}"
+        );
+    }
     for f in [
         "trace-v1.csv",
         "trace-v2.csv",

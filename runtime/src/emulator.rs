@@ -126,13 +126,6 @@ impl EmulatorCore {
         }
     }
 
-    /// The `ideal` option: hand every node the true state of `sources` at every tick of each
-    /// grant, from the sources' reports. Exact only with one-tick windows (the scenario
-    /// enforces that for sources without a model).
-    pub fn set_oracle_sources(&mut self, sources: Vec<u32>) {
-        self.set_oracle(sources.into_iter().map(|j| (j, None)).collect());
-    }
-
     /// The `ideal` option, with each source's own model where its motion is known in
     /// advance (see `oracle_models`): a model must be built exactly as the source's node is
     /// (same configuration, seed and index), so that stepping it alone gives the true state
@@ -435,7 +428,7 @@ impl EmulatorCore {
     pub fn finish(&mut self, completed: bool) -> Value {
         self.model.finish(self.next_tick);
         self.record_rows();
-        json!({
+        let mut part = json!({
             "completed": completed,
             "ticks_run": self.next_tick,
             "latency_bound_ticks": self.latency_ticks,
@@ -448,6 +441,12 @@ impl EmulatorCore {
                 d
             }).collect::<Vec<_>>(),
             "channel": stats_json(self.model.stats(), &self.names, self.model.adjacency()),
-        })
+        });
+        // Never expected (the model is the target's own code, stepped alike): if it happens,
+        // the trackers saw the model's truth, and the summary must say so, not only stderr.
+        if self.oracle_mismatches > 0 {
+            part["oracle_mismatched_ticks"] = json!(self.oracle_mismatches);
+        }
+        part
     }
 }

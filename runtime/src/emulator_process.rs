@@ -295,7 +295,7 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
         let Some(grant) = core.next_grant() else {
             break;
         };
-        let t_now = grant.window_start as f64 * core.tick_s();
+        let t_now = shoal_base::tick_time_s(grant.window_start, core.tick_s());
         if let Some((status, control)) = &view_ports {
             publish_status(core, status, control, &mut pacer, t_now);
         }
@@ -620,7 +620,7 @@ fn notice_dead(
             eprintln!(
                 "shoal emulator: node {} died (window at t = {} s); the others go on",
                 core.names()[i],
-                grant.window_start as f64 * core.tick_s()
+                shoal_base::tick_time_s(grant.window_start, core.tick_s())
             );
             core.node_died(i);
             waiting[i] = false;

@@ -194,6 +194,7 @@ impl NodeRunner {
         let mut next = 0;
         // The `ideal` oracle: each tick's true states (tick-major, see `Downlink::oracle`).
         let per_tick = down.oracle.len() / (down.window_len as usize).max(1);
+        debug_assert_eq!(down.oracle.len() % (down.window_len as usize).max(1), 0);
         for k in 0..down.window_len as u64 {
             let tick = down.window_start + k;
             let t = shoal_base::tick_time_s(tick, self.tick_s);

@@ -30,6 +30,10 @@ struct Summary<'a> {
     ticks_run: Value,
     latency_bound_ticks: Value,
     sync_windows: Value,
+    /// The `ideal` oracle's model of a target differed from the target's reports at this many
+    /// ticks (never expected; absent when 0): the trackers then saw the model's truth.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    oracle_mismatched_ticks: Option<Value>,
     dead_nodes: Vec<Value>,
     nodes: Map<String, Value>,
     links: Value,
@@ -73,6 +77,7 @@ pub fn write_summary(
         ticks_run: field("ticks_run"),
         latency_bound_ticks: field("latency_bound_ticks"),
         sync_windows: field("sync_windows"),
+        oracle_mismatched_ticks: channel.and_then(|c| c.get("oracle_mismatched_ticks").cloned()),
         dead_nodes: dead_nodes(channel, process_deaths),
         nodes,
         links: channel.map_or(json!([]), |c| c["channel"]["links"].clone()),
