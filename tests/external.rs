@@ -630,3 +630,37 @@ fn a_medusa_controller_may_command_thrust_and_torque_and_a_unicycle_may_not() {
         "{err}"
     );
 }
+
+/// A padded external node (`min_payload_bytes = 64`) that promises 64-byte packets keeps its
+/// promise: each message is charged for its padded size, so the node runs to the end and
+/// every packet it sends is 64 bytes on the air.
+#[test]
+fn a_padded_external_node_may_promise_its_padded_size() {
+    let d = TestDir::new("ext-padded");
+    let script = python_node(
+        &d,
+        "node.py",
+        "sn.serve(N())",
+        "        msgs = [sn.Message.coordination(t.t_s, 0.0, 0.0)] if t.tick % 10 == 0 else []\n\
+         \x20       return sn.Reply(t.tick, heading_speed=(0.0, 0.5), min_packet_bytes=64, messages=msgs)",
+    );
+    let scenario = small(5.0, &external_python(&script))
+        .replace("name = \"x\"\n", "name = \"x\"\nmin_payload_bytes = 64\n");
+    let f = write(&d, "s.toml", &scenario);
+    let out = d.join("out");
+    let o = run(&f, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(summary(&out)["nodes"]["x"]["process"], "finished");
+    let packets = std::fs::read_to_string(out.join("packets.csv")).unwrap();
+    let header: Vec<&str> = packets.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let sizes: Vec<&str> = packets
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|r| r[col("src")] == "x")
+        .map(|r| r[col("bytes")])
+        .collect();
+    assert!(sizes.len() >= 5, "{} packets from x", sizes.len());
+    assert!(sizes.iter().all(|b| *b == "64"), "{sizes:?}");
+}
