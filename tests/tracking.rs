@@ -318,6 +318,15 @@ fn chapter_5_trackers_encircle_the_target_spread_uniformly() {
     }
 }
 
+/// A `shoal reproduce --json` row's larger deviation from the thesis, of its two bounds, m.
+fn worst_deviation_m(row: &Value) -> f64 {
+    let d = &row["difference_m"];
+    d[0].as_f64()
+        .unwrap()
+        .abs()
+        .max(d[1].as_f64().unwrap().abs())
+}
+
 #[test]
 fn reproduce_prints_tables_6_1_and_6_2_within_a_decimetre() {
     let o = Command::new(SHOAL)
@@ -331,12 +340,7 @@ fn reproduce_prints_tables_6_1_and_6_2_within_a_decimetre() {
     let check = |rows: &[Value]| {
         for r in rows {
             let expected = r["tolerance_expected"].as_bool().unwrap();
-            let d = &r["difference_m"];
-            let worst = d[0]
-                .as_f64()
-                .unwrap()
-                .abs()
-                .max(d[1].as_f64().unwrap().abs());
+            let worst = worst_deviation_m(r);
             if expected {
                 assert!(worst <= 0.10, "{r}");
             }
@@ -402,12 +406,7 @@ fn reproduce_table_6_3_agrees_on_the_ellipses_that_do_not_rotate() {
     let rows = doc["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 7);
     for r in rows {
-        let d = &r["difference_m"];
-        let worst = d[0]
-            .as_f64()
-            .unwrap()
-            .abs()
-            .max(d[1].as_f64().unwrap().abs());
+        let worst = worst_deviation_m(r);
         assert_eq!(r["tolerance_m"].as_f64(), Some(0.25), "{r}");
         assert_eq!(r["within_tolerance"].as_bool().unwrap(), worst <= 0.25);
         // The static ellipse and the translating one (semi-axes 4.5 m along x, 5.5 m along y)
