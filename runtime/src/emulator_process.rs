@@ -8,7 +8,7 @@ use crate::exit;
 use crate::frames::{FrameHeader, FrameKind, Hello, Uplink};
 use crate::liveness::{Progress, StallClock, Watched};
 use crate::pacing::Pacer;
-use crate::transport::{self, RunIpc, Wake};
+use crate::transport::{self, RunIpc, ShoalIpc, Wake};
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use serde_json::Value;
@@ -156,7 +156,7 @@ pub fn run_emulator_process(mut core: EmulatorCore, shell: EmulatorShell) -> i32
 /// publisher (its grants) and a notifier (its wake-up); one listener for every node's reports;
 /// the live view's status and control.
 struct Ports {
-    node: Node<ipc::Service>,
+    node: Node<ShoalIpc>,
     subs: Vec<transport::FrameSubscriber>,
     pubs: Vec<transport::FramePublisher>,
     wakers: Vec<transport::WakeNotifier>,

@@ -9,6 +9,7 @@ pub mod emulator_process;
 pub mod exit;
 pub mod external;
 pub mod frames;
+pub mod futex_event;
 pub mod liveness;
 pub mod node_process;
 pub mod node_runner;

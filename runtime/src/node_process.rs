@@ -5,7 +5,7 @@ use crate::exit;
 use crate::frames::{Downlink, FrameHeader, FrameKind, Hello};
 use crate::liveness::Watched;
 use crate::node_runner::NodeRunner;
-use crate::transport::{self, RunIpc, Wake};
+use crate::transport::{self, RunIpc, ShoalIpc, Wake};
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use shoal_base::codec;
@@ -45,7 +45,7 @@ pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
 /// the odometry for the live view.
 struct Ports {
     /// The iceoryx2 node the ports belong to, held for as long as they are used.
-    _node: Node<ipc::Service>,
+    _node: Node<ShoalIpc>,
     publisher: transport::FramePublisher,
     subscriber: transport::FrameSubscriber,
     listener: transport::WakeListener,

@@ -16,12 +16,16 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
-pub type FramePublisher = Publisher<ipc::Service, [u8], FrameHeader>;
-pub type FrameSubscriber = Subscriber<ipc::Service, [u8], FrameHeader>;
-pub type FrameService = PubSubFactory<ipc::Service, [u8], FrameHeader>;
-pub type WakeService = EventFactory<ipc::Service>;
-pub type WakeListener = Listener<ipc::Service>;
-pub type WakeNotifier = Notifier<ipc::Service>;
+/// The service type of every service of a run (all but external nodes' own): iceoryx2's
+/// `ipc::Service` with a futex wake-up ([`crate::futex_event`]).
+pub type ShoalIpc = crate::futex_event::Service;
+
+pub type FramePublisher = Publisher<ShoalIpc, [u8], FrameHeader>;
+pub type FrameSubscriber = Subscriber<ShoalIpc, [u8], FrameHeader>;
+pub type FrameService = PubSubFactory<ShoalIpc, [u8], FrameHeader>;
+pub type WakeService = EventFactory<ShoalIpc>;
+pub type WakeListener = Listener<ShoalIpc>;
+pub type WakeNotifier = Notifier<ShoalIpc>;
 
 /// Error of the transport layer, with what was being done.
 pub type TransportError = String;
@@ -65,13 +69,18 @@ impl RunIpc {
         Ok(config)
     }
 
-    pub fn create_node(&self, name: &str) -> Result<Node<ipc::Service>, TransportError> {
+    /// A node of the run: `S` is [`ShoalIpc`] for Shoal's own services, `ipc::Service` for an
+    /// external node's (which any language's bindings open).
+    pub fn create_node<S: iceoryx2::service::Service>(
+        &self,
+        name: &str,
+    ) -> Result<Node<S>, TransportError> {
         let config = self.config()?;
         NodeBuilder::new()
             .name(&NodeName::new(name).map_err(err("node name"))?)
             .config(&config)
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-            .create::<ipc::Service>()
+            .create::<S>()
             .map_err(err("create iceoryx2 node"))
     }
 
@@ -79,7 +88,7 @@ impl RunIpc {
     pub fn alive_node_names(&self) -> Vec<String> {
         let mut names = Vec::new();
         if let Ok(config) = self.config() {
-            let _ = Node::<ipc::Service>::list(&config, |state| {
+            let _ = Node::<ShoalIpc>::list(&config, |state| {
                 if let NodeState::Alive(view) = state {
                     if let Some(d) = iceoryx2::node::NodeView::details(&view) {
                         names.push(d.name().to_string());
@@ -101,10 +110,7 @@ const FRAME_BUFFER: usize = 4;
 
 /// Open (or create) a frame service with Shoal's one QoS: no safe overflow (a full buffer is
 /// never silently overwritten), no history, one publisher and one subscriber.
-pub fn frame_service(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<FrameService, TransportError> {
+pub fn frame_service(node: &Node<ShoalIpc>, name: &str) -> Result<FrameService, TransportError> {
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<[u8]>()
         .user_header::<FrameHeader>()
@@ -144,7 +150,7 @@ pub fn frame_subscriber(service: &FrameService) -> Result<FrameSubscriber, Trans
 /// nodes only (iceoryx2 0.10's default largest id is 255; the listener's bit set is sized by it,
 /// so a one-notifier event keeps a bit set of 2).
 pub fn wake_service(
-    node: &Node<ipc::Service>,
+    node: &Node<ShoalIpc>,
     name: &str,
     nodes: usize,
 ) -> Result<WakeService, TransportError> {
@@ -205,7 +211,7 @@ pub fn send_encoded<T: serde::Serialize>(
 
 /// A received frame, still in shared memory: its header and body are read in place (decode
 /// from [`FrameSample::payload`]; nothing is copied out).
-pub type FrameSample = iceoryx2::sample::Sample<ipc::Service, [u8], FrameHeader>;
+pub type FrameSample = iceoryx2::sample::Sample<ShoalIpc, [u8], FrameHeader>;
 
 /// Receive one frame, if any.
 pub fn receive_frame(s: &FrameSubscriber) -> Result<Option<FrameSample>, TransportError> {
@@ -282,12 +288,12 @@ pub fn wait_on(
     Ok(if fired { Wake::Ready } else { Wake::Timeout })
 }
 
-pub type OdometryPublisher = Publisher<ipc::Service, crate::frames::Odometry, ()>;
-pub type OdometrySubscriber = Subscriber<ipc::Service, crate::frames::Odometry, ()>;
-pub type StatusPublisher = Publisher<ipc::Service, crate::frames::ViewStatus, ()>;
-pub type StatusSubscriber = Subscriber<ipc::Service, crate::frames::ViewStatus, ()>;
-pub type ControlPublisher = Publisher<ipc::Service, f64, ()>;
-pub type ControlSubscriber = Subscriber<ipc::Service, f64, ()>;
+pub type OdometryPublisher = Publisher<ShoalIpc, crate::frames::Odometry, ()>;
+pub type OdometrySubscriber = Subscriber<ShoalIpc, crate::frames::Odometry, ()>;
+pub type StatusPublisher = Publisher<ShoalIpc, crate::frames::ViewStatus, ()>;
+pub type StatusSubscriber = Subscriber<ShoalIpc, crate::frames::ViewStatus, ()>;
+pub type ControlPublisher = Publisher<ShoalIpc, f64, ()>;
+pub type ControlSubscriber = Subscriber<ShoalIpc, f64, ()>;
 
 pub fn odometry_name(i: usize) -> String {
     format!("shoal/node/{i}/odom")
@@ -297,9 +303,9 @@ pub const VIEW_CONTROL: &str = "shoal/view/control";
 
 /// A lossy viewing stream: the newest sample wins (safe overflow), no back-pressure.
 fn view_service<T: std::fmt::Debug + ZeroCopySend + 'static>(
-    node: &Node<ipc::Service>,
+    node: &Node<ShoalIpc>,
     name: &str,
-) -> Result<PubSubFactory<ipc::Service, T, ()>, TransportError> {
+) -> Result<PubSubFactory<ShoalIpc, T, ()>, TransportError> {
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<T>()
         .enable_safe_overflow(true)
@@ -313,7 +319,7 @@ fn view_service<T: std::fmt::Debug + ZeroCopySend + 'static>(
 }
 
 pub fn odometry_publisher(
-    node: &Node<ipc::Service>,
+    node: &Node<ShoalIpc>,
     i: usize,
 ) -> Result<OdometryPublisher, TransportError> {
     view_service::<crate::frames::Odometry>(node, &odometry_name(i))?
@@ -322,7 +328,7 @@ pub fn odometry_publisher(
         .map_err(err("odometry publisher"))
 }
 pub fn odometry_subscriber(
-    node: &Node<ipc::Service>,
+    node: &Node<ShoalIpc>,
     i: usize,
 ) -> Result<OdometrySubscriber, TransportError> {
     view_service::<crate::frames::Odometry>(node, &odometry_name(i))?
@@ -330,25 +336,25 @@ pub fn odometry_subscriber(
         .create()
         .map_err(err("odometry subscriber"))
 }
-pub fn status_publisher(node: &Node<ipc::Service>) -> Result<StatusPublisher, TransportError> {
+pub fn status_publisher(node: &Node<ShoalIpc>) -> Result<StatusPublisher, TransportError> {
     view_service::<crate::frames::ViewStatus>(node, VIEW_STATUS)?
         .publisher_builder()
         .create()
         .map_err(err("status publisher"))
 }
-pub fn status_subscriber(node: &Node<ipc::Service>) -> Result<StatusSubscriber, TransportError> {
+pub fn status_subscriber(node: &Node<ShoalIpc>) -> Result<StatusSubscriber, TransportError> {
     view_service::<crate::frames::ViewStatus>(node, VIEW_STATUS)?
         .subscriber_builder()
         .create()
         .map_err(err("status subscriber"))
 }
-pub fn control_publisher(node: &Node<ipc::Service>) -> Result<ControlPublisher, TransportError> {
+pub fn control_publisher(node: &Node<ShoalIpc>) -> Result<ControlPublisher, TransportError> {
     view_service::<f64>(node, VIEW_CONTROL)?
         .publisher_builder()
         .create()
         .map_err(err("control publisher"))
 }
-pub fn control_subscriber(node: &Node<ipc::Service>) -> Result<ControlSubscriber, TransportError> {
+pub fn control_subscriber(node: &Node<ShoalIpc>) -> Result<ControlSubscriber, TransportError> {
     view_service::<f64>(node, VIEW_CONTROL)?
         .subscriber_builder()
         .create()
@@ -357,7 +363,7 @@ pub fn control_subscriber(node: &Node<ipc::Service>) -> Result<ControlSubscriber
 
 /// The newest sample on a lossy viewing stream, if any arrived.
 pub fn latest<T: std::fmt::Debug + ZeroCopySend + Copy>(
-    s: &Subscriber<ipc::Service, T, ()>,
+    s: &Subscriber<ShoalIpc, T, ()>,
 ) -> Option<T> {
     let mut last = None;
     while let Ok(Some(sample)) = s.receive() {

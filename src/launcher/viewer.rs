@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex};
 
 /// The live view: odometry and counters from iceoryx2, served over HTTP by its own thread.
 pub(super) struct Viewer {
-    node: iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+    node: iceoryx2::prelude::Node<shoal_runtime::transport::ShoalIpc>,
     odometry: Vec<shoal_runtime::transport::OdometrySubscriber>,
     status: shoal_runtime::transport::StatusSubscriber,
     control: shoal_runtime::transport::ControlPublisher,
