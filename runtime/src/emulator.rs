@@ -46,6 +46,9 @@ pub struct EmulatorCore {
     /// Nodes found dead: name, simulated time, and "stalled" for a node killed as stalled.
     deaths: Vec<(String, f64, Option<&'static str>)>,
     csv: String,
+    /// Packet rows recorded and not yet formatted into `csv` (formatting waits for
+    /// [`EmulatorCore::write_csv`], which the emulator process calls while the nodes step).
+    unformatted: Vec<shoal_channel::model::PacketRecord>,
     /// With [`EmulatorCore::keep_records`]: every packet row, for an in-process run's summary
     /// and figures.
     kept_records: Option<Vec<shoal_channel::model::PacketRecord>>,
@@ -107,6 +110,7 @@ impl EmulatorCore {
             alive: vec![true; nodes.len()],
             deaths: Vec::new(),
             csv: PACKETS_CSV_HEADER.to_string(),
+            unformatted: Vec::new(),
             kept_records: None,
             format_rows: true,
             oracle_sources: Vec::new(),
@@ -358,13 +362,23 @@ impl EmulatorCore {
     }
 
     fn record_rows(&mut self) {
-        let recs = self.model.drain_records();
-        if self.format_rows {
-            packet_rows(&recs, &self.names, &mut self.csv);
-        }
+        let from = self.unformatted.len();
+        self.model.drain_records_into(&mut self.unformatted);
         if let Some(kept) = &mut self.kept_records {
-            kept.extend(recs);
+            if self.format_rows {
+                kept.extend_from_slice(&self.unformatted[from..]);
+            } else {
+                kept.extend(self.unformatted.drain(from..));
+            }
+        } else if !self.format_rows {
+            self.unformatted.truncate(from);
         }
+    }
+
+    /// Format the rows recorded since the last call into `csv`.
+    fn format_recorded_rows(&mut self) {
+        packet_rows(&self.unformatted, &self.names, &mut self.csv);
+        self.unformatted.clear();
     }
 
     /// Keep every packet row as a record and format none: [`EmulatorCore::take_csv`] stays
@@ -412,12 +426,14 @@ impl EmulatorCore {
 
     /// CSV rows recorded since the last call.
     pub fn take_csv(&mut self) -> String {
+        self.format_recorded_rows();
         std::mem::take(&mut self.csv)
     }
 
     /// Write the CSV rows recorded since the last call to `w`, keeping the buffer's capacity
     /// (no allocation per window once it has grown).
     pub fn write_csv(&mut self, w: &mut impl std::io::Write) -> std::io::Result<()> {
+        self.format_recorded_rows();
         w.write_all(self.csv.as_bytes())?;
         self.csv.clear();
         Ok(())

@@ -306,6 +306,8 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
             exit = exit_code(w);
             break;
         }
+        // The previous window's packet rows, formatted and written while the nodes step.
+        outputs.write_rows(core)?;
         let reports = collect_reports(
             core,
             shell,
@@ -320,7 +322,6 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
             break;
         }
         core.complete(&uplinks);
-        outputs.write_rows(core)?;
     }
     let completed = exit == exit::OK && core.next_tick() == core.total_ticks();
     let part = core.finish(completed);

@@ -131,9 +131,15 @@ impl LinkModel {
     /// tick, the attempts due at it (by receiver, arrival, sender, seq), then the packets
     /// dropped at their sender when handed at it (in handing order); `in_flight` rows last.
     pub fn drain_records(&mut self) -> Vec<PacketRecord> {
-        let mut rows = std::mem::take(&mut self.records);
-        rows.sort_by_key(|(k, _)| *k);
-        rows.into_iter().map(|(_, r)| r).collect()
+        let mut rows = Vec::new();
+        self.drain_records_into(&mut rows);
+        rows
+    }
+
+    /// [`LinkModel::drain_records`] appended to `out`; both buffers keep their capacity.
+    pub fn drain_records_into(&mut self, out: &mut Vec<PacketRecord>) {
+        self.records.sort_by_key(|(k, _)| *k);
+        out.extend(self.records.drain(..).map(|(_, r)| r));
     }
 
     /// The node's process died before tick `_tick`: from now on nothing reaches it.
