@@ -282,3 +282,85 @@ impl iceoryx2::service::Service for Service {
 }
 
 impl iceoryx2::service::internal::ServiceInternal<Service> for Service {}
+
+#[cfg(test)]
+mod tests {
+    use crate::transport::{self, RunIpc, Wake};
+    use std::time::{Duration, Instant};
+
+    fn run_ipc(tag: &str) -> RunIpc {
+        let nonce = format!("{}_{tag}_{:?}", std::process::id(), Instant::now());
+        let nonce: String = nonce
+            .chars()
+            .filter(|c| c.is_ascii_alphanumeric())
+            .collect();
+        RunIpc {
+            prefix: format!("iox2_futex_test_{nonce}_"),
+            root: std::env::temp_dir()
+                .join(format!("shoal-futex-test-{nonce}"))
+                .display()
+                .to_string(),
+        }
+    }
+
+    #[test]
+    fn a_timed_wait_without_a_notification_sleeps_for_its_timeout() {
+        let ipc = run_ipc("timeout");
+        let node = ipc.create_node::<super::Service>("waiter").unwrap();
+        let ev = transport::wake_service(&node, "ev", 1).unwrap();
+        let listener = ev.listener_builder().create().unwrap();
+        let started = Instant::now();
+        let wake = transport::wait_on(&listener, Duration::from_millis(50)).unwrap();
+        assert_eq!(wake, Wake::Timeout);
+        assert!(started.elapsed() >= Duration::from_millis(50));
+        drop((listener, ev, node));
+        let _ = std::fs::remove_dir_all(&ipc.root);
+    }
+
+    /// Ping-pong between two threads, each with its own iceoryx2 node, over two event
+    /// services: a lost wake-up would leave one side in its 2 s timeout, which fails the test.
+    /// The notifier sometimes spins a little before notifying, so that notifications arrive
+    /// both while the listener sleeps and while it is on its way to sleep.
+    #[test]
+    fn no_wake_up_is_lost_in_a_ping_pong_of_twenty_thousand_rounds() {
+        const ROUNDS: u32 = 20_000;
+        let ipc = run_ipc("pingpong");
+        // Both listeners exist before either side creates its notifier.
+        let barrier = std::sync::Arc::new(std::sync::Barrier::new(2));
+        let peer_barrier = barrier.clone();
+        let peer_ipc = ipc.clone();
+        let peer = std::thread::spawn(move || {
+            let node = peer_ipc.create_node::<super::Service>("pong").unwrap();
+            let ping = transport::wake_service(&node, "ping", 1).unwrap();
+            let pong = transport::wake_service(&node, "pong", 1).unwrap();
+            let listener = ping.listener_builder().create().unwrap();
+            peer_barrier.wait();
+            let notifier = pong.notifier_builder().create().unwrap();
+            for round in 0..ROUNDS {
+                let wake = transport::wait_on(&listener, Duration::from_secs(2)).unwrap();
+                assert_eq!(wake, Wake::Ready, "pong: round {round} timed out");
+                for _ in 0..(round % 7) * 50 {
+                    std::hint::spin_loop();
+                }
+                notifier.notify().unwrap();
+            }
+        });
+        let node = ipc.create_node::<super::Service>("ping").unwrap();
+        let ping = transport::wake_service(&node, "ping", 1).unwrap();
+        let pong = transport::wake_service(&node, "pong", 1).unwrap();
+        let listener = pong.listener_builder().create().unwrap();
+        barrier.wait();
+        let notifier = ping.notifier_builder().create().unwrap();
+        for round in 0..ROUNDS {
+            for _ in 0..(round % 5) * 50 {
+                std::hint::spin_loop();
+            }
+            notifier.notify().unwrap();
+            let wake = transport::wait_on(&listener, Duration::from_secs(2)).unwrap();
+            assert_eq!(wake, Wake::Ready, "ping: round {round} timed out");
+        }
+        peer.join().unwrap();
+        drop((listener, notifier, ping, pong, node));
+        let _ = std::fs::remove_dir_all(&ipc.root);
+    }
+}
