@@ -288,6 +288,21 @@ mod tests {
     use crate::transport::{self, RunIpc, Wake};
     use std::time::{Duration, Instant};
 
+    /// Removes the test's iceoryx2 files when dropped, also when the test fails.
+    struct Cleanup(RunIpc);
+    impl Drop for Cleanup {
+        fn drop(&mut self) {
+            if let Ok(dir) = std::fs::read_dir("/dev/shm") {
+                for e in dir.flatten() {
+                    if e.file_name().to_string_lossy().starts_with(&self.0.prefix) {
+                        let _ = std::fs::remove_file(e.path());
+                    }
+                }
+            }
+            let _ = std::fs::remove_dir_all(&self.0.root);
+        }
+    }
+
     fn run_ipc(tag: &str) -> RunIpc {
         let nonce = format!("{}_{tag}_{:?}", std::process::id(), Instant::now());
         let nonce: String = nonce
@@ -306,6 +321,7 @@ mod tests {
     #[test]
     fn a_timed_wait_without_a_notification_sleeps_for_its_timeout() {
         let ipc = run_ipc("timeout");
+        let _cleanup = Cleanup(ipc.clone());
         let node = ipc.create_node::<super::Service>("waiter").unwrap();
         let ev = transport::wake_service(&node, "ev", 1).unwrap();
         let listener = ev.listener_builder().create().unwrap();
@@ -313,8 +329,6 @@ mod tests {
         let wake = transport::wait_on(&listener, Duration::from_millis(50)).unwrap();
         assert_eq!(wake, Wake::Timeout);
         assert!(started.elapsed() >= Duration::from_millis(50));
-        drop((listener, ev, node));
-        let _ = std::fs::remove_dir_all(&ipc.root);
     }
 
     /// Ping-pong between two threads, each with its own iceoryx2 node, over two event
@@ -325,6 +339,7 @@ mod tests {
     fn no_wake_up_is_lost_in_a_ping_pong_of_twenty_thousand_rounds() {
         const ROUNDS: u32 = 20_000;
         let ipc = run_ipc("pingpong");
+        let _cleanup = Cleanup(ipc.clone());
         // Both listeners exist before either side creates its notifier.
         let barrier = std::sync::Arc::new(std::sync::Barrier::new(2));
         let peer_barrier = barrier.clone();
@@ -361,6 +376,5 @@ mod tests {
         }
         peer.join().unwrap();
         drop((listener, notifier, ping, pong, node));
-        let _ = std::fs::remove_dir_all(&ipc.root);
     }
 }
