@@ -17,6 +17,10 @@
 //! wait on a monotonic clock polls (yield, then sleeps of a millisecond), and every Shoal wait
 //! has a timeout (liveness of the peers, the stall watchdog).
 //!
+//! One more difference: the services' static configurations are written with iceoryx2's
+//! postcard serializer, not TOML (every node reads four of them at start-up, and the emulator
+//! writes 3N + 1).
+//!
 //! Only Shoal's own processes meet on these services. External nodes' services
 //! (`shoal/ext/...`, docs/protocol.md) stay on `ipc::Service`, so that any language's
 //! iceoryx2 bindings can open them.
@@ -250,7 +254,8 @@ pub type FutexEvent = EventImpl<
     FutexWaiter<RelocatableCountingBitSet, FutexStorage>,
 >;
 
-/// The service type of every Shoal-internal service: `ipc::Service` with [`FutexEvent`].
+/// The service type of every Shoal-internal service: `ipc::Service` with [`FutexEvent`] and
+/// postcard static configurations.
 #[derive(Debug, Clone)]
 pub struct Service {}
 
@@ -260,7 +265,7 @@ use iceoryx2_cal::*;
 
 impl iceoryx2::service::Service for Service {
     type StaticStorage = static_storage::recommended::Ipc;
-    type ConfigSerializer = serialize::recommended::Recommended;
+    type ConfigSerializer = serialize::postcard::Postcard;
     type PersistentDynamicStorage<T: Debug + Send + Sync + ZeroCopySend + 'static> =
         dynamic_storage::recommended::PersistentIpc<T>;
     type Bag = bag::recommended::Recommended;
