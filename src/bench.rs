@@ -102,6 +102,53 @@ pub mod static_workload {
     }
 }
 
+/// The lockstep floor: what one synchronisation window costs the processes and iceoryx2 when
+/// the models cost next to nothing. Four moored modems (zero-velocity targets: no controller,
+/// no vehicle; each sends its default status broadcasts) in one-tick windows
+/// (`max_sync_window_ticks = 1`) for 800 s: the fleet size and the 8,000 windows of the thesis
+/// mission (Fig. 6.5), whose vehicles broadcast every tick and so force one-tick windows too.
+pub mod floor_workload {
+    pub const NODES: usize = 4;
+    pub const DURATION_S: f64 = 800.0;
+    pub const TICK_S: f64 = 0.1;
+
+    pub fn scenario(duration_s: f64) -> String {
+        let mut s = format!(
+            "name = \"lockstep-floor\"\nseed = 1\n[sim]\nduration_s = {duration_s:?}\ntick_s = {TICK_S:?}\nmax_sync_window_ticks = 1\n"
+        );
+        for i in 0..NODES {
+            s += &format!(
+                "[[target]]\nname = \"m{i}\"\nposition_m = [{:?}, 0.0]\nvelocity_mps = [0.0, 0.0]\n",
+                10.0 * i as f64
+            );
+        }
+        s
+    }
+}
+
+/// The lockstep floor, both ways: marginal wall time per window (the full run less a tenth of
+/// it, so that start-up and outputs drop out), s.
+struct Floor {
+    mp_s_per_window: Option<f64>,
+    ip_s_per_window: Option<f64>,
+}
+
+impl Floor {
+    fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "nodes": floor_workload::NODES,
+            "windows": (floor_workload::DURATION_S / floor_workload::TICK_S).round(),
+            "multi_process_us_per_window": self.mp_s_per_window.map(|s| s * 1e6),
+            "in_process_us_per_window": self.ip_s_per_window.map(|s| s * 1e6),
+        })
+    }
+    /// The floor's multi-process time for Fig. 6.5's windows, s.
+    fn thesis_windows_s(&self) -> Option<f64> {
+        self.mp_s_per_window
+            .map(|s| s * (FIG6_05_DURATION_S / floor_workload::TICK_S).round())
+    }
+}
+
 /// The thesis mission of Fig. 6.5, as shipped.
 const FIG6_05: &str = include_str!("../scenarios/thesis/fig6-05-cmpf-medusa.toml");
 const FIG6_05_DURATION_S: f64 = 800.0;
@@ -332,8 +379,9 @@ impl Bench<'_> {
             None
         };
         let thesis = self.thesis()?;
+        let floor = self.floor()?;
         let ns3 = self.ns3()?;
-        let targets = self.targets(&figures, scale.as_ref(), &thesis, ns3.as_ref());
+        let targets = self.targets(&figures, scale.as_ref(), &thesis, &floor, ns3.as_ref());
         if self.a.json {
             let doc = serde_json::json!({
                 "cores": cores(),
@@ -348,6 +396,7 @@ impl Bench<'_> {
                     "multi_process_real_time_factor": FIG6_05_DURATION_S / thesis.0.wall_s,
                     "in_process_real_time_factor": FIG6_05_DURATION_S / thesis.1.wall_s,
                 },
+                "lockstep_floor": floor.json(),
                 "ns3": ns3.as_ref().map(|v| v.iter().map(Ns3Row::json).collect::<Vec<_>>()),
                 "targets": targets.iter().map(Target::json).collect::<Vec<_>>(),
             });
@@ -536,6 +585,41 @@ impl Bench<'_> {
         Ok((mp, ip))
     }
 
+    /// The lockstep floor ([`floor_workload`]), multi-process and in-process, best of `repeat`.
+    fn floor(&self) -> Result<Floor, String> {
+        let full = self.dir.join("floor.toml");
+        let short = self.dir.join("floor-short.toml");
+        let d = floor_workload::DURATION_S;
+        std::fs::write(&full, floor_workload::scenario(d))
+            .and_then(|_| std::fs::write(&short, floor_workload::scenario(d / 10.0)))
+            .map_err(|e| format!("shoal bench: {e}"))?;
+        let windows = 0.9 * (d / floor_workload::TICK_S).round();
+        let per_window = |in_process: bool| -> Result<Option<f64>, String> {
+            let a = self.best(&full, in_process, false)?.wall_s;
+            let b = self.best(&short, in_process, false)?.wall_s;
+            Ok((a > b).then(|| (a - b) / windows))
+        };
+        let f = Floor {
+            mp_s_per_window: per_window(false)?,
+            ip_s_per_window: per_window(true)?,
+        };
+        if !self.a.json {
+            let us = |v: Option<f64>| v.map_or("-".into(), |s| format!("{:.1} µs", s * 1e6));
+            println!(
+                "lockstep floor ({} near-idle node processes, one-tick windows, marginal): multi-process {} per window, in-process {} ({}); Fig. 6.5's {} windows at the floor: {} s multi-process\n",
+                floor_workload::NODES,
+                us(f.mp_s_per_window),
+                us(f.ip_s_per_window),
+                f.mp_s_per_window
+                    .zip(f.ip_s_per_window)
+                    .map_or("-".into(), |(m, i)| format!("{:.1}x", m / i)),
+                (FIG6_05_DURATION_S / floor_workload::TICK_S).round(),
+                f.thesis_windows_s().map_or("-".into(), |s| format!("{s:.3}"))
+            );
+        }
+        Ok(f)
+    }
+
     /// The ns-3 venv's python, if the comparison is to run.
     fn ns3_python(&self) -> Option<PathBuf> {
         if self.a.no_ns3 {
@@ -623,6 +707,7 @@ impl Bench<'_> {
         f: &[FleetFigures],
         scale: Option<&Vec<(usize, Measured)>>,
         thesis: &(Measured, Measured),
+        floor: &Floor,
         ns3: Option<&Vec<Ns3Row>>,
     ) -> Vec<Target> {
         let mut t = Vec::new();
@@ -688,7 +773,15 @@ impl Bench<'_> {
                 "x",
             )
             .with(ratio.map(|x| x.1), |v| v <= 1.5, why_no_ratio)
-            .note(ratio.map_or(String::new(), |x| format!("at {} nodes", x.0))),
+            .note(ratio.map_or(String::new(), |x| format!("at {} nodes", x.0)))
+            .note(
+                floor
+                    .mp_s_per_window
+                    .zip(floor.ip_s_per_window)
+                    .map_or(String::new(), |(m, i)| {
+                        format!("lockstep floor {:.1}x per window", m / i)
+                    }),
+            ),
         );
         t.push(
             Target::new(
@@ -700,7 +793,13 @@ impl Bench<'_> {
                 Some(FIG6_05_DURATION_S / thesis.0.wall_s),
                 |v| v >= 2000.0,
                 "",
-            ),
+            )
+            .note(floor.thesis_windows_s().map_or(String::new(), |s| {
+                format!(
+                    "its 8000 windows at the lockstep floor alone: {s:.3} s (2000x: {:.3} s in all)",
+                    FIG6_05_DURATION_S / 2000.0
+                )
+            })),
         );
         t.push(
             Target::new(

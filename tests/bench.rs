@@ -37,6 +37,15 @@ fn bench_json_has_every_target_with_its_figure() {
         assert!(thesis[k].as_f64().unwrap() > 1.0, "{k}: {thesis}");
     }
     assert!(v["ns3"].is_null() && v["scale"].is_null(), "{v}");
+    // The lockstep floor: 8,000 one-tick windows of 4 near-idle processes against 800.
+    let floor = &v["lockstep_floor"];
+    assert_eq!(floor["nodes"], 4, "{floor}");
+    assert!(
+        floor["multi_process_us_per_window"].as_f64().unwrap() > 0.0,
+        "{floor}"
+    );
+    let ip = &floor["in_process_us_per_window"];
+    assert!(ip.is_null() || ip.as_f64().unwrap() > 0.0, "{floor}");
     let targets = v["targets"].as_array().unwrap();
     assert_eq!(targets.len(), TARGETS);
     for t in targets {
@@ -92,6 +101,7 @@ fn bench_prints_a_table_of_targets() {
         );
     }
     assert!(out.contains("thesis mission (Fig. 6.5"), "{out}");
+    assert!(out.contains("lockstep floor (4 near-idle"), "{out}");
     assert!(
         out.lines().any(|l| l.trim_start().starts_with("4 ")),
         "{out}"
