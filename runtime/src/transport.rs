@@ -246,12 +246,10 @@ pub fn signalled() -> Option<Wake> {
 /// again. Event-driven, no polling. Every event id the wait drained is pushed onto `ids` (on
 /// the uplink event: the nodes that notified).
 ///
-/// Why not a WaitSet: with several notifiers on one event service, iceoryx2 0.10's listener can
-/// be left in its "notified" state with the wake-up datagram already consumed; an epoll-based
-/// WaitSet then never fires again for that listener (every later wait runs into its timeout),
-/// whereas the listener's own wait takes its fast path on that state and recovers. (The ids
-/// themselves are bits set before the wake-up is sent and read after it is taken, so a wait
-/// that returns has every id notified before it; callers still rescan on a real timeout.)
+/// The listener's own wait, not a WaitSet: the futex trigger ([`crate::futex_event`]) has no
+/// file descriptor to multiplex. (The ids themselves are bits set before the wake-up is sent
+/// and read after it is taken, so a wait that returns has every id notified before it; callers
+/// still rescan on a real timeout.)
 pub fn wait_ids(
     listener: &WakeListener,
     timeout: std::time::Duration,
