@@ -452,7 +452,7 @@ fn emulator(c: ChildArgs) -> i32 {
         },
         out_dir: c.out,
         realtime: c.realtime,
-        startup_timeout: std::time::Duration::from_secs(30),
+        startup_timeout: shoal_runtime::emulator_process::STARTUP_TIMEOUT,
         view: c.view,
         stall_timeout: s.stall_timeout(),
     };

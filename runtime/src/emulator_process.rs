@@ -35,6 +35,10 @@ pub struct EmulatorShell {
 /// can return early with no event).
 const LIVENESS_CHECK: Duration = Duration::from_millis(100);
 
+/// How long start-up may take: the emulator's services (the launcher waits this long for
+/// READY), and then every node's hello (the emulator waits this long for them).
+pub const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
+
 /// The emulator's watch over the nodes' processes, and its own sign of life to the launcher.
 struct Watch {
     /// Node i's process, from its hello (None: its hello carried no pid).

@@ -254,8 +254,9 @@ pub(super) fn start_emulator(
     Ok((children, child.stdout.take()))
 }
 
-/// Wait for the emulator's READY line (its services exist), then follow its progress lines. On
-/// failure every child is killed and reaped and the run's IPC files are removed.
+/// Wait for the emulator's READY line (its services exist), at most the start-up timeout, then
+/// follow its progress lines. On failure (no READY: the emulator ended, said something else, or
+/// hung) every child is killed and reaped and the run's IPC files are removed.
 pub(super) fn await_ready(
     children: &mut Children,
     cmd: &ChildCommand,
@@ -263,16 +264,20 @@ pub(super) fn await_ready(
 ) -> Result<(), String> {
     let (tell, emulator_progress) = std::sync::mpsc::channel();
     children.emulator_progress = emulator_progress;
-    let mut line = String::new();
-    let mut stdout = stdout.map(std::io::BufReader::new);
-    let ready = stdout
-        .as_mut()
-        .is_some_and(|o| o.read_line(&mut line).is_ok() && line.trim() == "READY");
-    if let Some(o) = stdout.filter(|_| ready) {
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    if let Some(o) = stdout {
         // The pipe stays open for the emulator's whole life (a closed one would fail its
         // progress lines); the thread ends with it.
         std::thread::spawn(move || {
-            for line in o.lines() {
+            let mut lines = std::io::BufReader::new(o).lines();
+            let ready = lines
+                .next()
+                .is_some_and(|l| l.is_ok_and(|l| l.trim() == "READY"));
+            let _ = ready_tx.send(ready);
+            if !ready {
+                return;
+            }
+            for line in lines {
                 let Ok(line) = line else { break };
                 if let Some(p) = Progress::parse(&line) {
                     if tell.send(p).is_err() {
@@ -282,21 +287,25 @@ pub(super) fn await_ready(
             }
         });
     }
-    if !ready {
-        std::thread::sleep(Duration::from_millis(50));
-        children.procs[0].poll();
-        let how = children.emulator().how();
-        return Err(abandon(
-            children,
-            cmd,
-            format!("the channel emulator did not start ({how})"),
-        ));
-    }
-    Ok(())
+    let timeout = shoal_runtime::emulator_process::STARTUP_TIMEOUT;
+    let why = match ready_rx.recv_timeout(timeout) {
+        Ok(true) => return Ok(()),
+        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => format!(
+            "the channel emulator did not get its services ready within {} s",
+            timeout.as_secs()
+        ),
+        Ok(false) | Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+            std::thread::sleep(Duration::from_millis(50));
+            children.procs[0].poll();
+            format!(
+                "the channel emulator did not start ({})",
+                children.emulator().how()
+            )
+        }
+    };
+    Err(abandon(children, cmd, why))
 }
 
-/// Start one process per node. If one cannot start, every child is killed and reaped and the
-/// run's IPC files are removed.
 /// A start-up that cannot go on: kill and reap every child started so far, remove the run's
 /// iceoryx2 files, and hand back `why` (nothing is left behind).
 pub(super) fn abandon(children: &mut Children, cmd: &ChildCommand, why: String) -> String {
@@ -306,6 +315,8 @@ pub(super) fn abandon(children: &mut Children, cmd: &ChildCommand, why: String) 
     why
 }
 
+/// Start one process per node. If one cannot start, every child is killed and reaped and the
+/// run's IPC files are removed.
 pub(super) fn start_nodes(
     children: &mut Children,
     cmd: &ChildCommand,
