@@ -1,6 +1,6 @@
 //! From a scenario to the nodes of a fleet: the same construction for both execution modes.
 
-use crate::scenario::Scenario;
+use crate::scenario::{NodeRef, Scenario};
 use shoal_agents::target::Target;
 use shoal_agents::vehicle::Vehicle;
 use shoal_channel::NodeSpec;
@@ -44,17 +44,21 @@ pub fn emulator_core(s: &Scenario) -> EmulatorCore {
 /// adjustment. With one, the emulator knows the target's truth at every tick of a window,
 /// and windows need not be one tick (`Scenario::resolve`).
 pub fn oracle_model(s: &Scenario, k: usize) -> Option<Box<dyn shoal_agents::NodeLogic>> {
-    oracle_predictable(s, k).then(|| {
-        let t = &s.targets[k - s.vehicles.len()];
+    predictable_target(s, k).map(|t| {
         Box::new(Target::new(t, s.sim.tick_s, s.seed, k)) as Box<dyn shoal_agents::NodeLogic>
     })
 }
 
 /// Whether [`oracle_model`] has a model of node `k`.
 pub fn oracle_predictable(s: &Scenario, k: usize) -> bool {
-    k.checked_sub(s.vehicles.len())
-        .and_then(|i| s.targets.get(i))
-        .is_some_and(|t| t.external.is_none() && t.speed_adjust.is_none())
+    predictable_target(s, k).is_some()
+}
+
+fn predictable_target(s: &Scenario, k: usize) -> Option<&shoal_agents::TargetConfig> {
+    match s.node(k)? {
+        NodeRef::Target(t) if t.external.is_none() && t.speed_adjust.is_none() => Some(t),
+        _ => None,
+    }
 }
 
 /// Vehicles that coordinate their path parameters: the trackers when tracking, else all.
@@ -143,10 +147,10 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
                 jitter_stream: shoal_agents::node::coordination_jitter_stream(index),
             }
         });
-    let kind = node_kind(s, index);
-    let logic: Box<dyn shoal_agents::NodeLogic> = if index < s.vehicles.len() {
-        Box::new(Vehicle::new(
-            &s.vehicles[index],
+    let node = s.node(index).expect("a node index of the scenario");
+    let logic: Box<dyn shoal_agents::NodeLogic> = match node {
+        NodeRef::Vehicle(v) => Box::new(Vehicle::new(
+            v,
             &s.world,
             faults.clone(),
             shoal_agents::vehicle::RunSetup {
@@ -158,36 +162,29 @@ pub fn node_runner(s: &Scenario, index: usize) -> NodeRunner {
                 coordination,
                 tracking: tracking_setup(s, index),
             },
-        ))
-    } else {
-        Box::new(Target::new(
-            &s.targets[index - s.vehicles.len()],
-            s.sim.tick_s,
-            s.seed,
-            index,
-        ))
+        )),
+        NodeRef::Target(t) => Box::new(Target::new(t, s.sim.tick_s, s.seed, index)),
     };
-    NodeRunner::new(index, names, kind, logic, s.sim.tick_s, s.seed, faults)
-        .with_min_payload_bytes(min_payload_bytes(s, index))
+    NodeRunner::new(
+        index,
+        names,
+        node.kind(),
+        logic,
+        s.sim.tick_s,
+        s.seed,
+        faults,
+    )
+    .with_min_payload_bytes(node.min_payload_bytes())
 }
 
 /// Node `index`'s `min_payload_bytes`: its messages are padded to at least this size, bytes.
 pub fn min_payload_bytes(s: &Scenario, index: usize) -> usize {
-    let nv = s.vehicles.len();
-    (if index < nv {
-        s.vehicles[index].min_payload_bytes
-    } else {
-        s.targets[index - nv].min_payload_bytes
-    }) as usize
+    s.node(index).map_or(0, |n| n.min_payload_bytes())
 }
 
 /// What node `index` is: "vehicle" (vehicles come first in node order) or "target".
 pub fn node_kind(s: &Scenario, index: usize) -> &'static str {
-    if index < s.vehicles.len() {
-        "vehicle"
-    } else {
-        "target"
-    }
+    s.node(index).map_or("node", |n| n.kind())
 }
 
 /// The communication graph among the vehicles (who may decode whom), `adj[i][j]`.

@@ -2,7 +2,7 @@
 //! then start the scenario's command with the run's iceoryx2 prefix and root in its
 //! environment, or, for `attach`, say what a process started by hand needs and wait for it.
 
-use crate::scenario::Scenario;
+use crate::scenario::{NodeRef, Scenario};
 use shoal_agents::config::{ExternalConfig, ExternalKind};
 use shoal_external::NodeKind;
 use shoal_runtime::external::{ExternalLogic, ExternalSetup, Role};
@@ -15,10 +15,7 @@ use std::time::Duration;
 
 /// Node `index`'s external table, if it is an external node.
 pub fn external_config(s: &Scenario, index: usize) -> Option<&ExternalConfig> {
-    match index.checked_sub(s.vehicles.len()) {
-        None => s.vehicles[index].external.as_ref(),
-        Some(k) => s.targets.get(k)?.external.as_ref(),
-    }
+    s.node(index)?.external()
 }
 
 /// Does the scenario have any external node?
@@ -47,9 +44,9 @@ pub fn node_runner(
 ) -> Result<NodeRunner, String> {
     let names = s.node_names();
     let name = names[index].clone();
-    let role = match index.checked_sub(s.vehicles.len()) {
-        None => Role::Vehicle(s.vehicles[index].clone()),
-        Some(k) => Role::Target(s.targets[k].clone()),
+    let role = match s.node(index).ok_or("no such node")? {
+        NodeRef::Vehicle(v) => Role::Vehicle(v.clone()),
+        NodeRef::Target(t) => Role::Target(t.clone()),
     };
     let setup = ExternalSetup {
         ipc: ipc.clone(),

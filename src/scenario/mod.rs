@@ -7,7 +7,7 @@ mod validate;
 
 // Every public item keeps its `crate::scenario::X` path, those no other module names yet too.
 pub use load::{load, load_str, Loaded, Override};
-pub use model::Scenario;
+pub use model::{NodeRef, Scenario};
 
 #[cfg(test)]
 mod tests {

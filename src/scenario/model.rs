@@ -94,6 +94,36 @@ pub struct Scenario {
     pub faults: Vec<FaultConfig>,
 }
 
+/// A node of the fleet: its `[[vehicle]]` or `[[target]]` table ([`Scenario::node`]).
+#[derive(Debug, Clone, Copy)]
+pub enum NodeRef<'a> {
+    Vehicle(&'a VehicleConfig),
+    Target(&'a TargetConfig),
+}
+
+impl<'a> NodeRef<'a> {
+    /// "vehicle" or "target".
+    pub fn kind(self) -> &'static str {
+        match self {
+            NodeRef::Vehicle(_) => "vehicle",
+            NodeRef::Target(_) => "target",
+        }
+    }
+    /// Its messages are padded to at least this size, bytes.
+    pub fn min_payload_bytes(self) -> usize {
+        (match self {
+            NodeRef::Vehicle(v) => v.min_payload_bytes,
+            NodeRef::Target(t) => t.min_payload_bytes,
+        }) as usize
+    }
+    pub fn external(self) -> Option<&'a shoal_agents::config::ExternalConfig> {
+        match self {
+            NodeRef::Vehicle(v) => v.external.as_ref(),
+            NodeRef::Target(t) => t.external.as_ref(),
+        }
+    }
+}
+
 fn default_seed() -> u64 {
     1
 }
@@ -175,6 +205,14 @@ impl Scenario {
             .map(|v| v.name.clone())
             .chain(self.targets.iter().map(|t| t.name.clone()))
             .collect()
+    }
+    /// Node `k` in node order (vehicles first, then targets), if there is one: the one place
+    /// that maps a node index to its table.
+    pub fn node(&self, k: usize) -> Option<NodeRef<'_>> {
+        match k.checked_sub(self.vehicles.len()) {
+            None => Some(NodeRef::Vehicle(&self.vehicles[k])),
+            Some(t) => self.targets.get(t).map(NodeRef::Target),
+        }
     }
     pub fn node_count(&self) -> usize {
         self.vehicles.len() + self.targets.len()
