@@ -2,6 +2,12 @@
 //! runner; written as `trace-<node>.csv`; read back (once) by `shoal plot` and by the launcher
 //! of a multi-process run. Summary, figures and replay all read a [`Trace`], whichever way it
 //! came.
+//!
+//! A node process also writes its rows in a binary form ([`BinaryTraceWriter`], read by
+//! [`Trace::parse_binary`]) into the run's `parts/`, so that the launcher reads them without
+//! parsing text; it reads back exactly what parsing the CSV gives.
+
+use std::io::Write;
 
 /// Named columns, one row per tick (row-major). NaN where a value does not apply: an empty
 /// field in the CSV.
@@ -86,13 +92,7 @@ impl Trace {
     /// that is empty or not a number is NaN, a short row is padded.
     pub fn parse_csv(text: &str) -> Self {
         let mut lines = text.lines();
-        let columns: Vec<String> = lines
-            .next()
-            .unwrap_or("")
-            .split(',')
-            .filter(|c| !c.is_empty())
-            .map(String::from)
-            .collect();
+        let columns = columns_of(lines.next().unwrap_or(""));
         let w = columns.len();
         let mut values = Vec::new();
         for line in lines {
@@ -104,6 +104,103 @@ impl Trace {
             values.extend(std::iter::repeat_n(f64::NAN, w - n));
         }
         Self { columns, values }
+    }
+
+    /// Read a trace's binary form (see [`BinaryTraceWriter`]). None unless the file is whole:
+    /// its end marker is there and its size is that of the rows it counts (a node that died
+    /// mid-run leaves no end marker; its CSV is then the one to read).
+    pub fn parse_binary(bytes: &[u8]) -> Option<Self> {
+        let rest = bytes.strip_prefix(BINARY_MAGIC)?;
+        let (len, rest) = rest.split_first_chunk::<4>()?;
+        let len = u32::from_le_bytes(*len) as usize;
+        let (header, rest) = rest.split_at_checked(len)?;
+        let columns = columns_of(std::str::from_utf8(header).ok()?);
+        let (rows, end) = rest.split_last_chunk::<16>()?;
+        let (count, marker) = end.split_at(8);
+        let count = u64::from_le_bytes(count.try_into().ok()?);
+        let expected = count.checked_mul(8 * columns.len() as u64)?;
+        if marker != BINARY_END || rows.len() as u64 != expected {
+            return None;
+        }
+        let values = rows
+            .chunks_exact(8)
+            .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+            .collect();
+        Some(Self { columns, values })
+    }
+}
+
+/// The columns a header line names (`a,b,c`; empty names are dropped).
+fn columns_of(header: &str) -> Vec<String> {
+    header
+        .split(',')
+        .filter(|c| !c.is_empty())
+        .map(String::from)
+        .collect()
+}
+
+/// The first 8 bytes of a trace's binary form.
+const BINARY_MAGIC: &[u8; 8] = b"SHOALTR1";
+/// Its last 8 bytes, written only when the trace is complete.
+const BINARY_END: &[u8; 8] = b"SHOALEND";
+
+/// Writes a trace in its binary form, window by window, keeping nothing (the one place that
+/// knows the layout, with [`Trace::parse_binary`]). Little-endian throughout:
+///
+/// | bytes | what |
+/// |---|---|
+/// | 8 | `SHOALTR1` |
+/// | 4 | u32 L, the length of the header line |
+/// | L | the CSV header line without its newline (the column names joined by `,`) |
+/// | 8 per value | the rows, row-major, as f64; NaN always as `f64::NAN` (the CSV's empty field) |
+/// | 8 | u64, the number of rows |
+/// | 8 | `SHOALEND` |
+///
+/// The values are the CSV's bit for bit: the CSV holds every finite value in its shortest
+/// round-trip form, ±inf as `inf`, and NaN (of any sign or payload) as an empty field, which
+/// reads back as `f64::NAN`.
+pub struct BinaryTraceWriter<W: Write> {
+    out: W,
+    width: usize,
+    rows: u64,
+    buf: Vec<u8>,
+}
+
+impl<W: Write> BinaryTraceWriter<W> {
+    /// Start the binary form of a trace with these columns (the header is written at once).
+    pub fn new(mut out: W, columns: &[String]) -> std::io::Result<Self> {
+        let header = columns.join(",");
+        let len = u32::try_from(header.len()).map_err(std::io::Error::other)?;
+        out.write_all(BINARY_MAGIC)?;
+        out.write_all(&len.to_le_bytes())?;
+        out.write_all(header.as_bytes())?;
+        Ok(Self {
+            out,
+            width: columns.len(),
+            rows: 0,
+            buf: Vec::new(),
+        })
+    }
+
+    /// Append rows `from..` of `trace` (which has this writer's columns).
+    pub fn write_rows(&mut self, trace: &Trace, from: usize) -> std::io::Result<()> {
+        debug_assert_eq!(trace.columns().len(), self.width);
+        let values = trace.rows_from(from);
+        self.buf.clear();
+        self.buf.reserve(8 * values.len());
+        for &v in values {
+            let v = if v.is_nan() { f64::NAN } else { v };
+            self.buf.extend_from_slice(&v.to_le_bytes());
+        }
+        self.rows += (values.len() / self.width.max(1)) as u64;
+        self.out.write_all(&self.buf)
+    }
+
+    /// Write the end marker and flush: only now does the file read back.
+    pub fn finish(&mut self) -> std::io::Result<()> {
+        self.out.write_all(&self.rows.to_le_bytes())?;
+        self.out.write_all(BINARY_END)?;
+        self.out.flush()
     }
 }
 
@@ -164,5 +261,65 @@ mod tests {
             vec![None, Some((0.1, 0.3))]
         );
         assert!(back.column("nope").is_empty());
+    }
+
+    #[test]
+    fn the_binary_form_reads_back_what_the_csv_does_bit_for_bit_and_only_when_whole() {
+        let columns = ["t_s", "x_m", "gamma"];
+        let windows: [&[f64]; 3] = [
+            &[0.0, -0.0, f64::NAN, 0.1, 0.1 + 0.2, -f64::NAN],
+            &[],
+            &[
+                0.2,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                0.3,
+                1e-7,
+                5e-324,
+                0.4,
+                f64::MAX,
+                f64::from_bits(0x7ff0_0000_0000_0001), // a signalling NaN with a payload
+            ],
+        ];
+        // As a node process writes: each window's rows, then forget them.
+        let mut t = Trace::new(&columns);
+        let mut csv = t.csv_header();
+        let mut w = BinaryTraceWriter::new(Vec::new(), t.columns()).unwrap();
+        for rows in windows {
+            t.values_mut().extend_from_slice(rows);
+            t.csv_rows(0, &mut csv);
+            w.write_rows(&t, 0).unwrap();
+            t.clear_rows();
+        }
+        let unfinished = w.out.clone();
+        w.finish().unwrap();
+        let bytes = w.out;
+
+        let from_csv = Trace::parse_csv(&csv);
+        let from_binary = Trace::parse_binary(&bytes).expect("a whole file reads back");
+        assert_eq!(from_binary.columns(), from_csv.columns());
+        assert_eq!(from_binary.len(), 5);
+        let bits = |t: &Trace| {
+            t.rows_from(0)
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&from_binary), bits(&from_csv));
+
+        // Cut anywhere (a node that died mid-run, or before it finished): not read.
+        assert_eq!(Trace::parse_binary(&unfinished), None);
+        for n in 0..bytes.len() {
+            assert_eq!(Trace::parse_binary(&bytes[..n]), None, "cut at {n}");
+        }
+        // An end marker after a row too many, or a value too few: not read either.
+        let footer = &bytes[unfinished.len()..];
+        let body = |b: &[u8]| [b, footer].concat();
+        let row_more = body(&[unfinished.as_slice(), &[0u8; 24]].concat());
+        let value_less = body(&unfinished[..unfinished.len() - 8]);
+        assert_eq!(Trace::parse_binary(&row_more), None);
+        assert_eq!(Trace::parse_binary(&value_less), None);
+        let rebuilt = Trace::parse_binary(&body(&unfinished)).expect("the same bytes");
+        assert_eq!(bits(&rebuilt), bits(&from_csv));
     }
 }
