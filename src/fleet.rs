@@ -220,6 +220,10 @@ pub fn trace_file(name: &str) -> String {
 pub fn node_part_file(name: &str) -> String {
     format!("node-{name}.json")
 }
+/// A node's trace in binary form, in `parts/` (`shoal_runtime::trace::BinaryTraceWriter`).
+pub fn binary_trace_file(name: &str) -> String {
+    format!("trace-{name}.f64")
+}
 
 /// A vehicle's path as the figures, the replay and the live view draw it: fixed where it is,
 /// or, for a tracker, carried by its target's frame {P} (points in {P}; anchored on the target

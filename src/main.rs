@@ -490,6 +490,7 @@ fn node(index: usize, c: ChildArgs) -> i32 {
         ipc,
         nodes: s.node_count(),
         trace_path,
+        binary_trace_path: run::binary_trace_path(&c.out, name),
         part_path,
         view: c.view,
         tick_s: s.sim.tick_s,

@@ -62,6 +62,12 @@ pub fn node_paths(out: &Path, name: &str) -> (PathBuf, PathBuf) {
     )
 }
 
+/// A node process's trace in binary form, which the launcher reads instead of the CSV.
+pub fn binary_trace_path(out: &Path, name: &str) -> PathBuf {
+    out.join("parts")
+        .join(crate::fleet::binary_trace_file(name))
+}
+
 /// Write `summary.json` and (unless `no_plots`) the figures and the replay page; returns the
 /// summary. The same for both modes. The summary is computed on a thread of its own while the
 /// figures are drawn: they only read `data`, and the machine has more than one core.

@@ -1,10 +1,12 @@
 //! The iceoryx2 shell of a node process: it only moves frames between the emulator and a
-//! [`NodeRunner`], and writes the node's trace and summary part.
+//! [`NodeRunner`], and writes the node's trace (CSV, and its binary part for the launcher) and
+//! summary part.
 
 use crate::exit;
 use crate::frames::{Downlink, FrameHeader, FrameKind, Hello};
 use crate::liveness::Watched;
 use crate::node_runner::NodeRunner;
+use crate::trace::BinaryTraceWriter;
 use crate::transport::{self, RunIpc, ShoalIpc, Wake};
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
@@ -22,6 +24,8 @@ pub struct NodeShell {
     pub ipc: RunIpc,
     pub nodes: usize,
     pub trace_path: PathBuf,
+    /// The trace's binary form, for the launcher ([`crate::trace::BinaryTraceWriter`]).
+    pub binary_trace_path: PathBuf,
     pub part_path: PathBuf,
     /// Publish odometry for the live view.
     pub view: bool,
@@ -114,14 +118,20 @@ struct Scratch {
     trace: String,
 }
 
-/// What the node writes: its trace as it goes, and its summary part at the end.
+/// What the node writes: its trace as it goes (as CSV, and in binary form), and its summary
+/// part at the end.
 struct Outputs<'a> {
     trace: std::io::BufWriter<std::fs::File>,
+    binary_trace: BinaryTraceWriter<std::io::BufWriter<std::fs::File>>,
     part_path: &'a std::path::Path,
 }
 
 impl Outputs<'_> {
     fn write_trace(&mut self, runner: &mut NodeRunner, text: &mut String) -> Result<(), String> {
+        let (trace, from) = runner.pending_trace();
+        self.binary_trace
+            .write_rows(trace, from)
+            .map_err(|e| format!("binary trace: {e}"))?;
         text.clear();
         runner.append_trace(text);
         self.trace
@@ -131,6 +141,10 @@ impl Outputs<'_> {
     fn finish(&mut self, runner: &mut NodeRunner) -> Result<(), String> {
         self.write_trace(runner, &mut String::new())?;
         self.trace.flush().map_err(|e| format!("trace: {e}"))?;
+        // Complete only once the CSV is: the launcher then reads it instead.
+        self.binary_trace
+            .finish()
+            .map_err(|e| format!("binary trace: {e}"))?;
         let json = serde_json::to_string_pretty(&runner.summary()).expect("summary serialises");
         std::fs::write(self.part_path, json)
             .map_err(|e| format!("{}: {e}", self.part_path.display()))
@@ -187,11 +201,18 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
     let i = runner.index;
     pass_start_gate()?;
     let ports = Ports::open(shell, i)?;
+    let create = |p: &std::path::Path| {
+        std::fs::File::create(p)
+            .map(std::io::BufWriter::new)
+            .map_err(|e| format!("{}: {e}", p.display()))
+    };
     let mut outputs = Outputs {
-        trace: std::io::BufWriter::new(
-            std::fs::File::create(&shell.trace_path)
-                .map_err(|e| format!("{}: {e}", shell.trace_path.display()))?,
-        ),
+        trace: create(&shell.trace_path)?,
+        binary_trace: BinaryTraceWriter::new(
+            create(&shell.binary_trace_path)?,
+            runner.trace().columns(),
+        )
+        .map_err(|e| format!("{}: {e}", shell.binary_trace_path.display()))?,
         part_path: &shell.part_path,
     };
     // Hello: our ports exist; the emulator starts tick 0 once every node has said so.

@@ -373,6 +373,12 @@ impl NodeRunner {
         }
     }
 
+    /// The trace and the first of its rows that [`NodeRunner::append_trace`] has not handed
+    /// out yet.
+    pub fn pending_trace(&self) -> (&Trace, usize) {
+        (&self.trace, self.trace_taken)
+    }
+
     /// The trace recorded so far (every row with [`NodeRunner::keep_trace`]).
     pub fn trace(&self) -> &Trace {
         &self.trace
