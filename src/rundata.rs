@@ -1,6 +1,7 @@
 //! What a run produced, read once. Summary, figures and replay are computed from a
 //! [`RunData`]: an in-process run hands over what it holds in memory; a multi-process run's
-//! launcher, and `shoal plot`, parse the files once.
+//! launcher, and `shoal plot`, read the files once (the launcher reads each node's trace from
+//! its binary part when that is whole, which is the CSV's values without parsing text).
 
 use crate::scenario::Scenario;
 use serde_json::Value;
@@ -45,14 +46,15 @@ impl Parts {
 }
 
 impl RunData {
-    /// Parse the traces and `packets.csv` of `out`; broadcast instants from the node parts.
+    /// Read the traces (from their binary parts where whole, else the CSV) and `packets.csv`
+    /// of `out`; broadcast instants from the node parts.
     pub fn read(out: &Path, s: &Scenario, parts: &Parts) -> Self {
         let times = parts
             .nodes
             .iter()
             .map(|p| broadcast_times(p.as_ref().map(|p| &p["broadcast_times_s"])))
             .collect();
-        Self::read_files(out, s, times)
+        Self::read_files(out, s, times, true)
     }
 
     /// Parse a finished run folder (`shoal plot`): broadcast instants from `summary.json`.
@@ -66,16 +68,29 @@ impl RunData {
             .iter()
             .map(|n| broadcast_times(Some(&summary["nodes"][n]["broadcast_times_s"])))
             .collect();
-        Self::read_files(out, s, times)
+        Self::read_files(out, s, times, false)
     }
 
-    /// Every file is parsed once; the traces and `packets.csv` on as many threads as there
-    /// are cores (parsing is the launcher's main cost after a run).
-    fn read_files(out: &Path, s: &Scenario, broadcast_times_s: Vec<Vec<f64>>) -> Self {
+    /// Every file is read once; the traces and `packets.csv` on as many threads as there
+    /// are cores (parsing is the launcher's main cost after a run). With `binary`, a trace
+    /// whose binary part is whole is read from it (a node that died mid-run left it
+    /// unfinished: its CSV is parsed).
+    fn read_files(
+        out: &Path,
+        s: &Scenario,
+        broadcast_times_s: Vec<Vec<f64>>,
+        binary: bool,
+    ) -> Self {
         let names = s.node_names();
         let read_trace = |n: &String| {
-            let text = std::fs::read_to_string(out.join(crate::fleet::trace_file(n)));
-            Trace::parse_csv(&text.unwrap_or_default())
+            let whole = binary
+                .then(|| std::fs::read(crate::run::binary_trace_path(out, n)).ok())
+                .flatten()
+                .and_then(|bytes| Trace::parse_binary(&bytes));
+            whole.unwrap_or_else(|| {
+                let text = std::fs::read_to_string(out.join(crate::fleet::trace_file(n)));
+                Trace::parse_csv(&text.unwrap_or_default())
+            })
         };
         let read_packets = || {
             std::fs::read_to_string(out.join("packets.csv"))

@@ -343,6 +343,23 @@ fn a_killed_node_is_reported_and_the_others_finish() {
     assert!(s["nodes"]["v0"]["dropped"]["node_dead"].is_null());
     assert!(s["nodes"]["v1"]["dropped"]["node_dead"].as_u64().unwrap() > 0);
     assert_clean(&out);
+    // The launcher read the finished nodes' traces from their binary parts and v1's (left
+    // unfinished) from its CSV; `shoal plot` parses every CSV: the same figures. And the
+    // binary parts went with parts/.
+    assert!(!out.join("parts").exists(), "parts/ removed");
+    let figs = [
+        "fig-trajectories.svg",
+        "fig-cross-track.svg",
+        "fig-speeds.svg",
+    ];
+    let read = |n: &&str| std::fs::read_to_string(out.join(n)).unwrap();
+    let launcher: Vec<String> = figs.iter().map(read).collect();
+    for n in &figs {
+        std::fs::remove_file(out.join(n)).unwrap();
+    }
+    let o = Command::new(SHOAL).arg("plot").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(launcher == figs.iter().map(read).collect::<Vec<_>>());
     for k in kids {
         assert!(
             !Path::new(&format!("/proc/{k}")).exists()
