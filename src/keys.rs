@@ -452,8 +452,9 @@ fn type_name(s: &Value) -> String {
 /// The unit of a key: from its name's suffix, or from a doc whose first sentence ends in
 /// ", UNIT." with a unit this list knows.
 fn unit(key: &str, doc: &str) -> Option<String> {
-    const SUFFIXES: [(&str, &str); 19] = [
+    const SUFFIXES: [(&str, &str); 20] = [
         ("_rad_s", "rad/s"),
+        ("_us", "µs"),
         ("_per_s", "1/s"),
         ("_mps", "m/s"),
         ("_bps", "bit/s"),

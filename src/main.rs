@@ -442,9 +442,19 @@ fn plot_again(run_dir: &std::path::Path) -> i32 {
 }
 
 /// The hidden `__emulator` child of a multi-process run.
+/// How long the child's waits poll: never in a paced run, whose waits are long by design.
+fn wait_spin(s: &scenario::Scenario, c: &ChildArgs) -> std::time::Duration {
+    if c.realtime.is_some() || c.view {
+        std::time::Duration::ZERO
+    } else {
+        s.sim.wait_spin()
+    }
+}
+
 fn emulator(c: ChildArgs) -> i32 {
     let s = child_scenario(&c.out);
     let core = fleet::emulator_core(&s);
+    let wait_spin = wait_spin(&s, &c);
     let shell = shoal_runtime::emulator_process::EmulatorShell {
         ipc: shoal_runtime::transport::RunIpc {
             prefix: c.prefix,
@@ -453,6 +463,7 @@ fn emulator(c: ChildArgs) -> i32 {
         out_dir: c.out,
         realtime: c.realtime,
         startup_timeout: shoal_runtime::emulator_process::STARTUP_TIMEOUT,
+        wait_spin,
         view: c.view,
         stall_timeout: s.stall_timeout(),
     };
@@ -468,6 +479,7 @@ fn node(index: usize, c: ChildArgs) -> i32 {
     }
     let name = &s.node_names()[index];
     let (trace_path, part_path) = run::node_paths(&c.out, name);
+    let wait_spin = wait_spin(&s, &c);
     let ipc = shoal_runtime::transport::RunIpc {
         prefix: c.prefix,
         root: c.root,
@@ -495,6 +507,7 @@ fn node(index: usize, c: ChildArgs) -> i32 {
         view: c.view,
         tick_s: s.sim.tick_s,
         emulator_pid: c.emulator_pid,
+        wait_spin,
     };
     shoal_runtime::node_process::run_node_process(runner, shell)
 }

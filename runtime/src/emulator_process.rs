@@ -23,6 +23,8 @@ pub struct EmulatorShell {
     /// Pace windows to the wall clock at this many times real time.
     pub realtime: Option<f64>,
     pub startup_timeout: Duration,
+    /// How long a wait polls before it sleeps (`sim.wait_spin_us`).
+    pub wait_spin: Duration,
     /// Publish fleet counters for the live view and take pacing changes from it.
     pub view: bool,
     /// A node that has not reported a granted window this long after its grant (wall time) is
@@ -165,6 +167,8 @@ struct Ports {
     pubs: Vec<transport::FramePublisher>,
     wakers: Vec<transport::WakeNotifier>,
     listener: transport::WakeListener,
+    /// How the emulator waits on `listener`: the liveness interval, after polling a while.
+    wait: transport::WaitPolicy,
     rx_services: Vec<transport::FrameService>,
     // Kept open for the run: the nodes' report services.
     _tx_services: Vec<transport::FrameService>,
@@ -203,6 +207,10 @@ impl Ports {
             pubs,
             wakers,
             listener,
+            wait: transport::WaitPolicy {
+                timeout: LIVENESS_CHECK,
+                spin: shell.wait_spin,
+            },
             rx_services,
             _tx_services: tx_services,
         })
@@ -228,7 +236,7 @@ impl Ports {
 
     /// Wait for the uplink event; the nodes that notified are pushed onto `ids`.
     fn wait(&self, ids: &mut Vec<usize>) -> Result<Wake, String> {
-        transport::wait_ids(&self.listener, LIVENESS_CHECK, ids)
+        transport::wait_ids(&self.listener, self.wait, ids)
     }
 }
 

@@ -290,8 +290,15 @@ impl iceoryx2::service::internal::ServiceInternal<Service> for Service {}
 
 #[cfg(test)]
 mod tests {
-    use crate::transport::{self, RunIpc, Wake};
+    use crate::transport::{self, RunIpc, WaitPolicy, Wake};
     use std::time::{Duration, Instant};
+
+    fn sleep_only(timeout: Duration) -> WaitPolicy {
+        WaitPolicy {
+            timeout,
+            spin: Duration::ZERO,
+        }
+    }
 
     /// Removes the test's iceoryx2 files when dropped, also when the test fails.
     struct Cleanup(RunIpc);
@@ -331,7 +338,7 @@ mod tests {
         let ev = transport::wake_service(&node, "ev", 1).unwrap();
         let listener = ev.listener_builder().create().unwrap();
         let started = Instant::now();
-        let wake = transport::wait_on(&listener, Duration::from_millis(50)).unwrap();
+        let wake = transport::wait_on(&listener, sleep_only(Duration::from_millis(50))).unwrap();
         assert_eq!(wake, Wake::Timeout);
         assert!(started.elapsed() >= Duration::from_millis(50));
     }
@@ -342,8 +349,23 @@ mod tests {
     /// both while the listener sleeps and while it is on its way to sleep.
     #[test]
     fn no_wake_up_is_lost_in_a_ping_pong_of_twenty_thousand_rounds() {
+        ping_pong("sleep", Duration::ZERO);
+    }
+
+    /// The same with waits that poll for 20 µs before they sleep: wake-ups then come both
+    /// while the listener polls and while it sleeps.
+    #[test]
+    fn no_wake_up_is_lost_when_waits_poll_first() {
+        ping_pong("spin", Duration::from_micros(20));
+    }
+
+    fn ping_pong(tag: &str, spin: Duration) {
         const ROUNDS: u32 = 20_000;
-        let ipc = run_ipc("pingpong");
+        let policy = WaitPolicy {
+            timeout: Duration::from_secs(2),
+            spin,
+        };
+        let ipc = run_ipc(tag);
         let _cleanup = Cleanup(ipc.clone());
         // Both listeners exist before either side creates its notifier.
         let barrier = std::sync::Arc::new(std::sync::Barrier::new(2));
@@ -357,7 +379,7 @@ mod tests {
             peer_barrier.wait();
             let notifier = pong.notifier_builder().create().unwrap();
             for round in 0..ROUNDS {
-                let wake = transport::wait_on(&listener, Duration::from_secs(2)).unwrap();
+                let wake = transport::wait_on(&listener, policy).unwrap();
                 assert_eq!(wake, Wake::Ready, "pong: round {round} timed out");
                 for _ in 0..(round % 7) * 50 {
                     std::hint::spin_loop();
@@ -376,7 +398,7 @@ mod tests {
                 std::hint::spin_loop();
             }
             notifier.notify().unwrap();
-            let wake = transport::wait_on(&listener, Duration::from_secs(2)).unwrap();
+            let wake = transport::wait_on(&listener, policy).unwrap();
             assert_eq!(wake, Wake::Ready, "ping: round {round} timed out");
         }
         peer.join().unwrap();

@@ -33,6 +33,8 @@ pub struct NodeShell {
     /// The emulator's pid, when the launcher knows it: its liveness is then one poll of a
     /// pidfd (else a look at iceoryx2's node list).
     pub emulator_pid: Option<i32>,
+    /// How long a wait polls before it sleeps (`sim.wait_spin_us`).
+    pub wait_spin: Duration,
 }
 
 pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
@@ -260,7 +262,11 @@ fn lockstep(
                 _ => {}
             }
         }
-        match transport::wait_on(&ports.listener, LIVENESS_CHECK)? {
+        let wait = transport::WaitPolicy {
+            timeout: LIVENESS_CHECK,
+            spin: shell.wait_spin,
+        };
+        match transport::wait_on(&ports.listener, wait)? {
             Wake::Terminate => return Ok(exit::SIGTERM),
             Wake::Interrupt => return Ok(exit::SIGINT),
             Wake::Ready => continue,

@@ -242,9 +242,22 @@ pub fn signalled() -> Option<Wake> {
     }
 }
 
-/// Block until `listener` fires or `timeout` passes, and drain it so the next wait blocks
-/// again. Event-driven, no polling. Every event id the wait drained is pushed onto `ids` (on
-/// the uplink event: the nodes that notified).
+/// How a process waits on its listener: it polls for `spin` first, yielding the CPU between
+/// polls, then sleeps until a wake-up or `timeout`.
+///
+/// Why poll: on a virtual machine an idle CPU is slow to wake (its virtual CPU is descheduled
+/// by the host), and in lockstep every process goes idle once per window. Polling for a while
+/// keeps the CPU awake for the wake-up that usually follows within microseconds, and a
+/// notifier then finds no sleeper to wake. Yielding hands the CPU to any other process that
+/// can run, so a poll costs only CPU that would be idle. `sim.wait_spin_us` sets `spin`.
+#[derive(Debug, Clone, Copy)]
+pub struct WaitPolicy {
+    pub timeout: std::time::Duration,
+    pub spin: std::time::Duration,
+}
+
+/// Wait on `listener` as `policy` says and drain it, so that the next wait blocks again. Every
+/// event id drained is pushed onto `ids` (on the uplink event: the nodes that notified).
 ///
 /// The listener's own wait, not a WaitSet: the futex trigger ([`crate::futex_event`]) has no
 /// file descriptor to multiplex. (The ids themselves are bits set before the wake-up is sent
@@ -252,38 +265,50 @@ pub fn signalled() -> Option<Wake> {
 /// still rescan on a real timeout.)
 pub fn wait_ids(
     listener: &WakeListener,
-    timeout: std::time::Duration,
+    policy: WaitPolicy,
     ids: &mut Vec<usize>,
 ) -> Result<Wake, TransportError> {
-    let before = ids.len();
-    match listener.timed_wait(|a| ids.push(a.id.as_value()), timeout) {
-        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
-        Err(e) => return Err(format!("wait: {e:?}")),
-    }
-    if let Some(w) = signalled() {
-        return Ok(w);
-    }
-    Ok(if ids.len() > before {
-        Wake::Ready
-    } else {
-        Wake::Timeout
-    })
+    wait_with(listener, policy, |id| ids.push(id))
 }
 
 /// [`wait_ids`] for a listener whose ids do not matter.
-pub fn wait_on(
+pub fn wait_on(listener: &WakeListener, policy: WaitPolicy) -> Result<Wake, TransportError> {
+    wait_with(listener, policy, |_| {})
+}
+
+fn wait_with(
     listener: &WakeListener,
-    timeout: std::time::Duration,
+    policy: WaitPolicy,
+    mut on_id: impl FnMut(usize),
 ) -> Result<Wake, TransportError> {
-    let mut fired = false;
-    match listener.timed_wait(|_| fired = true, timeout) {
-        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
-        Err(e) => return Err(format!("wait: {e:?}")),
+    use iceoryx2::port::listener::ListenerWaitError;
+    // A signal interrupts a wait; which one is looked at below.
+    let taken = |r: Result<u64, ListenerWaitError>| match r {
+        Ok(n) => Ok(n),
+        Err(ListenerWaitError::InterruptSignal) => Ok(0),
+        Err(e) => Err(format!("wait: {e:?}")),
+    };
+    if !policy.spin.is_zero() {
+        let until = std::time::Instant::now() + policy.spin;
+        loop {
+            let n = taken(listener.try_wait(|a| on_id(a.id.as_value())))?;
+            if let Some(w) = signalled() {
+                return Ok(w);
+            }
+            if n > 0 {
+                return Ok(Wake::Ready);
+            }
+            if std::time::Instant::now() >= until {
+                break;
+            }
+            std::thread::yield_now();
+        }
     }
+    let n = taken(listener.timed_wait(|a| on_id(a.id.as_value()), policy.timeout))?;
     if let Some(w) = signalled() {
         return Ok(w);
     }
-    Ok(if fired { Wake::Ready } else { Wake::Timeout })
+    Ok(if n > 0 { Wake::Ready } else { Wake::Timeout })
 }
 
 pub type OdometryPublisher = Publisher<ShoalIpc, crate::frames::Odometry, ()>;

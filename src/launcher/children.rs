@@ -145,6 +145,8 @@ pub(super) struct ChildCommand<'a> {
     pub(super) out: &'a Path,
     pub(super) ipc: &'a shoal_runtime::transport::RunIpc,
     pub(super) view: bool,
+    /// The wall-clock pace of the run (`--realtime`, or 1 with `--view`), if paced.
+    pub(super) realtime: Option<f64>,
 }
 
 impl ChildCommand<'_> {
@@ -160,6 +162,9 @@ impl ChildCommand<'_> {
             .arg(&self.ipc.root);
         if self.view {
             cmd.arg("--view");
+        }
+        if let Some(f) = self.realtime {
+            cmd.arg("--realtime").arg(f.to_string());
         }
         cmd
     }
@@ -235,13 +240,9 @@ impl StartGate {
 /// processes start meanwhile.
 pub(super) fn start_emulator(
     cmd: &ChildCommand,
-    realtime: Option<f64>,
 ) -> Result<(Children, Option<std::process::ChildStdout>), String> {
-    let mut emu = cmd.command(&["__emulator"]);
-    if let Some(f) = realtime {
-        emu.arg("--realtime").arg(f.to_string());
-    }
-    let mut child = emu
+    let mut child = cmd
+        .command(&["__emulator"])
         .stdout(Stdio::piped())
         .spawn()
         .map_err(|e| format!("cannot start the emulator: {e}"))?;

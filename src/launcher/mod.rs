@@ -307,10 +307,11 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         out,
         ipc: &ipc,
         view: opts.view.is_some(),
+        realtime,
     };
     // The nodes start while the emulator creates the services; they open their ports once it
     // has (the start gate).
-    let (mut children, emulator_stdout) = start_emulator(&cmd, realtime)?;
+    let (mut children, emulator_stdout) = start_emulator(&cmd)?;
     let mut gate = match StartGate::new() {
         Ok(g) => g,
         Err(e) => return Err(abandon(&mut children, &cmd, e)),

@@ -34,16 +34,37 @@ pub struct SimConfig {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schemars(range(min = 0.0, max = 86_400.0), extend("default" = DEFAULT_STALL_TIMEOUT_S))]
     pub stall_timeout_s: Option<f64>,
+    /// How long a process of a multi-process run polls for its wake-up before it sleeps, µs
+    /// of wall time (0: sleep at once; a paced run, `--realtime` or `--view`, never polls).
+    /// The emulator and every node go idle once per synchronisation window, and an idle CPU of
+    /// a virtual machine is slow to wake: polling keeps it awake for the wake-up that usually
+    /// follows within microseconds, yielding the CPU to any other process between polls. An
+    /// execution setting: it never changes an outcome, and is left out of the resolved
+    /// scenario unless set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(range(min = 0, max = 100_000), extend("default" = DEFAULT_WAIT_SPIN_US))]
+    pub wait_spin_us: Option<u32>,
 }
 
 /// The stall watchdog's timeout when `sim.stall_timeout_s` is absent, s of wall time.
 pub const DEFAULT_STALL_TIMEOUT_S: f64 = 30.0;
+
+/// How long a wait polls when `sim.wait_spin_us` is absent, µs. Measured on a 2-core virtual
+/// machine, medians of 5-7 interleaved runs: four near-idle node processes in one-tick windows
+/// cost 52 µs per window without polling and 22 µs with 50-500 µs; the thesis mission
+/// (Fig. 6.5) runs its fleet in 0.65 s without, 0.35-0.37 s with 200-500 µs; 64 nodes for
+/// 600 s take 7.4 s without, 6.4 s with 200 µs and 5.8 s with 500 µs.
+pub const DEFAULT_WAIT_SPIN_US: u32 = 500;
 
 impl SimConfig {
     /// The stall watchdog's timeout (None: off).
     pub fn stall_timeout(&self) -> Option<std::time::Duration> {
         let s = self.stall_timeout_s.unwrap_or(DEFAULT_STALL_TIMEOUT_S);
         (s > 0.0).then(|| std::time::Duration::from_secs_f64(s))
+    }
+    /// How long a wait polls before it sleeps.
+    pub fn wait_spin(&self) -> std::time::Duration {
+        std::time::Duration::from_micros(self.wait_spin_us.unwrap_or(DEFAULT_WAIT_SPIN_US).into())
     }
 }
 
@@ -56,6 +77,7 @@ impl Default for SimConfig {
             max_sync_window_ticks: 64,
             final_window_s: 100.0,
             stall_timeout_s: None,
+            wait_spin_us: None,
         }
     }
 }

@@ -174,6 +174,12 @@ fn validate_sim(s: &SimConfig) -> Vec<FieldError> {
             format!("{} is out of range: allowed [1, 1000]", s.physics_substeps),
         ));
     }
+    if let Some(us) = s.wait_spin_us.filter(|us| *us > 100_000) {
+        e.push(FieldError::new(
+            "sim.wait_spin_us",
+            format!("{us} is out of range: allowed [0, 100000]"),
+        ));
+    }
     if !(1..=10_000).contains(&s.max_sync_window_ticks) {
         e.push(FieldError::new(
             "sim.max_sync_window_ticks",
