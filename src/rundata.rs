@@ -72,9 +72,9 @@ impl RunData {
     }
 
     /// Every file is read once; the traces and `packets.csv` on as many threads as there
-    /// are cores (parsing is the launcher's main cost after a run). With `binary`, a trace
-    /// whose binary part is whole is read from it (a node that died mid-run left it
-    /// unfinished: its CSV is parsed).
+    /// are cores (parsing is the launcher's main cost after a run). With `binary`, a trace or
+    /// the packets whose binary part is whole are read from it (a process that died mid-run
+    /// left its part unfinished: the CSV is parsed).
     fn read_files(
         out: &Path,
         s: &Scenario,
@@ -93,9 +93,18 @@ impl RunData {
             })
         };
         let read_packets = || {
-            std::fs::read_to_string(out.join("packets.csv"))
-                .map(|t| parse_packets(&t, &names))
-                .unwrap_or_default()
+            let part = out
+                .join("parts")
+                .join(shoal_runtime::records::PACKETS_PART_FILE);
+            binary
+                .then(|| std::fs::read(part).ok())
+                .flatten()
+                .and_then(|bytes| shoal_runtime::records::parse_binary_packets(&bytes))
+                .unwrap_or_else(|| {
+                    std::fs::read_to_string(out.join("packets.csv"))
+                        .map(|t| parse_packets(&t, &names))
+                        .unwrap_or_default()
+                })
         };
         let workers = std::thread::available_parallelism()
             .map_or(1, |n| n.get())
@@ -216,5 +225,61 @@ mod tests {
         let mut text = shoal_runtime::records::PACKETS_CSV_HEADER.to_string();
         shoal_runtime::records::packet_rows(&recs, &names, &mut text);
         assert_eq!(parse_packets(&text, &names), recs);
+    }
+
+    /// The binary part holds exactly what the CSV reads back as, for every drop reason, and
+    /// reads back only when whole.
+    #[test]
+    fn the_binary_packets_part_reads_back_as_the_csv_does_and_only_when_whole() {
+        use shoal_runtime::records::{packet_rows, parse_binary_packets, BinaryPacketWriter};
+        let names = vec!["a".to_string(), "b".to_string(), "c".to_string()];
+        let mut recs: Vec<PacketRecord> = DropReason::ALL
+            .iter()
+            .enumerate()
+            .map(|(k, &r)| PacketRecord {
+                t_handed: 0.1 * k as f64,
+                t_tx: (k % 2 == 0).then_some(0.1 * k as f64 + 1e-7),
+                src: (k % 3) as u32,
+                dst: (k % 4 != 0).then_some(((k + 1) % 3) as u32),
+                seq: k as u32 * 1000,
+                bytes: 41 + k as u32,
+                t_rx: (k % 2 == 0).then_some(88.31200000000001 + k as f64),
+                reason: Some(r),
+            })
+            .collect();
+        recs.push(PacketRecord {
+            t_handed: 22.7,
+            t_tx: Some(22.7),
+            src: 2,
+            dst: Some(0),
+            seq: u32::MAX,
+            bytes: 1024,
+            t_rx: Some(f64::INFINITY),
+            reason: None,
+        });
+        let mut text = shoal_runtime::records::PACKETS_CSV_HEADER.to_string();
+        packet_rows(&recs, &names, &mut text);
+        let from_csv = parse_packets(&text, &names);
+        let mut bytes = Vec::new();
+        let mut unfinished = Vec::new();
+        {
+            let mut w = BinaryPacketWriter::new(&mut bytes).unwrap();
+            let (first, second) = recs.split_at(3);
+            w.write(first).unwrap();
+            w.write(second).unwrap();
+            w.finish().unwrap();
+            let mut u = BinaryPacketWriter::new(&mut unfinished).unwrap();
+            u.write(&recs).unwrap();
+        }
+        assert_eq!(parse_binary_packets(&bytes).as_ref(), Some(&from_csv));
+        // What the CSV leaves out, the binary form does too: a dropped packet's t_rx.
+        assert!(from_csv
+            .iter()
+            .all(|r| r.reason.is_none() || r.t_rx.is_none()));
+        assert!(recs.iter().any(|r| r.reason.is_some() && r.t_rx.is_some()));
+        for n in 0..bytes.len() {
+            assert_eq!(parse_binary_packets(&bytes[..n]), None, "cut at {n}");
+        }
+        assert_eq!(parse_binary_packets(&unfinished), None);
     }
 }

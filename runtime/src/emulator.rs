@@ -430,11 +430,16 @@ impl EmulatorCore {
         std::mem::take(&mut self.csv)
     }
 
-    /// Write the CSV rows recorded since the last call to `w`, keeping the buffer's capacity
-    /// (no allocation per window once it has grown).
-    pub fn write_csv(&mut self, w: &mut impl std::io::Write) -> std::io::Result<()> {
+    /// Write the packet rows recorded since the last call: as CSV to `csv`, and in binary form
+    /// to `binary`; the buffers keep their capacity (no allocation per window once grown).
+    pub fn write_rows(
+        &mut self,
+        csv: &mut impl std::io::Write,
+        binary: &mut crate::records::BinaryPacketWriter<impl std::io::Write>,
+    ) -> std::io::Result<()> {
+        binary.write(&self.unformatted)?;
         self.format_recorded_rows();
-        w.write_all(self.csv.as_bytes())?;
+        csv.write_all(self.csv.as_bytes())?;
         self.csv.clear();
         Ok(())
     }

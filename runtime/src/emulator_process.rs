@@ -243,29 +243,41 @@ impl Ports {
 /// `packets.csv` as the run goes, and the channel's summary part at the end.
 struct Outputs {
     csv: std::io::BufWriter<std::fs::File>,
+    /// The same rows in binary form, for the launcher (`parts/packets.bin`).
+    binary: crate::records::BinaryPacketWriter<std::io::BufWriter<std::fs::File>>,
     part_path: std::path::PathBuf,
 }
 
 impl Outputs {
     fn create(out_dir: &std::path::Path) -> Result<Self, String> {
-        let csv = std::io::BufWriter::new(
-            std::fs::File::create(out_dir.join("packets.csv"))
-                .map_err(|e| format!("packets.csv: {e}"))?,
-        );
+        let create = |p: &std::path::Path| {
+            std::fs::File::create(p)
+                .map(std::io::BufWriter::new)
+                .map_err(|e| format!("{}: {e}", p.display()))
+        };
+        let csv = create(&out_dir.join("packets.csv"))?;
         let parts = out_dir.join("parts");
         std::fs::create_dir_all(&parts).map_err(|e| format!("{}: {e}", parts.display()))?;
+        let binary_path = parts.join(crate::records::PACKETS_PART_FILE);
+        let binary = crate::records::BinaryPacketWriter::new(create(&binary_path)?)
+            .map_err(|e| format!("{}: {e}", binary_path.display()))?;
         Ok(Self {
             csv,
+            binary,
             part_path: parts.join("channel.json"),
         })
     }
     fn write_rows(&mut self, core: &mut EmulatorCore) -> Result<(), String> {
-        core.write_csv(&mut self.csv)
+        core.write_rows(&mut self.csv, &mut self.binary)
             .map_err(|e| format!("packets.csv: {e}"))
     }
     fn finish(&mut self, core: &mut EmulatorCore, part: &Value) -> Result<(), String> {
         self.write_rows(core)?;
         self.csv.flush().map_err(|e| format!("packets.csv: {e}"))?;
+        // Complete only once the CSV is: the launcher then reads it instead.
+        self.binary
+            .finish()
+            .map_err(|e| format!("packets.bin: {e}"))?;
         std::fs::write(&self.part_path, serde_json::to_string_pretty(part).unwrap())
             .map_err(|e| format!("channel.json: {e}"))
     }

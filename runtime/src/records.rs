@@ -4,6 +4,115 @@
 use serde_json::{json, Value};
 use shoal_channel::model::{ChannelStats, Counters, DropCounts, DropReason, PacketRecord};
 
+/// The binary form's file in the run's `parts/` ([`BinaryPacketWriter`]).
+pub const PACKETS_PART_FILE: &str = "packets.bin";
+const PACKETS_MAGIC: &[u8; 8] = b"SHOALPK1";
+const PACKETS_END: &[u8; 8] = b"SHOALEND";
+/// Bytes of one record in the binary form.
+const PACKET_RECORD_BYTES: usize = 3 * 8 + 4 * 4 + 2;
+
+/// `packets.csv`'s records in binary form, which the emulator writes into the run's `parts/`
+/// beside the CSV so that the launcher reads them back without parsing text (the one place
+/// that knows the layout, with [`parse_binary_packets`]). Little-endian throughout:
+///
+/// | bytes | what |
+/// |---|---|
+/// | 8 | `SHOALPK1` |
+/// | 42 per record | `t_handed`, `t_tx`, `t_rx` (f64); `src`, `dst`, `seq`, `bytes` (u32); which options are present (u8: bit 0 `t_tx`, bit 1 `dst`, bit 2 `t_rx`); the reason (u8: 0 delivered, k + 1 `DropReason::ALL[k]`) |
+/// | 8 | the record count (u64), written by [`BinaryPacketWriter::finish`] |
+/// | 8 | `SHOALEND` |
+pub struct BinaryPacketWriter<W: std::io::Write> {
+    out: W,
+    records: u64,
+    buf: Vec<u8>,
+}
+
+impl<W: std::io::Write> BinaryPacketWriter<W> {
+    pub fn new(mut out: W) -> std::io::Result<Self> {
+        out.write_all(PACKETS_MAGIC)?;
+        Ok(Self {
+            out,
+            records: 0,
+            buf: Vec::new(),
+        })
+    }
+
+    /// Append `records` as `packets.csv` holds them ([`packet_rows`]): a dropped packet has
+    /// no `t_rx`, a NaN time is absent, and a row whose `t_handed` is NaN is left out (the CSV
+    /// reader skips it).
+    pub fn write(&mut self, records: &[PacketRecord]) -> std::io::Result<()> {
+        self.buf.clear();
+        let written = records.iter().filter(|r| !r.t_handed.is_nan());
+        let mut n = 0;
+        for r in written {
+            n += 1;
+            let t_tx = r.t_tx.filter(|t| !t.is_nan());
+            let t_rx = r.t_rx.filter(|t| !t.is_nan() && r.reason.is_none());
+            for v in [r.t_handed, t_tx.unwrap_or(0.0), t_rx.unwrap_or(0.0)] {
+                self.buf.extend_from_slice(&v.to_le_bytes());
+            }
+            for v in [r.src, r.dst.unwrap_or(0), r.seq, r.bytes] {
+                self.buf.extend_from_slice(&v.to_le_bytes());
+            }
+            let present =
+                t_tx.is_some() as u8 | (r.dst.is_some() as u8) << 1 | (t_rx.is_some() as u8) << 2;
+            let reason = r.reason.map_or(0, |x| {
+                1 + DropReason::ALL
+                    .iter()
+                    .position(|&a| a == x)
+                    .expect("a reason of ALL") as u8
+            });
+            self.buf.extend_from_slice(&[present, reason]);
+        }
+        self.records += n;
+        self.out.write_all(&self.buf)
+    }
+
+    /// Write the end marker and flush: only now does the file read back.
+    pub fn finish(&mut self) -> std::io::Result<()> {
+        self.out.write_all(&self.records.to_le_bytes())?;
+        self.out.write_all(PACKETS_END)?;
+        self.out.flush()
+    }
+}
+
+/// Read [`BinaryPacketWriter`]'s file back. None unless it is whole (its end marker, and as
+/// many records as it counts): a run whose emulator died leaves it unfinished, and the
+/// caller parses `packets.csv` instead.
+pub fn parse_binary_packets(bytes: &[u8]) -> Option<Vec<PacketRecord>> {
+    let body = bytes
+        .strip_prefix(PACKETS_MAGIC)?
+        .strip_suffix(PACKETS_END)?;
+    let (records, count) = body.split_at_checked(body.len().checked_sub(8)?)?;
+    let count = u64::from_le_bytes(count.try_into().ok()?);
+    if records.len() % PACKET_RECORD_BYTES != 0
+        || (records.len() / PACKET_RECORD_BYTES) as u64 != count
+    {
+        return None;
+    }
+    let f = |b: &[u8], at: usize| f64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"));
+    let u = |b: &[u8], at: usize| u32::from_le_bytes(b[at..at + 4].try_into().expect("4 bytes"));
+    records
+        .chunks_exact(PACKET_RECORD_BYTES)
+        .map(|b| {
+            let (present, reason) = (b[40], b[41]);
+            Some(PacketRecord {
+                t_handed: f(b, 0),
+                t_tx: (present & 1 != 0).then(|| f(b, 8)),
+                t_rx: (present & 4 != 0).then(|| f(b, 16)),
+                src: u(b, 24),
+                dst: (present & 2 != 0).then(|| u(b, 28)),
+                seq: u(b, 32),
+                bytes: u(b, 36),
+                reason: match reason {
+                    0 => None,
+                    k => Some(*DropReason::ALL.get(k as usize - 1)?),
+                },
+            })
+        })
+        .collect()
+}
+
 pub const PACKETS_CSV_HEADER: &str = "t_handed_s,t_tx_s,src,dst,seq,bytes,t_rx_s,outcome,reason\n";
 
 /// Append `records` as CSV rows; `names` maps node indices to names. Times always as floats
