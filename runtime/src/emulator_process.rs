@@ -238,6 +238,16 @@ impl Ports {
     fn wait(&self, ids: &mut Vec<usize>) -> Result<Wake, String> {
         transport::wait_ids(&self.listener, self.wait, ids)
     }
+
+    /// The same without polling: for the hellos, while the fleet is starting (a polling
+    /// emulator would take CPU from the node processes that are).
+    fn wait_sleeping(&self, ids: &mut Vec<usize>) -> Result<Wake, String> {
+        let sleep = transport::WaitPolicy {
+            spin: Duration::ZERO,
+            ..self.wait
+        };
+        transport::wait_ids(&self.listener, sleep, ids)
+    }
 }
 
 /// `packets.csv` as the run goes, and the channel's summary part at the end.
@@ -380,7 +390,7 @@ fn await_hellos(
     let started = Instant::now();
     while heard < n {
         ids.clear();
-        let wake = ports.wait(ids)?;
+        let wake = ports.wait_sleeping(ids)?;
         match wake {
             w @ (Wake::Terminate | Wake::Interrupt) => return Ok(Some(exit_code(w))),
             Wake::Ready => {

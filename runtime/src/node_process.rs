@@ -247,6 +247,9 @@ fn lockstep(
 ) -> Result<i32, String> {
     let emulator = shell.emulator_pid.map(Watched::new);
     let mut last_check = Instant::now();
+    // No polling before the first grant: the fleet is still starting, and a polling node
+    // would take CPU from the processes that are.
+    let mut spin = Duration::ZERO;
     loop {
         while let Some(sample) = transport::receive_frame(&ports.subscriber)? {
             match sample.user_header().kind {
@@ -255,6 +258,7 @@ fn lockstep(
                     let down: Downlink =
                         codec::decode(sample.payload()).map_err(|e| format!("bad grant: {e}"))?;
                     drop(sample);
+                    spin = shell.wait_spin;
                     run_granted_window(runner, shell, ports, &down, scratch)?;
                     outputs.write_trace(runner, &mut scratch.trace)?;
                 }
@@ -264,7 +268,7 @@ fn lockstep(
         }
         let wait = transport::WaitPolicy {
             timeout: LIVENESS_CHECK,
-            spin: shell.wait_spin,
+            spin,
         };
         match transport::wait_on(&ports.listener, wait)? {
             Wake::Terminate => return Ok(exit::SIGTERM),
