@@ -441,7 +441,6 @@ fn plot_again(run_dir: &std::path::Path) -> i32 {
     }
 }
 
-/// The hidden `__emulator` child of a multi-process run.
 /// How long the child's waits poll: never in a paced run, whose waits are long by design.
 fn wait_spin(s: &scenario::Scenario, c: &ChildArgs) -> std::time::Duration {
     if c.realtime.is_some() || c.view {
@@ -451,6 +450,7 @@ fn wait_spin(s: &scenario::Scenario, c: &ChildArgs) -> std::time::Duration {
     }
 }
 
+/// The hidden `__emulator` child of a multi-process run.
 fn emulator(c: ChildArgs) -> i32 {
     let s = child_scenario(&c.out);
     let core = fleet::emulator_core(&s);

@@ -40,12 +40,12 @@ fn bench_json_has_every_target_with_its_figure() {
     // The lockstep floor: 8,000 one-tick windows of 4 near-idle processes against 800.
     let floor = &v["lockstep_floor"];
     assert_eq!(floor["nodes"], 4, "{floor}");
-    assert!(
-        floor["multi_process_us_per_window"].as_f64().unwrap() > 0.0,
-        "{floor}"
-    );
-    let ip = &floor["in_process_us_per_window"];
-    assert!(ip.is_null() || ip.as_f64().unwrap() > 0.0, "{floor}");
+    // Null only when the full run was not slower than its tenth (noise): then no figure.
+    for k in ["multi_process_us_per_window", "in_process_us_per_window"] {
+        let v = &floor[k];
+        assert!(v.is_null() || v.as_f64().unwrap() > 0.0, "{k}: {floor}");
+    }
+    assert!(floor["windows"].as_f64().unwrap() == 8000.0, "{floor}");
     let targets = v["targets"].as_array().unwrap();
     assert_eq!(targets.len(), TARGETS);
     for t in targets {

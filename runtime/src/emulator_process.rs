@@ -279,7 +279,7 @@ impl Outputs {
     }
     fn write_rows(&mut self, core: &mut EmulatorCore) -> Result<(), String> {
         core.write_rows(&mut self.csv, &mut self.binary)
-            .map_err(|e| format!("packets.csv: {e}"))
+            .map_err(|e| format!("packets.csv or parts/packets.bin: {e}"))
     }
     fn finish(&mut self, core: &mut EmulatorCore, part: &Value) -> Result<(), String> {
         self.write_rows(core)?;
@@ -336,12 +336,14 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
         // Pacing to the wall clock is progress, not a stall: the launcher is told first.
         watch.beat(grant.window_start, pacer.due_in(t_now));
         pacer.wait_until(t_now);
-        if let Err(w) = send_grants(core, &ports, &grant, &mut uplinks, &mut scratch)? {
+        let sent = send_grants(core, &ports, &grant, &mut uplinks, &mut scratch);
+        // The previous window's packet rows, formatted and written while the nodes step (and
+        // before an error in sending ends the run, so that none is lost).
+        outputs.write_rows(core)?;
+        if let Err(w) = sent? {
             exit = exit_code(w);
             break;
         }
-        // The previous window's packet rows, formatted and written while the nodes step.
-        outputs.write_rows(core)?;
         let reports = collect_reports(
             core,
             shell,

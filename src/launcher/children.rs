@@ -266,28 +266,33 @@ pub(super) fn await_ready(
     let (tell, emulator_progress) = std::sync::mpsc::channel();
     children.emulator_progress = emulator_progress;
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-    if let Some(o) = stdout {
-        // The pipe stays open for the emulator's whole life (a closed one would fail its
-        // progress lines); the thread ends with it.
-        std::thread::spawn(move || {
-            let mut lines = std::io::BufReader::new(o).lines();
-            let ready = lines
-                .next()
-                .is_some_and(|l| l.is_ok_and(|l| l.trim() == "READY"));
-            let _ = ready_tx.send(ready);
-            if !ready {
-                return;
-            }
-            for line in lines {
-                let Ok(line) = line else { break };
-                if let Some(p) = Progress::parse(&line) {
-                    if tell.send(p).is_err() {
-                        break;
-                    }
+    let Some(o) = stdout else {
+        return Err(abandon(
+            children,
+            cmd,
+            "the channel emulator has no stdout".into(),
+        ));
+    };
+    // The pipe stays open for the emulator's whole life (a closed one would fail its
+    // progress lines); the thread ends with it.
+    std::thread::spawn(move || {
+        let mut lines = std::io::BufReader::new(o).lines();
+        let ready = lines
+            .next()
+            .is_some_and(|l| l.is_ok_and(|l| l.trim() == "READY"));
+        let _ = ready_tx.send(ready);
+        if !ready {
+            return;
+        }
+        for line in lines {
+            let Ok(line) = line else { break };
+            if let Some(p) = Progress::parse(&line) {
+                if tell.send(p).is_err() {
+                    break;
                 }
             }
-        });
-    }
+        }
+    });
     let timeout = shoal_runtime::emulator_process::STARTUP_TIMEOUT;
     let why = match ready_rx.recv_timeout(timeout) {
         Ok(true) => return Ok(()),

@@ -68,6 +68,14 @@ impl Scenario {
                     format!("{n:?}: a name is 1 to 32 of [A-Za-z0-9_-]"),
                 ));
             }
+            if n == "-" {
+                // packets.csv writes "-" for "no receiver" (a packet dropped at its sender).
+                e.push(FieldError::new(
+                    path.clone(),
+                    "\"-\" is reserved: packets.csv writes it for a packet with no receiver"
+                        .to_string(),
+                ));
+            }
             if names[..i].contains(n) {
                 e.push(FieldError::new(
                     path,
