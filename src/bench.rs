@@ -371,7 +371,7 @@ impl Bench<'_> {
             figures.push(f);
         }
         if !self.a.json {
-            println!("mp = multi-process (wall time of `shoal run`, process start-up included); ip = --in-process; RTF = simulated / wall time; per tick = mp/ip of the marginal cost of a tick (the full mission less a tenth of it: start-up excluded); RSS = peak resident memory (max over node processes); mp start = wall time from launch to tick 0 (every node process up and said hello), fastest repetition's; emu µs = the emulator's CPU time (user + system) per node per synchronisation window, marginal (the full mission less the tenth: start-up excluded)\n");
+            println!("mp = multi-process (wall time of `shoal run`, process start-up included); ip = --in-process; RTF = simulated / wall time; per tick = mp/ip of the marginal cost of a tick (the full mission less a tenth of it: start-up excluded); RSS = peak resident memory (max over node processes); mp start = wall time from launch to tick 0 (every node process up and said hello), the earliest of the repetitions; emu µs = the emulator's CPU time (user + system) per node per synchronisation window, marginal (the full mission less the tenth: start-up excluded)\n");
         }
         let scale = if self.a.scale {
             Some(self.scale()?)
@@ -467,17 +467,25 @@ impl Bench<'_> {
         Ok(self.row(n, &t))
     }
 
-    /// The fastest of `repeat` runs of `file`.
+    /// The fastest of `repeat` runs of `file`, with the earliest first tick of any of them
+    /// (start-up is measured on its own: the best of the repetitions, as the wall time).
     fn best(&self, file: &Path, in_process: bool, plots: bool) -> Result<Measured, String> {
         let mut best: Option<Measured> = None;
+        let mut first_tick: Option<f64> = None;
         let out = self.dir.join("out");
         for _ in 0..self.repeat {
             let m = run_once(&self.exe, file, &out, in_process, plots)?;
+            first_tick = match (first_tick, m.first_tick_s) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            };
             if best.as_ref().is_none_or(|b| m.wall_s < b.wall_s) {
                 best = Some(m);
             }
         }
-        Ok(best.expect("at least one repetition"))
+        let mut best = best.expect("at least one repetition");
+        best.first_tick_s = first_tick;
+        Ok(best)
     }
 
     /// The JSON row of a fleet size, its figures for the targets, and (unless --json) its
