@@ -47,7 +47,7 @@ pub struct EmulatorCore {
     deaths: Vec<(String, f64, Option<&'static str>)>,
     csv: String,
     /// Packet rows recorded and not yet formatted into `csv` (formatting waits for
-    /// [`EmulatorCore::write_csv`], which the emulator process calls while the nodes step).
+    /// [`EmulatorCore::write_rows`], which the emulator process calls while the nodes step).
     unformatted: Vec<shoal_channel::model::PacketRecord>,
     /// With [`EmulatorCore::keep_records`]: every packet row, for an in-process run's summary
     /// and figures.

@@ -260,16 +260,11 @@ struct Outputs {
 
 impl Outputs {
     fn create(out_dir: &std::path::Path) -> Result<Self, String> {
-        let create = |p: &std::path::Path| {
-            std::fs::File::create(p)
-                .map(std::io::BufWriter::new)
-                .map_err(|e| format!("{}: {e}", p.display()))
-        };
-        let csv = create(&out_dir.join("packets.csv"))?;
+        let csv = crate::parts::create(&out_dir.join("packets.csv"))?;
         let parts = out_dir.join("parts");
         std::fs::create_dir_all(&parts).map_err(|e| format!("{}: {e}", parts.display()))?;
         let binary_path = parts.join(crate::records::PACKETS_PART_FILE);
-        let binary = crate::records::BinaryPacketWriter::new(create(&binary_path)?)
+        let binary = crate::records::BinaryPacketWriter::new(crate::parts::create(&binary_path)?)
             .map_err(|e| format!("{}: {e}", binary_path.display()))?;
         Ok(Self {
             csv,
@@ -287,7 +282,7 @@ impl Outputs {
         // Complete only once the CSV is: the launcher then reads it instead.
         self.binary
             .finish()
-            .map_err(|e| format!("packets.bin: {e}"))?;
+            .map_err(|e| format!("parts/packets.bin: {e}"))?;
         std::fs::write(&self.part_path, serde_json::to_string_pretty(part).unwrap())
             .map_err(|e| format!("channel.json: {e}"))
     }

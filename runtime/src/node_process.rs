@@ -203,15 +203,10 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
     let i = runner.index;
     pass_start_gate()?;
     let ports = Ports::open(shell, i)?;
-    let create = |p: &std::path::Path| {
-        std::fs::File::create(p)
-            .map(std::io::BufWriter::new)
-            .map_err(|e| format!("{}: {e}", p.display()))
-    };
     let mut outputs = Outputs {
-        trace: create(&shell.trace_path)?,
+        trace: crate::parts::create(&shell.trace_path)?,
         binary_trace: BinaryTraceWriter::new(
-            create(&shell.binary_trace_path)?,
+            crate::parts::create(&shell.binary_trace_path)?,
             runner.trace().columns(),
         )
         .map_err(|e| format!("{}: {e}", shell.binary_trace_path.display()))?,

@@ -7,7 +7,6 @@ use shoal_channel::model::{ChannelStats, Counters, DropCounts, DropReason, Packe
 /// The binary form's file in the run's `parts/` ([`BinaryPacketWriter`]).
 pub const PACKETS_PART_FILE: &str = "packets.bin";
 const PACKETS_MAGIC: &[u8; 8] = b"SHOALPK1";
-const PACKETS_END: &[u8; 8] = b"SHOALEND";
 /// Bytes of one record in the binary form.
 const PACKET_RECORD_BYTES: usize = 3 * 8 + 4 * 4 + 2;
 
@@ -70,9 +69,7 @@ impl<W: std::io::Write> BinaryPacketWriter<W> {
 
     /// Write the end marker and flush: only now does the file read back.
     pub fn finish(&mut self) -> std::io::Result<()> {
-        self.out.write_all(&self.records.to_le_bytes())?;
-        self.out.write_all(PACKETS_END)?;
-        self.out.flush()
+        crate::parts::finish(&mut self.out, self.records)
     }
 }
 
@@ -80,11 +77,7 @@ impl<W: std::io::Write> BinaryPacketWriter<W> {
 /// many records as it counts): a run whose emulator died leaves it unfinished, and the
 /// caller parses `packets.csv` instead.
 pub fn parse_binary_packets(bytes: &[u8]) -> Option<Vec<PacketRecord>> {
-    let body = bytes
-        .strip_prefix(PACKETS_MAGIC)?
-        .strip_suffix(PACKETS_END)?;
-    let (records, count) = body.split_at_checked(body.len().checked_sub(8)?)?;
-    let count = u64::from_le_bytes(count.try_into().ok()?);
+    let (records, count) = crate::parts::items_and_count(bytes.strip_prefix(PACKETS_MAGIC)?)?;
     if records.len() % PACKET_RECORD_BYTES != 0
         || (records.len() / PACKET_RECORD_BYTES) as u64 != count
     {

@@ -115,11 +115,8 @@ impl Trace {
         let len = u32::from_le_bytes(*len) as usize;
         let (header, rest) = rest.split_at_checked(len)?;
         let columns = columns_of(std::str::from_utf8(header).ok()?);
-        let (rows, end) = rest.split_last_chunk::<16>()?;
-        let (count, marker) = end.split_at(8);
-        let count = u64::from_le_bytes(count.try_into().ok()?);
-        let expected = count.checked_mul(8 * columns.len() as u64)?;
-        if marker != BINARY_END || rows.len() as u64 != expected {
+        let (rows, count) = crate::parts::items_and_count(rest)?;
+        if rows.len() as u64 != count.checked_mul(8 * columns.len() as u64)? {
             return None;
         }
         let values = rows
@@ -141,8 +138,6 @@ fn columns_of(header: &str) -> Vec<String> {
 
 /// The first 8 bytes of a trace's binary form.
 const BINARY_MAGIC: &[u8; 8] = b"SHOALTR1";
-/// Its last 8 bytes, written only when the trace is complete.
-const BINARY_END: &[u8; 8] = b"SHOALEND";
 
 /// Writes a trace in its binary form, window by window, keeping nothing (the one place that
 /// knows the layout, with [`Trace::parse_binary`]). Little-endian throughout:
@@ -198,9 +193,7 @@ impl<W: Write> BinaryTraceWriter<W> {
 
     /// Write the end marker and flush: only now does the file read back.
     pub fn finish(&mut self) -> std::io::Result<()> {
-        self.out.write_all(&self.rows.to_le_bytes())?;
-        self.out.write_all(BINARY_END)?;
-        self.out.flush()
+        crate::parts::finish(&mut self.out, self.rows)
     }
 }
 
