@@ -142,10 +142,13 @@ impl Floor {
             "in_process_us_per_window": self.ip_s_per_window.map(|s| s * 1e6),
         })
     }
+    /// Fig. 6.5's windows: one per tick (its vehicles broadcast every tick).
+    fn thesis_windows() -> f64 {
+        (FIG6_05_DURATION_S / floor_workload::TICK_S).round()
+    }
     /// The floor's multi-process time for Fig. 6.5's windows, s.
     fn thesis_windows_s(&self) -> Option<f64> {
-        self.mp_s_per_window
-            .map(|s| s * (FIG6_05_DURATION_S / floor_workload::TICK_S).round())
+        self.mp_s_per_window.map(|s| s * Self::thesis_windows())
     }
 }
 
@@ -621,7 +624,7 @@ impl Bench<'_> {
                 f.mp_s_per_window
                     .zip(f.ip_s_per_window)
                     .map_or("-".into(), |(m, i)| format!("{:.1}x", m / i)),
-                (FIG6_05_DURATION_S / floor_workload::TICK_S).round(),
+                Floor::thesis_windows(),
                 f.thesis_windows_s().map_or("-".into(), |s| format!("{s:.3}"))
             );
         }
@@ -804,7 +807,8 @@ impl Bench<'_> {
             )
             .note(floor.thesis_windows_s().map_or(String::new(), |s| {
                 format!(
-                    "its 8000 windows at the lockstep floor alone: {s:.3} s (2000x: {:.3} s in all)",
+                    "its {} windows at the lockstep floor alone: {s:.3} s (2000x: {:.3} s in all)",
+                    Floor::thesis_windows(),
                     FIG6_05_DURATION_S / 2000.0
                 )
             })),
