@@ -88,7 +88,10 @@ fn a_second_run_on_a_folder_in_use_is_refused() {
 fn leftovers_of_an_earlier_run_are_refused_or_forced_away() {
     let out = unique_out("folders-left");
     let cwd = std::env::temp_dir();
-    std::fs::create_dir_all(&out).unwrap();
+    // An earlier run's folder, with a figure that this run would not draw again.
+    let o = short_run(Some(&out), &cwd, &[]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::remove_file(out.join("summary.json")).unwrap();
     std::fs::write(out.join("fig-coordination.svg"), "<svg/>").unwrap();
     let o = short_run(Some(&out), &cwd, &[]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
@@ -107,6 +110,62 @@ fn leftovers_of_an_earlier_run_are_refused_or_forced_away() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// Issue 24, item 1: `--force` empties only what shoal made, and a scenario's name cannot
+/// point a run or a sweep outside its parent folder.
+#[test]
+fn force_never_empties_a_folder_shoal_did_not_make() {
+    let root = unique_out("folders-victim");
+    let victim = root.join("victim");
+    std::fs::create_dir_all(victim.join("notes")).unwrap();
+    std::fs::write(victim.join("thesis.tex"), "years of work").unwrap();
+    let o = short_run(Some(&victim), &root, &["--force"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("--force empties only a folder shoal made"),
+        "{e}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(victim.join("thesis.tex")).unwrap(),
+        "years of work"
+    );
+    assert!(victim.join("notes").is_dir());
+    // The crafted name of the report: `runs/../victim` for the sweep's default folder.
+    let cwd = root.join("work");
+    std::fs::create_dir_all(&cwd).unwrap();
+    let crafted = cwd.join("crafted.toml");
+    let text = std::fs::read_to_string(shipped("thesis/fig4-05-parallel-lines.toml")).unwrap();
+    let first = text.lines().find(|l| l.starts_with("name")).unwrap();
+    std::fs::write(&crafted, text.replacen(first, "name = \"../../victim\"", 1)).unwrap();
+    for cmd in [
+        &["sweep", "--kc", "0.2", "--seeds", "1", "--force"][..],
+        &["run", "--force"],
+    ] {
+        let o = Command::new(SHOAL)
+            .current_dir(&cwd)
+            .arg(cmd[0])
+            .arg(&crafted)
+            .args(&cmd[1..])
+            .arg("--in-process")
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{cmd:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            e.contains("crafted.toml:") && e.contains("a scenario name is"),
+            "{e}"
+        );
+    }
+    assert_eq!(
+        std::fs::read_to_string(victim.join("thesis.tex")).unwrap(),
+        "years of work"
+    );
+    assert!(!cwd.join("runs").exists(), "nothing was made");
+    std::fs::remove_dir_all(&root).unwrap();
 }
 
 #[test]

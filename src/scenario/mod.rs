@@ -128,6 +128,29 @@ path = { type = "line", start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
         assert!(e.contains("index 5 is out of range"), "{e}");
     }
 
+    #[test]
+    fn a_scenario_name_is_one_plain_path_component() {
+        let first = "name = \"t\"";
+        for bad in ["../victim", "a/b", "..", ".hidden", "-rf", "", "x y", "é"] {
+            let text = GOOD.replacen(first, &format!("name = {bad:?}"), 1);
+            let e = load_str("x.toml", &text, &[]).unwrap_err().0;
+            assert!(
+                e.starts_with("x.toml:2:") && e.contains("a scenario name is 1 to 64 of"),
+                "{bad:?}: {e}"
+            );
+        }
+        let long = GOOD.replacen(first, &format!("name = {:?}", "n".repeat(65)), 1);
+        assert!(load_str("x.toml", &long, &[]).is_err());
+        let e = load_str("x.toml", GOOD, &[o("name", "\"../../x\"")])
+            .unwrap_err()
+            .0;
+        assert!(e.starts_with("--set name="), "{e}");
+        for good in ["fig6-16.kc0.3", "ring_5", "a", &"n".repeat(64)] {
+            let text = GOOD.replacen(first, &format!("name = {good:?}"), 1);
+            assert!(load_str("x.toml", &text, &[]).is_ok(), "{good:?}");
+        }
+    }
+
     /// GOOD with the first vehicle's `speed_mps` line (line 10) replaced by `line`.
     fn with(line: &str) -> String {
         GOOD.replace("speed_mps = 0.5", line)

@@ -4,11 +4,36 @@
 use super::model::{Scenario, SimConfig};
 use shoal_channel::FieldError;
 
+/// The longest scenario name, bytes.
+pub const SCENARIO_NAME_MAX: usize = 64;
+
+/// A scenario's name names folders (`runs/<name>-<time>`, `runs/sweep-<name>`), so it is one
+/// plain path component: 1 to 64 of [A-Za-z0-9_.-], not starting with '.' or '-' (no "..",
+/// no hidden folder, no option-like name), never a separator.
+fn scenario_name_error(name: &str) -> Option<FieldError> {
+    let plain = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-');
+    let ok = !name.is_empty()
+        && name.len() <= SCENARIO_NAME_MAX
+        && name.chars().all(plain)
+        && !name.starts_with(['.', '-']);
+    (!ok).then(|| {
+        let shown: String = name.chars().take(40).collect();
+        let more = if name.chars().count() > 40 { "..." } else { "" };
+        FieldError::new(
+            "name",
+            format!(
+                "{shown:?}{more}: a scenario name is 1 to {SCENARIO_NAME_MAX} of [A-Za-z0-9_.-], not starting with '.' or '-' (it names the run's folder)"
+            ),
+        )
+    })
+}
+
 impl Scenario {
     /// Every error of the scenario, in a fixed order: `[sim]`, the nodes, faults, world,
     /// coordination, channel, tracking.
     pub(super) fn validate(&self) -> Vec<FieldError> {
-        let mut e = validate_sim(&self.sim);
+        let mut e: Vec<FieldError> = scenario_name_error(&self.name).into_iter().collect();
+        e.extend(validate_sim(&self.sim));
         let names = self.node_names();
         // A tick to check periods against even when sim.tick_s itself is wrong.
         let tick = if self.sim.tick_s > 0.0 {
