@@ -107,11 +107,10 @@ fn write_processes_json(opts: &RunOptions, wall0: Instant) -> Result<(), String>
         "wall_s": wall0.elapsed().as_secs_f64(),
         "processes": [{ "name": "shoal", "role": "all", "pid": std::process::id(), "max_rss_kib": max_rss_kib() }],
     });
-    std::fs::write(
-        out.join("processes.json"),
-        serde_json::to_string_pretty(&processes).expect("json") + "\n",
+    shoal_runtime::parts::write_atomic(
+        &out.join("processes.json"),
+        (serde_json::to_string_pretty(&processes).expect("json") + "\n").as_bytes(),
     )
-    .map_err(|e| format!("processes.json: {e}"))
 }
 
 /// What the fleet hands the writer thread: node `i`'s new trace rows (row-major), or the
@@ -149,7 +148,7 @@ fn write_chunks(
                     shoal_runtime::trace::push_csv_row(&mut text, row);
                 }
                 file.write_all(text.as_bytes())
-                    .map_err(|e| format!("trace: {e}"))?;
+                    .map_err(|e| format!("{}: {e}", crate::fleet::trace_file(&names[i])))?;
             }
             Chunk::Packets(recs) => {
                 shoal_runtime::records::packet_rows(&recs, &names, &mut text);
@@ -159,8 +158,9 @@ fn write_chunks(
             }
         }
     }
-    for (file, _, _) in &mut traces {
-        file.flush().map_err(|e| format!("trace: {e}"))?;
+    for (i, (file, _, _)) in traces.iter_mut().enumerate() {
+        file.flush()
+            .map_err(|e| format!("{}: {e}", crate::fleet::trace_file(&names[i])))?;
     }
     csv.flush().map_err(|e| format!("packets.csv: {e}"))?;
     Ok(packets)

@@ -1,6 +1,7 @@
 //! `shoal`: cooperative marine-vehicle control over an emulated underwater acoustic channel.
 
 mod bench;
+mod budget;
 mod compare;
 mod figure;
 mod fleet;
@@ -87,7 +88,7 @@ impl Overrides {
                 v.push(Override {
                     key: key.into(),
                     value: x.clone(),
-                    origin: format!("command line {flag} {x}"),
+                    origin: format!("command line {flag} {}", scenario::shorten(x, 80)),
                 });
             }
         }
@@ -98,7 +99,7 @@ impl Overrides {
             v.push(Override {
                 key: k.trim().into(),
                 value: x.trim().into(),
-                origin: format!("command line --set {s}"),
+                origin: format!("command line --set {}", scenario::shorten(s, 80)),
             });
         }
         Ok(v)
@@ -178,6 +179,10 @@ struct RunArgs {
     /// Empty an existing --out folder first (refused while another run writes there).
     #[arg(long)]
     force: bool,
+    /// Run even if its outputs or memory would pass the documented limits (20 GB written,
+    /// 8 GB held: `shoal check` prints the estimate).
+    #[arg(long)]
+    allow_large: bool,
     /// Pace ticks to the wall clock, FACTOR times real time (default 1).
     #[arg(long, value_name = "FACTOR", num_args = 0..=1, require_equals = true, default_missing_value = "1")]
     realtime: Option<f64>,
@@ -348,6 +353,12 @@ fn run_scenario(a: RunArgs) -> i32 {
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("runs").join(folder::default_name(&loaded.scenario.name)));
+    if let Some(r) = budget::estimate(&loaded.scenario).refusal() {
+        if !a.allow_large {
+            eprintln!("error: {}: {r}", a.scenario.display());
+            std::process::exit(shoal_runtime::exit::BAD_INPUT);
+        }
+    }
     if !a.quiet {
         for w in load::warnings(&load::offered_load(&loaded.scenario), &loaded.scenario) {
             eprintln!("warning: {w}");
@@ -385,6 +396,11 @@ fn check(scenario: &std::path::Path, overrides: &Overrides) -> i32 {
         s.sim.tick_s,
         w
     );
+    let budget = budget::estimate(s);
+    println!("{}", budget.describe());
+    if let Some(r) = budget.refusal() {
+        println!("warning: {r}");
+    }
     let load = load::offered_load(s);
     print!("channel load:\n{}", load::describe(&load));
     for w in load::warnings(&load, s) {

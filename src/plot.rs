@@ -20,7 +20,8 @@ struct Written<'a> {
 
 impl Written<'_> {
     fn put(&mut self, name: &str, svg: String) -> std::io::Result<()> {
-        std::fs::write(self.out.join(name), svg)?;
+        std::fs::write(self.out.join(name), svg)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("{name}: {e}")))?;
         self.files.push(name.to_string());
         Ok(())
     }

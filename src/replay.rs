@@ -127,6 +127,7 @@ pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result
         .replace("/*PALETTE*/null", &crate::figure::palette_js())
         .replace("/*DATA*/null", &serde_json::to_string(&data).expect("json"));
     std::fs::write(out.join("replay.html"), page)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("replay.html: {e}")))
 }
 
 const TEMPLATE: &str = r##"<!doctype html>

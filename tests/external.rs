@@ -440,6 +440,47 @@ fn malformed_frames_are_clear_errors_never_a_panic_or_a_hang() {
     );
 }
 
+/// Issue 24, item 3: a node process that fails keeps its whole trace up to the failing tick
+/// (a `process::exit` deep in the step lost the buffered 8 KiB: 35 of 50 rows, or the header).
+#[test]
+fn a_node_that_fails_keeps_every_row_it_recorded() {
+    let d = TestDir::new("ext-keeps");
+    let script = python_node(
+        &d,
+        "node.py",
+        "sn.serve(N())",
+        "        return sn.Reply(t.tick, heading_speed=(math.nan if t.tick == 50 else 0.0, 0.5))",
+    );
+    let f = write(&d, "s.toml", &small(20.0, &external_python(&script)));
+    let out = d.join("out");
+    let o = run(&f, &out);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("reply of tick 50: its command is not finite"),
+        "{err}"
+    );
+    let trace = std::fs::read_to_string(out.join("trace-x.csv")).unwrap();
+    let rows: Vec<&str> = trace.lines().collect();
+    assert!(rows[0].starts_with("t"), "the header: {}", rows[0]);
+    assert_eq!(rows.len(), 1 + 50, "ticks 0 to 49, every one");
+    let last: f64 = rows[50].split(',').next().unwrap().parse().unwrap();
+    assert!(
+        (last - 4.9).abs() < 1e-9,
+        "the last row is tick 49's: {}",
+        rows[50]
+    );
+    // The node that failed before its first tick keeps its header.
+    let d2 = TestDir::new("ext-keeps-header");
+    let script = python_node(&d2, "node.py", "sn.serve(N(), version=2)", STEADY);
+    let f = write(&d2, "s.toml", &small(5.0, &external_python(&script)));
+    let o = run(&f, &d2.join("out"));
+    assert_eq!(o.status.code(), Some(3));
+    let trace = std::fs::read_to_string(d2.join("out/trace-x.csv")).unwrap();
+    assert_eq!(trace.lines().count(), 1, "{trace}");
+    assert!(trace.starts_with("t"), "{trace}");
+}
+
 #[test]
 fn an_attach_that_never_comes_times_out_with_a_message() {
     let d = TestDir::new("ext-attach");

@@ -390,7 +390,8 @@ const DYNAMIC_UPPER: [&str; 5] = [
     "channel.mac.guard_s",         // at most slot_s
     "channel.bandwidth_khz",       // at most 2·carrier_khz
 ];
-const DYNAMIC_LOWER: [&str; 3] = [
+const DYNAMIC_LOWER: [&str; 4] = [
+    "sim.tick_s",                         // at least duration_s / 1e9 (at most 1e9 ticks)
     "target.*.speed_adjust.threshold2_m", // above threshold1_m
     "fault.*.to_s",                       // above from_s
     "channel.outage.*.to_s",              // above from_s

@@ -256,6 +256,9 @@ struct Outputs {
     /// The same rows in binary form, for the launcher (`parts/packets.bin`).
     binary: crate::records::BinaryPacketWriter<std::io::BufWriter<std::fs::File>>,
     part_path: std::path::PathBuf,
+    /// When the buffered rows were last pushed to the files ([`crate::parts::FLUSH_EVERY`]):
+    /// an emulator killed as stalled keeps all but the last second's rows.
+    flushed: Instant,
 }
 
 impl Outputs {
@@ -270,11 +273,20 @@ impl Outputs {
             csv,
             binary,
             part_path: parts.join("channel.json"),
+            flushed: Instant::now(),
         })
     }
     fn write_rows(&mut self, core: &mut EmulatorCore) -> Result<(), String> {
         core.write_rows(&mut self.csv, &mut self.binary)
-            .map_err(|e| format!("packets.csv or parts/packets.bin: {e}"))
+            .map_err(|e| format!("packets.csv or parts/packets.bin: {e}"))?;
+        if self.flushed.elapsed() >= crate::parts::FLUSH_EVERY {
+            self.flushed = Instant::now();
+            self.csv.flush().map_err(|e| format!("packets.csv: {e}"))?;
+            self.binary
+                .flush()
+                .map_err(|e| format!("parts/packets.bin: {e}"))?;
+        }
+        Ok(())
     }
     fn finish(&mut self, core: &mut EmulatorCore, part: &Value) -> Result<(), String> {
         self.write_rows(core)?;
@@ -283,8 +295,10 @@ impl Outputs {
         self.binary
             .finish()
             .map_err(|e| format!("parts/packets.bin: {e}"))?;
-        std::fs::write(&self.part_path, serde_json::to_string_pretty(part).unwrap())
-            .map_err(|e| format!("channel.json: {e}"))
+        crate::parts::write_atomic(
+            &self.part_path,
+            serde_json::to_string_pretty(part).unwrap().as_bytes(),
+        )
     }
 }
 

@@ -19,3 +19,12 @@ pub const STALLED: i32 = 5;
 pub const SIGINT: i32 = 130;
 /// Ended by SIGTERM (128 + 15).
 pub const SIGTERM: i32 = 143;
+
+/// The payload with which a node's logic ends its process from deep inside a step (an
+/// external node that broke the protocol: [`crate::external`]), by
+/// `std::panic::resume_unwind` (no panic message, no hook): the stack unwinds, so the node
+/// process's writers still flush and it keeps every trace row recorded before the failing
+/// tick (`node_process::run_node_process` catches it and exits with `0`'s code). A plain
+/// `process::exit` there lost up to 8 KiB of buffered rows, or the header.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EndProcess(pub i32);

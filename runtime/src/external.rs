@@ -77,7 +77,8 @@ impl Link {
         let f = proto::frame(FrameKind::Error, self.index, message.as_bytes());
         let _ = self.ports.send(&f);
         self.reap(Duration::from_millis(500));
-        std::process::exit(code)
+        // Unwind, not exit: the node process flushes what it recorded (exit::EndProcess).
+        std::panic::resume_unwind(Box::new(exit::EndProcess(code)))
     }
 
     /// Wait up to `grace` for the child to end, then kill it.

@@ -14,7 +14,7 @@ pub mod liveness;
 pub mod node_process;
 pub mod node_runner;
 pub mod pacing;
-mod parts;
+pub mod parts;
 pub mod records;
 pub mod trace;
 pub mod transport;

@@ -38,13 +38,33 @@ pub struct NodeShell {
 }
 
 pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
-    match serve(&mut runner, &shell) {
-        Ok(code) => code,
-        Err(e) => {
+    let mut outputs = None;
+    // An external node's logic ends the process by unwinding with exit::EndProcess.
+    let served = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        serve(&mut runner, &shell, &mut outputs)
+    }));
+    let mut said = String::new();
+    let code = match served {
+        Ok(Ok(code)) => return code,
+        Ok(Err(e)) => {
             eprintln!("shoal node {}: {e}", runner.index);
+            said = e;
             exit::FAILURE
         }
+        Err(payload) => match payload.downcast::<exit::EndProcess>() {
+            Ok(end) => end.0,
+            Err(other) => std::panic::resume_unwind(other),
+        },
+    };
+    // Every exit path keeps what was recorded: the rows of the windows run so far and of the
+    // window that failed up to its failing tick (whose own row was never recorded).
+    if let Some(o) = &mut outputs {
+        match o.keep(&mut runner) {
+            Err(e) if e != said => eprintln!("shoal node {}: {e}", runner.index),
+            _ => {}
+        }
     }
+    code
 }
 
 /// The node's iceoryx2 ports: frames to and from the emulator, the wake-ups both ways, and
@@ -126,6 +146,10 @@ struct Outputs<'a> {
     trace: std::io::BufWriter<std::fs::File>,
     binary_trace: BinaryTraceWriter<std::io::BufWriter<std::fs::File>>,
     part_path: &'a std::path::Path,
+    trace_path: &'a std::path::Path,
+    binary_path: &'a std::path::Path,
+    /// When the buffered rows were last pushed to the files ([`crate::parts::FLUSH_EVERY`]).
+    flushed: Instant,
 }
 
 impl Outputs<'_> {
@@ -133,23 +157,45 @@ impl Outputs<'_> {
         let (trace, from) = runner.pending_trace();
         self.binary_trace
             .write_rows(trace, from)
-            .map_err(|e| format!("binary trace: {e}"))?;
+            .map_err(|e| format!("{}: {e}", self.binary_path.display()))?;
         text.clear();
         runner.append_trace(text);
         self.trace
             .write_all(text.as_bytes())
-            .map_err(|e| format!("trace: {e}"))
+            .map_err(|e| format!("{}: {e}", self.trace_path.display()))?;
+        if self.flushed.elapsed() >= crate::parts::FLUSH_EVERY {
+            self.flush()?;
+        }
+        Ok(())
+    }
+    /// Push the buffered rows to both files (the CSV first: the binary part is only ever read
+    /// once whole).
+    fn flush(&mut self) -> Result<(), String> {
+        self.flushed = Instant::now();
+        self.trace
+            .flush()
+            .map_err(|e| format!("{}: {e}", self.trace_path.display()))?;
+        self.binary_trace
+            .flush()
+            .map_err(|e| format!("{}: {e}", self.binary_path.display()))
+    }
+    /// A node that fails keeps the rows it recorded, flushed, without its summary part (the
+    /// launcher reads such a trace from its CSV).
+    fn keep(&mut self, runner: &mut NodeRunner) -> Result<(), String> {
+        self.write_trace(runner, &mut String::new())?;
+        self.flush()
     }
     fn finish(&mut self, runner: &mut NodeRunner) -> Result<(), String> {
         self.write_trace(runner, &mut String::new())?;
-        self.trace.flush().map_err(|e| format!("trace: {e}"))?;
+        self.trace
+            .flush()
+            .map_err(|e| format!("{}: {e}", self.trace_path.display()))?;
         // Complete only once the CSV is: the launcher then reads it instead.
         self.binary_trace
             .finish()
-            .map_err(|e| format!("binary trace: {e}"))?;
+            .map_err(|e| format!("{}: {e}", self.binary_path.display()))?;
         let json = serde_json::to_string_pretty(&runner.summary()).expect("summary serialises");
-        std::fs::write(self.part_path, json)
-            .map_err(|e| format!("{}: {e}", self.part_path.display()))
+        crate::parts::write_atomic(self.part_path, json.as_bytes())
     }
 }
 
@@ -199,11 +245,15 @@ fn pass_gate(fd: i32) -> Result<(), String> {
     }
 }
 
-fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
+fn serve<'a>(
+    runner: &mut NodeRunner,
+    shell: &'a NodeShell,
+    slot: &mut Option<Outputs<'a>>,
+) -> Result<i32, String> {
     let i = runner.index;
     pass_start_gate()?;
     let ports = Ports::open(shell, i)?;
-    let mut outputs = Outputs {
+    let outputs = slot.insert(Outputs {
         trace: crate::parts::create(&shell.trace_path)?,
         binary_trace: BinaryTraceWriter::new(
             crate::parts::create(&shell.binary_trace_path)?,
@@ -211,7 +261,10 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
         )
         .map_err(|e| format!("{}: {e}", shell.binary_trace_path.display()))?,
         part_path: &shell.part_path,
-    };
+        trace_path: &shell.trace_path,
+        binary_path: &shell.binary_trace_path,
+        flushed: Instant::now(),
+    });
     // Hello: our ports exist; the emulator starts tick 0 once every node has said so.
     let hello = FrameHeader {
         kind: FrameKind::Hello,
@@ -226,7 +279,7 @@ fn serve(runner: &mut NodeRunner, shell: &NodeShell) -> Result<i32, String> {
     if ports.send(hello, &me, &mut scratch.buf)? == 0 {
         return Err("the emulator's subscriber is missing".into());
     }
-    let code = lockstep(runner, shell, &ports, &mut outputs, &mut scratch)?;
+    let code = lockstep(runner, shell, &ports, outputs, &mut scratch)?;
     outputs.finish(runner)?;
     Ok(code)
 }

@@ -71,6 +71,10 @@ impl<W: std::io::Write> BinaryPacketWriter<W> {
     pub fn finish(&mut self) -> std::io::Result<()> {
         crate::parts::finish(&mut self.out, self.records)
     }
+    /// Push what is buffered to the file (still incomplete: no end marker).
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
 }
 
 /// Read [`BinaryPacketWriter`]'s file back. None unless it is whole (its end marker, and as

@@ -195,6 +195,10 @@ impl<W: Write> BinaryTraceWriter<W> {
     pub fn finish(&mut self) -> std::io::Result<()> {
         crate::parts::finish(&mut self.out, self.rows)
     }
+    /// Push what is buffered to the file (still incomplete: no trailer).
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
 }
 
 /// Append one CSV row of numbers (shortest round-trip form; empty for NaN). Every number is

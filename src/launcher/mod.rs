@@ -231,11 +231,10 @@ fn write_processes_json(
             "wall_s": p.ended.map(|e| (e - p.started).as_secs_f64()),
         })).collect::<Vec<_>>(),
     });
-    std::fs::write(
-        out.join("processes.json"),
-        serde_json::to_string_pretty(&processes).expect("json") + "\n",
+    shoal_runtime::parts::write_atomic(
+        &out.join("processes.json"),
+        (serde_json::to_string_pretty(&processes).expect("json") + "\n").as_bytes(),
     )
-    .map_err(|e| format!("processes.json: {e}"))
 }
 
 /// The run's exit code, with a message for whatever ended it badly: a signal, the emulator's

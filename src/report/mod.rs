@@ -91,10 +91,11 @@ pub fn write_summary(
         provenance: crate::provenance::for_summary(&resolved(out)),
     };
     let summary = serde_json::to_value(&summary).expect("a summary is JSON");
-    std::fs::write(
-        out.join("summary.json"),
-        serde_json::to_string_pretty(&summary).expect("json") + "\n",
-    )?;
+    shoal_runtime::parts::write_atomic(
+        &out.join("summary.json"),
+        (serde_json::to_string_pretty(&summary).expect("json") + "\n").as_bytes(),
+    )
+    .map_err(std::io::Error::other)?;
     let _ = std::fs::remove_dir_all(out.join("parts"));
     Ok(summary)
 }

@@ -97,6 +97,19 @@ fn apply_override(doc: &mut toml_edit::DocumentMut, o: &Override) -> Result<(), 
         Err(_) => toml_edit::Value::from(o.value.as_str()),
     };
     let comps: Vec<&str> = o.key.split('.').collect();
+    if comps.len() > MAX_KEY_PARTS || o.key.chars().count() > MAX_KEY_CHARS {
+        return Err(format!(
+            "a key has at most {MAX_KEY_PARTS} dotted parts and {MAX_KEY_CHARS} characters (this one: {} parts, {} characters)",
+            comps.len(),
+            o.key.chars().count()
+        ));
+    }
+    if o.value.chars().count() > MAX_VALUE_CHARS {
+        return Err(format!(
+            "a value has at most {MAX_VALUE_CHARS} characters (this one: {})",
+            o.value.chars().count()
+        ));
+    }
     if comps.iter().any(|c| c.is_empty()) {
         return Err(format!("{:?} is not a dotted key", o.key));
     }
@@ -250,12 +263,74 @@ fn apply_modem_preset(doc: &mut toml_edit::DocumentMut) -> Result<(), String> {
     Ok(())
 }
 
+/// `text` as echoed in a message: whole when short, else its first `max` characters and how
+/// long it was (a 24 kB key or a 300-digit number is not repeated back in full).
+pub fn shorten(text: &str, max: usize) -> String {
+    let n = text.chars().count();
+    if n <= max {
+        text.to_string()
+    } else {
+        let head: String = text.chars().take(max).collect();
+        format!("{head}... ({n} characters)")
+    }
+}
+
+/// The largest scenario file read, bytes (a generated 10,000-vehicle fleet is about 3 MB).
+pub const MAX_SCENARIO_BYTES: u64 = 16 << 20;
+
+/// A `--set` key has at most this many dotted parts (the deepest key has 5) and characters.
+pub const MAX_KEY_PARTS: usize = 16;
+pub const MAX_KEY_CHARS: usize = 256;
+/// A `--set` value has at most this many characters.
+pub const MAX_VALUE_CHARS: usize = 64 << 10;
+
+/// Read a scenario file: a regular file (not a FIFO, a device or a folder: those would hang
+/// or never end) of at most [`MAX_SCENARIO_BYTES`], in UTF-8.
+pub fn read_scenario(path: &Path) -> Result<String, ScenarioError> {
+    use std::io::Read;
+    use std::os::unix::fs::OpenOptionsExt;
+    let file = path.display().to_string();
+    let err = |m: String| ScenarioError(format!("{file}: cannot read: {m}"));
+    let not_regular =
+        || err("not a regular file (a FIFO, a device or a folder): give a scenario file".into());
+    if !std::fs::metadata(path)
+        .map_err(|e| err(e.to_string()))?
+        .is_file()
+    {
+        return Err(not_regular());
+    }
+    // O_NONBLOCK: should the path have become a FIFO since, opening it does not wait.
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)
+        .map_err(|e| err(e.to_string()))?;
+    if !f.metadata().map_err(|e| err(e.to_string()))?.is_file() {
+        return Err(not_regular());
+    }
+    let mut bytes = Vec::new();
+    f.take(MAX_SCENARIO_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| err(e.to_string()))?;
+    if bytes.len() as u64 > MAX_SCENARIO_BYTES {
+        return Err(err(format!(
+            "larger than {} MiB, the most a scenario file may hold",
+            MAX_SCENARIO_BYTES >> 20
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let (l, c) = line_col(
+            &String::from_utf8_lossy(&e.as_bytes()[..e.utf8_error().valid_up_to()]),
+            usize::MAX,
+        );
+        ScenarioError(format!("{file}:{l}:{c}: not UTF-8 text"))
+    })
+}
+
 /// Load `path`, apply `overrides` in order, validate, resolve.
 pub fn load(path: &Path, overrides: &[Override]) -> Result<Loaded, ScenarioError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ScenarioError(format!("{file}: cannot read: {e}")))?;
-    load_str(&file, &text, overrides)
+    let text = read_scenario(path)?;
+    load_str(&path.display().to_string(), &text, overrides)
 }
 
 /// As [`load`], from text; `file` names it in messages.

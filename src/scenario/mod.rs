@@ -6,7 +6,7 @@ mod model;
 mod validate;
 
 // Every public item keeps its `crate::scenario::X` path, those no other module names yet too.
-pub use load::{load, load_str, Loaded, Override};
+pub use load::{load, load_str, read_scenario, shorten, Loaded, Override};
 pub use model::{NodeRef, Scenario};
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ pub struct SimConfig {
     /// Mission length, s.
     #[schemars(extend("exclusiveMinimum" = 0.0), range(max = 2_592_000.0))]
     pub duration_s: f64,
-    /// Control period: one lockstep tick, s.
+    /// Control period: one lockstep tick, s. A run has at most 1e9 ticks (duration_s / tick_s).
     #[schemars(extend("exclusiveMinimum" = 0.0), range(max = 10.0))]
     pub tick_s: f64,
     /// Physics integration steps per tick (fixed-step RK4).

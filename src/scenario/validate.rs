@@ -4,6 +4,10 @@
 use super::model::{Scenario, SimConfig};
 use shoal_channel::FieldError;
 
+/// The most ticks a run has (30 days at a 2.6 ms tick); `crate::budget` bounds what a run
+/// writes and holds well before.
+pub const MAX_TICKS: u64 = 1_000_000_000;
+
 /// The longest scenario name, bytes.
 pub const SCENARIO_NAME_MAX: usize = 64;
 
@@ -182,7 +186,16 @@ fn validate_sim(s: &SimConfig) -> Vec<FieldError> {
     }
     if s.tick_s > 0.0 && s.duration_s > 0.0 {
         let ticks = s.duration_s / s.tick_s;
-        if ticks.round() < 1.0 {
+        if ticks.round() > MAX_TICKS as f64 {
+            // A tick_s typo (1e-9) would otherwise pass as 6e11 ticks.
+            e.push(FieldError::new(
+                "sim.tick_s",
+                format!(
+                    "{:?} s gives {:.3e} ticks over sim.duration_s = {:?} s: a run has at most {:.0e} ticks (raise sim.tick_s or shorten sim.duration_s)",
+                    s.tick_s, ticks, s.duration_s, MAX_TICKS as f64
+                ),
+            ));
+        } else if ticks.round() < 1.0 {
             // A mission of no tick would run nothing and exit 0.
             e.push(FieldError::new(
                 "sim.duration_s",

@@ -80,10 +80,10 @@ fn sweep(a: &SweepArgs) -> Result<(), SweepError> {
         .map_err(bad)?;
     let abs = std::fs::canonicalize(&scenario)
         .map_err(|e| bad(format!("{}: {e}", scenario.display())))?;
-    let bytes = std::fs::read(&abs).map_err(|e| bad(format!("{}: {e}", abs.display())))?;
+    let bytes = crate::scenario::read_scenario(&abs).map_err(|e| bad(e.0))?;
     let spec = Spec {
         scenario: abs,
-        scenario_fnv1a64: crate::provenance::fnv1a64(&bytes),
+        scenario_fnv1a64: crate::provenance::fnv1a64(bytes.as_bytes()),
         axes,
         set: sets.iter().map(|(k, v)| format!("{k}={v}")).collect(),
         seeds: a.seeds,
