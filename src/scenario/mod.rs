@@ -5,6 +5,9 @@ mod load;
 mod model;
 mod validate;
 
+#[cfg(test)]
+mod fuzz;
+
 // Every public item keeps its `crate::scenario::X` path, those no other module names yet too.
 pub use load::{load, load_str, read_scenario, shorten, Loaded, Override};
 pub use model::{NodeRef, Scenario};
