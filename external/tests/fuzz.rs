@@ -14,7 +14,7 @@ fn config() -> Config {
             .ok()
             .and_then(|c| c.parse().ok())
             .unwrap_or(512),
-        rng_seed: RngSeed::Fixed(0x5_0a1_f022),
+        rng_seed: RngSeed::Fixed(0x50a1_f022),
         ..Config::default()
     }
 }
