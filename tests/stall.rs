@@ -194,6 +194,10 @@ fn a_stopped_emulator_is_killed_as_stalled_and_nothing_is_left_behind() {
         assert_eq!(s["nodes"][n]["process"], "finished");
         assert!(trace_rows(&out, n) > 50, "{n}'s trace kept");
     }
+    // And the emulator, killed, kept the packets of all but its last second (issue 24: the
+    // buffered rows were lost, a 0-byte packets.csv).
+    let packets = std::fs::read_to_string(out.join("packets.csv")).unwrap();
+    assert!(packets.lines().count() > 2, "packets.csv kept: {packets:?}");
     assert_nothing_left(&out, &kids);
 }
 
