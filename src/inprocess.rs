@@ -10,8 +10,6 @@ use crate::rundata::{Parts, RunData};
 use crate::scenario::Loaded;
 use serde_json::json;
 use std::io::Write;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Instant;
 
 fn max_rss_kib() -> i64 {
@@ -62,37 +60,6 @@ pub fn simulate(s: &crate::scenario::Scenario) -> Result<Vec<shoal_runtime::Node
     })?;
     core.finish(true);
     Ok(runners.iter().map(|r| r.summary()).collect())
-}
-
-/// SIGINT and SIGTERM end the run at the next window, with its outputs so far (as the
-/// multi-process launcher does).
-struct Signals {
-    sigint: Arc<AtomicBool>,
-    sigterm: Arc<AtomicBool>,
-}
-
-impl Signals {
-    fn register() -> Result<Self, String> {
-        let s = Self {
-            sigint: Arc::new(AtomicBool::new(false)),
-            sigterm: Arc::new(AtomicBool::new(false)),
-        };
-        signal_hook::flag::register(signal_hook::consts::SIGINT, s.sigint.clone())
-            .map_err(|e| e.to_string())?;
-        signal_hook::flag::register(signal_hook::consts::SIGTERM, s.sigterm.clone())
-            .map_err(|e| e.to_string())?;
-        Ok(s)
-    }
-    /// The exit code of the signal that arrived, if one did.
-    fn code(&self) -> Option<i32> {
-        if self.sigterm.load(Ordering::Relaxed) {
-            Some(shoal_runtime::exit::SIGTERM)
-        } else if self.sigint.load(Ordering::Relaxed) {
-            Some(shoal_runtime::exit::SIGINT)
-        } else {
-            None
-        }
-    }
 }
 
 /// `processes.json` of an in-process run: one process did everything.
@@ -170,7 +137,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let s = &loaded.scenario;
     let out = &opts.out;
     let wall0 = Instant::now();
-    let pacer = shoal_runtime::pacing::Pacer::new(opts.realtime);
+    let mut pacer = shoal_runtime::pacing::Pacer::new(opts.realtime);
     let io = |what: &str| {
         let what = what.to_string();
         move |e: std::io::Error| format!("{what}: {e}")
@@ -202,7 +169,9 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     );
     csv.write_all(shoal_runtime::records::PACKETS_CSV_HEADER.as_bytes())
         .map_err(io("packets.csv"))?;
-    let signals = Signals::register()?;
+    // SIGINT, SIGTERM and SIGHUP end the run at the next window, with its outputs so far (as
+    // the multi-process launcher does).
+    let signals = crate::signals::Signals::register()?;
     let mut progress =
         crate::launcher::ProgressLine::for_run(s, opts.quiet, opts.realtime.is_some());
     let (tx, chunks) = std::sync::mpsc::channel();
@@ -223,7 +192,6 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         }
     };
     let driven = drive(&mut core, &mut runners, |core, runners, window_start| {
-        pacer.wait_until(shoal_base::tick_time_s(window_start, s.sim.tick_s));
         if let Some(line) = &mut progress {
             line.show(window_start);
         }
@@ -234,12 +202,15 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
             send_rows(runners, &mut sent);
             let _ = tx.send(Chunk::Packets(core.take_records()));
         }
-        Ok(signals.code().is_none())
+        // In slices: a slow pace still hears a signal at once.
+        let t = shoal_base::tick_time_s(window_start, s.sim.tick_s);
+        let paced = pacer.wait_until_or(t, |_| signals.received().is_none());
+        Ok(paced && signals.received().is_none())
     });
     if let Some(line) = &mut progress {
         line.clear();
     }
-    let code = signals.code().unwrap_or(shoal_runtime::exit::OK);
+    let code = signals.received().unwrap_or(shoal_runtime::exit::OK);
     let part = driven.map(|()| core.finish(code == shoal_runtime::exit::OK));
     if windows > 0 {
         send_rows(&runners, &mut sent);

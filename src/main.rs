@@ -18,6 +18,7 @@ mod reproduce;
 mod run;
 mod rundata;
 mod scenario;
+mod signals;
 mod sweep;
 mod view;
 
@@ -30,7 +31,7 @@ use std::path::PathBuf;
     name = "shoal",
     version,
     about = "Run fleets of marine vehicles, each its own process, over an emulated acoustic channel",
-    after_help = "Examples:\n  shoal run scenarios/two-lines.toml\n  shoal run scenarios/two-lines.toml --loss 0.3 --delay 1.0 --seed 7\n  shoal run scenarios/two-lines.toml --set channel.bitrate_bps=80 --set vehicle.0.speed_mps=0.7\n  shoal run scenarios/two-lines.toml --realtime=10\n  shoal run scenarios/thesis/fig4-ring-5-lines.toml --view --port 8080\n  shoal plot runs/two-lines-20261214-120000.123-4242\n  shoal check scenarios/two-lines.toml\n  shoal sweep scenarios/thesis/fig4-ring-5-lines.toml --kc 0.1:0.5:0.1 --loss 0,0.1,0.3 --seeds 3 --max-coord-error 0.5\n  shoal link --range 100:3000:500 --preset whoi_fsk\n  shoal run scenarios/thesis/ch7-mission.toml --view\n  shoal reproduce --table 6.1\n  shoal bench --quick\n\nExit codes: 0 ok, 1 failure, 2 bad input, 3 a node died, 4 the emulator died, 5 a process stalled and was killed, 130/143 interrupted."
+    after_help = "Examples:\n  shoal run scenarios/two-lines.toml\n  shoal run scenarios/two-lines.toml --loss 0.3 --delay 1.0 --seed 7\n  shoal run scenarios/two-lines.toml --set channel.bitrate_bps=80 --set vehicle.0.speed_mps=0.7\n  shoal run scenarios/two-lines.toml --realtime=10\n  shoal run scenarios/thesis/fig4-ring-5-lines.toml --view --port 8080\n  shoal plot runs/two-lines-20261214-120000.123-4242\n  shoal check scenarios/two-lines.toml\n  shoal sweep scenarios/thesis/fig4-ring-5-lines.toml --kc 0.1:0.5:0.1 --loss 0,0.1,0.3 --seeds 3 --max-coord-error 0.5\n  shoal link --range 100:3000:500 --preset whoi_fsk\n  shoal run scenarios/thesis/ch7-mission.toml --view\n  shoal reproduce --table 6.1\n  shoal bench --quick\n\nExit codes: 0 ok, 1 failure, 2 bad input, 3 a node died, 4 the emulator died, 5 a process stalled and was killed, 129/130/143 ended by SIGHUP/SIGINT/SIGTERM."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -178,7 +179,7 @@ struct RunArgs {
     /// Empty an existing --out folder first (refused while another run writes there).
     #[arg(long)]
     force: bool,
-    /// Pace ticks to the wall clock, FACTOR times real time (default 1).
+    /// Pace ticks to the wall clock, FACTOR times real time (default 1; 0.01 to 10000).
     #[arg(long, value_name = "FACTOR", num_args = 0..=1, require_equals = true, default_missing_value = "1")]
     realtime: Option<f64>,
     /// Step every node and the channel in this one process, without iceoryx2.
@@ -193,7 +194,7 @@ struct RunArgs {
     /// Serve a live view on localhost (paced to the wall clock, 1x unless --realtime says).
     #[arg(long)]
     view: bool,
-    /// Port of the live view (0: any free port).
+    /// Port of the live view on 127.0.0.1 (0: any free port).
     #[arg(long, default_value_t = 8080)]
     port: u16,
 }
@@ -340,11 +341,23 @@ fn run_scenario(a: RunArgs) -> i32 {
         std::process::exit(shoal_runtime::exit::BAD_INPUT);
     }
     if let Some(f) = a.realtime {
-        if !(f.is_finite() && f > 0.0) {
-            eprintln!("error: command line --realtime={f}: allowed (0, inf)");
+        if !shoal_runtime::pacing::factor_in_range(f) {
+            eprintln!(
+                "error: command line --realtime={f}: {}",
+                shoal_runtime::pacing::factor_range()
+            );
             std::process::exit(shoal_runtime::exit::BAD_INPUT);
         }
     }
+    // The live view's port first: a busy one is bad input, found before anything is written.
+    let view = a.view.then(|| {
+        view::bind(a.port)
+            .map(std::sync::Arc::new)
+            .unwrap_or_else(|e| {
+                eprintln!("error: {e}");
+                std::process::exit(shoal_runtime::exit::BAD_INPUT)
+            })
+    });
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("runs").join(folder::default_name(&loaded.scenario.name)));
@@ -366,7 +379,7 @@ fn run_scenario(a: RunArgs) -> i32 {
             in_process: a.in_process,
             quiet: a.quiet,
             no_plots: a.no_plots,
-            view: a.view.then_some(a.port),
+            view,
         },
     )
 }

@@ -16,8 +16,9 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Skip the SVG figures (benchmarks).
     pub no_plots: bool,
-    /// Serve the live view on this port (0: any free port).
-    pub view: Option<u16>,
+    /// Serve the live view from this socket (bound before the run starts: a busy port is bad
+    /// input, found before anything is written).
+    pub view: Option<std::sync::Arc<crate::view::Bound>>,
 }
 
 /// Run a validated scenario with `opts`, in one process or as a fleet of processes.

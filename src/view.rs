@@ -1,6 +1,8 @@
 //! `shoal run --view`: a page on localhost showing the fleet live, from the odometry stream
 //! every node publishes over iceoryx2 (outside the acoustic channel) and the emulator's
 //! counters. A small HTTP server on its own thread; the launcher feeds it the latest samples.
+//! It listens on loopback only and answers only requests that carry the run's token and name
+//! it by its loopback address (issue 24): see [`refusal`].
 
 use serde_json::json;
 use shoal_runtime::frames::{Odometry, ViewStatus};
@@ -219,9 +221,10 @@ fn state_json(s: &ViewState) -> String {
 }
 
 /// The answer to one request: status line, content type, body. Reads only by GET; the pace
-/// changes only by POST; any other path is 404.
+/// changes only by POST; any other path is 404. (The request is authorised already.)
 fn respond(
     state: &Mutex<ViewState>,
+    token: &str,
     method: &str,
     path: &str,
     body: &str,
@@ -233,7 +236,8 @@ fn respond(
             "200 OK",
             "text/html; charset=utf-8",
             PAGE.replace("/*CANVAS*/", crate::figure::CANVAS_JS)
-                .replace("/*PALETTE*/null", &crate::figure::palette_js()),
+                .replace("/*PALETTE*/null", &crate::figure::palette_js())
+                .replace("/*TOKEN*/\"\"", &json!(token).to_string()),
         ),
         ("GET", "/state") => ("200 OK", JSON, state_json(&state.lock().unwrap())),
         ("GET", "/trails") => (
@@ -246,7 +250,7 @@ fn respond(
                 .trim()
                 .strip_prefix("f=")
                 .and_then(|f| f.parse::<f64>().ok())
-                .filter(|f| f.is_finite() && *f > 0.0 && *f <= 10_000.0);
+                .filter(|f| shoal_runtime::pacing::factor_in_range(*f));
             match f {
                 Some(f) => {
                     state.lock().unwrap().pending_factor = Some(f);
@@ -255,7 +259,8 @@ fn respond(
                 None => (
                     "400 Bad Request",
                     JSON,
-                    "{\"error\":\"expected f=FACTOR in (0, 10000]\"}".into(),
+                    json!({"error": format!("expected f=FACTOR, {}", shoal_runtime::pacing::factor_range())})
+                        .to_string(),
                 ),
             }
         }
@@ -272,14 +277,182 @@ fn respond(
     }
 }
 
-/// Serve the page on 127.0.0.1:`port` (0: any free port) until `stop`; returns the port.
-pub fn serve(
+/// The live view's listening socket, bound before anything of the run starts (a busy port is
+/// bad input, found before the folder is touched), and the run's token.
+#[derive(Debug)]
+pub struct Bound {
+    listener: TcpListener,
     port: u16,
+    token: String,
+}
+
+/// Bind the live view on 127.0.0.1:`port` (0: any free port). Loopback only: the page shows
+/// the fleet and takes commands, and is for the user at this machine (or an ssh tunnel).
+pub fn bind(port: u16) -> Result<Bound, String> {
+    let listener = TcpListener::bind(("127.0.0.1", port)).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::AddrInUse {
+            format!("command line --port {port}: 127.0.0.1:{port} is in use (another live view, or another program): give another --port, or --port 0 for any free one")
+        } else {
+            format!("command line --port {port}: cannot listen on 127.0.0.1:{port}: {e}")
+        }
+    })?;
+    let port = listener
+        .local_addr()
+        .map_err(|e| format!("live view: {e}"))?
+        .port();
+    Ok(Bound {
+        listener,
+        port,
+        token: token()?,
+    })
+}
+
+impl Bound {
+    /// The page's address with its token, as the user is shown it.
+    pub fn url(&self) -> String {
+        format!("http://127.0.0.1:{}/?token={}", self.port, self.token)
+    }
+}
+
+/// A per-run secret from the operating system's random source (not the simulation's, which is
+/// seeded): 128 bits as hex. Whoever lacks it (another user of the machine, a web page in the
+/// user's browser) gets 403 for every request.
+fn token() -> Result<String, String> {
+    let mut b = [0u8; 16];
+    // SAFETY: getrandom(2) writes at most `b.len()` bytes into `b`.
+    let n = unsafe { libc::getrandom(b.as_mut_ptr().cast(), b.len(), 0) };
+    if n != b.len() as isize {
+        use std::io::Read;
+        std::fs::File::open("/dev/urandom")
+            .and_then(|mut f| f.read_exact(&mut b))
+            .map_err(|e| format!("live view: no random token: {e}"))?;
+    }
+    Ok(b.iter().map(|x| format!("{x:02x}")).collect())
+}
+
+/// One HTTP request: method, target (path and query), headers (names in lower case), body.
+struct Request {
+    method: String,
+    target: String,
+    headers: Vec<(String, String)>,
+    body: String,
+}
+
+impl Request {
+    fn header(&self, name: &str) -> Option<&str> {
+        self.headers
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_str())
+    }
+    /// The value of `name` in the target's query, if any.
+    fn query(&self, name: &str) -> Option<&str> {
+        self.target
+            .split_once('?')?
+            .1
+            .split('&')
+            .find_map(|kv| kv.strip_prefix(name)?.strip_prefix('='))
+    }
+}
+
+/// Read one request: its head (at most 8 KiB) and a body of at most 1 KiB, as its
+/// Content-Length says (a body may come in a packet of its own).
+fn read_request(conn: &mut std::net::TcpStream) -> Option<Request> {
+    const HEAD: usize = 8192;
+    let mut buf = Vec::with_capacity(1024);
+    let mut chunk = [0u8; 2048];
+    let head_end = loop {
+        if let Some(k) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
+            break k;
+        }
+        if buf.len() > HEAD {
+            return None;
+        }
+        let n = conn.read(&mut chunk).ok()?;
+        if n == 0 {
+            return None;
+        }
+        buf.extend_from_slice(&chunk[..n]);
+    };
+    let head = String::from_utf8_lossy(&buf[..head_end]).into_owned();
+    let mut lines = head.split("\r\n");
+    let mut first = lines.next()?.split_whitespace();
+    let method = first.next()?.to_string();
+    let target = first.next()?.to_string();
+    let headers: Vec<(String, String)> = lines
+        .filter_map(|l| l.split_once(':'))
+        .map(|(n, v)| (n.trim().to_ascii_lowercase(), v.trim().to_string()))
+        .collect();
+    let len: usize = headers
+        .iter()
+        .find(|(n, _)| n == "content-length")
+        .map_or(Some(0), |(_, v)| v.parse().ok())?;
+    if len > 1024 {
+        return None;
+    }
+    let mut body = buf[head_end + 4..].to_vec();
+    while body.len() < len {
+        let n = conn.read(&mut chunk).ok()?;
+        if n == 0 {
+            break;
+        }
+        body.extend_from_slice(&chunk[..n]);
+    }
+    body.truncate(len);
+    Some(Request {
+        method,
+        target,
+        headers,
+        body: String::from_utf8_lossy(&body).into_owned(),
+    })
+}
+
+/// Equal strings, compared in time independent of where they differ.
+fn same_secret(a: &str, b: &str) -> bool {
+    a.len() == b.len() && a.bytes().zip(b.bytes()).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
+}
+
+/// Why a request is refused (403), if it is: a Host other than this server's loopback name
+/// and port (DNS rebinding: a page of another site that resolves its name to 127.0.0.1), an
+/// Origin other than this server's on a request that is not a GET (another site's page
+/// posting a pace), or no valid token (another local user; any page guessing the port).
+fn refusal(req: &Request, port: u16, token: &str) -> Option<String> {
+    let ours = |host: &str| {
+        let host = host.to_ascii_lowercase();
+        [format!("127.0.0.1:{port}"), format!("localhost:{port}")].contains(&host)
+    };
+    match req.header("host") {
+        Some(h) if ours(h) => {}
+        Some(h) => {
+            return Some(format!(
+                "Host {h:?} is not this live view's (127.0.0.1:{port} or localhost:{port})"
+            ))
+        }
+        None => return Some("no Host header".into()),
+    }
+    if req.method != "GET" {
+        if let Some(o) = req.header("origin") {
+            if !o.strip_prefix("http://").is_some_and(ours) {
+                return Some(format!("Origin {o:?} is not this live view's"));
+            }
+        }
+    }
+    if !req.query("token").is_some_and(|t| same_secret(t, token)) {
+        return Some(
+            "a valid token is needed: open the address with ?token= that shoal printed".into(),
+        );
+    }
+    None
+}
+
+/// Serve the page from `bound` until `stop`.
+pub fn serve(
+    bound: &Bound,
     state: Arc<Mutex<ViewState>>,
     stop: Arc<AtomicBool>,
-) -> std::io::Result<(u16, std::thread::JoinHandle<()>)> {
-    let listener = TcpListener::bind(("127.0.0.1", port))?;
-    let port = listener.local_addr()?.port();
+) -> std::io::Result<std::thread::JoinHandle<()>> {
+    let listener = bound.listener.try_clone()?;
+    let (port, token) = (bound.port, bound.token.clone());
     listener.set_nonblocking(true)?;
     let handle = std::thread::spawn(move || {
         while !stop.load(Ordering::Relaxed) {
@@ -287,15 +460,14 @@ pub fn serve(
                 Ok((mut conn, _)) => {
                     let _ = conn.set_nonblocking(false);
                     let _ = conn.set_read_timeout(Some(std::time::Duration::from_millis(500)));
-                    let mut buf = [0u8; 4096];
-                    let n = conn.read(&mut buf).unwrap_or(0);
-                    let req = String::from_utf8_lossy(&buf[..n]);
-                    let mut words = req.split_whitespace();
-                    let method = words.next().unwrap_or("GET").to_string();
-                    let path = words.next().unwrap_or("/").to_string();
-                    let body = req.split_once("\r\n\r\n").map_or("", |b| b.1);
-                    let (status, ctype, body) = respond(&state, &method, &path, body);
-                    let _ = write!(conn, "HTTP/1.1 {status}\r\nContent-Type: {ctype}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nConnection: close\r\n\r\n{body}", body.len());
+                    let (status, ctype, body) = match read_request(&mut conn) {
+                        None => ("400 Bad Request", "text/plain", "bad request\n".to_string()),
+                        Some(req) => match refusal(&req, port, &token) {
+                            Some(why) => ("403 Forbidden", "text/plain", format!("{why}\n")),
+                            None => respond(&state, &token, &req.method, &req.target, &req.body),
+                        },
+                    };
+                    let _ = write!(conn, "HTTP/1.1 {status}\r\nContent-Type: {ctype}\r\nContent-Length: {}\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\nX-Frame-Options: DENY\r\nReferrer-Policy: no-referrer\r\nConnection: close\r\n\r\n{body}", body.len());
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
                     std::thread::sleep(std::time::Duration::from_millis(10))
@@ -304,7 +476,7 @@ pub fn serve(
             }
         }
     });
-    Ok((port, handle))
+    Ok(handle)
 }
 
 const PAGE: &str = r##"<!doctype html>
@@ -324,9 +496,10 @@ td.l{text-align:left}.sw{display:inline-block;width:14px;height:4px;vertical-ali
 <script>
 "use strict";
 const colors = /*PALETTE*/null;
+const TOKEN = /*TOKEN*/"", T = "?token=" + encodeURIComponent(TOKEN);
 const cv = document.getElementById("c"), g = cv.getContext("2d");
 let trails = null, rings = [], lastB = {}, box = null, S = null, paused = false;
-function speed(f) { fetch("/speed", { method: "POST", body: "f=" + f }); }
+function speed(f) { fetch("/speed" + T, { method: "POST", body: "f=" + f }); }
 function togglePause() {
   paused = !paused;
   document.getElementById("pause").textContent = paused ? "resume view" : "pause view";
@@ -399,8 +572,8 @@ function table() {
 }
 async function poll() {
   try {
-    if (trails === null) trails = await (await fetch("/trails")).json();
-    const r = await fetch("/state"); S = await r.json();
+    if (trails === null) trails = await (await fetch("/trails" + T)).json();
+    const r = await fetch("/state" + T); S = await r.json();
     S.nodes.forEach((n, i) => {
       if (n.x === null) return;
       fit(n.x, n.y);

@@ -149,6 +149,7 @@ impl Scratch {
 /// Run the emulator process: create every service, print `READY`, wait for every node's hello,
 /// then run the lockstep clock to the end. Writes `packets.csv` and `parts/channel.json`.
 pub fn run_emulator_process(mut core: EmulatorCore, shell: EmulatorShell) -> i32 {
+    transport::take_signals();
     match emulate(&mut core, &shell) {
         Ok(code) => code,
         Err(e) => {
@@ -324,13 +325,16 @@ fn emulate(core: &mut EmulatorCore, shell: &EmulatorShell) -> Result<i32, String
         let Some(grant) = core.next_grant() else {
             break;
         };
-        let t_now = shoal_base::tick_time_s(grant.window_start, core.tick_s());
-        if let Some((status, control)) = &view_ports {
-            publish_status(core, status, control, &mut pacer, t_now);
+        if let Some(w) = pace(
+            core,
+            &view_ports,
+            &mut pacer,
+            &mut watch,
+            grant.window_start,
+        ) {
+            exit = exit_code(w);
+            break;
         }
-        // Pacing to the wall clock is progress, not a stall: the launcher is told first.
-        watch.beat(grant.window_start, pacer.due_in(t_now));
-        pacer.wait_until(t_now);
         let sent = send_grants(core, &ports, &grant, &mut uplinks, &mut scratch);
         // The previous window's packet rows, formatted and written while the nodes step (and
         // before an error in sending ends the run, so that none is lost).
@@ -445,6 +449,39 @@ fn take_hello(
     Ok(new)
 }
 
+/// The live view's ports in the emulator: its status publisher and its pace control.
+type ViewPorts = Option<(transport::StatusPublisher, transport::ControlSubscriber)>;
+
+/// Wait for the window at `window_start` to be due at the run's pace, in slices (issue 24):
+/// before each, the live view's counters are published and a new pace from the page is taken
+/// (so that a slow pace can be undone at once), and the launcher is told that the emulator
+/// is alive and for how long it now sleeps, which is not a stall; after each, a signal ends
+/// the wait. However slow the pace, the launcher hears from the emulator every slice, so a
+/// frozen emulator is still found within the stall timeout. Returns the signal, if one came.
+fn pace(
+    core: &EmulatorCore,
+    view_ports: &ViewPorts,
+    pacer: &mut Pacer,
+    watch: &mut Watch,
+    window_start: u64,
+) -> Option<Wake> {
+    let t_now = shoal_base::tick_time_s(window_start, core.tick_s());
+    loop {
+        if let Some((status, control)) = view_ports {
+            publish_status(core, status, control, pacer, t_now);
+        }
+        let slice = pacer.due_in(t_now).min(crate::pacing::PACING_SLICE);
+        watch.beat(window_start, slice);
+        if slice.is_zero() {
+            return None;
+        }
+        pacer.sleep(slice);
+        if let Some(w) = transport::signalled() {
+            return Some(w);
+        }
+    }
+}
+
 /// The live view: take a pace change from the page, publish the fleet's counters.
 fn publish_status(
     core: &EmulatorCore,
@@ -453,7 +490,8 @@ fn publish_status(
     pacer: &mut Pacer,
     t_now: f64,
 ) {
-    if let Some(f) = transport::latest(control).filter(|f| f.is_finite() && *f > 0.0) {
+    // The launcher takes only factors in range from the page; anything else is ignored here.
+    if let Some(f) = transport::latest(control).filter(|f| crate::pacing::factor_in_range(*f)) {
         pacer.retime(t_now, f);
     }
     let (delivered, drops) = core.counters();
@@ -545,7 +583,9 @@ fn collect_reports(
     uplinks: &mut [Option<Uplink>],
     scratch: &mut Scratch,
 ) -> Result<Option<Wake>, String> {
-    let stall = StallClock::new(shell.stall_timeout);
+    // Counts only time in which this loop ran: a suspended emulator does not, on resume, kill
+    // nodes that were stopped with it (or that reported meanwhile) as stalled.
+    let mut stall = StallClock::new(shell.stall_timeout);
     let n = uplinks.len();
     while scratch.remaining > 0 {
         let mut ids = std::mem::take(&mut scratch.ids);

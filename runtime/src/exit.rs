@@ -15,6 +15,8 @@ pub const EMULATOR_DIED: i32 = 4;
 /// killed (summary.json `dead_nodes`, how = "stalled"). A stalled node: the others finished the
 /// mission without it. A stalled emulator: every node was stopped.
 pub const STALLED: i32 = 5;
+/// Ended by SIGHUP (128 + 1): a closed terminal or a dropped ssh, treated as SIGTERM.
+pub const SIGHUP: i32 = 129;
 /// Ended by SIGINT (128 + 2).
 pub const SIGINT: i32 = 130;
 /// Ended by SIGTERM (128 + 15).

@@ -5,7 +5,8 @@
 //!   nothing is listed. Waits check it only once their wait has really timed out by wall time.
 //! * Progress (issue 12): [`StallClock`] is the wall-clock deadline by which a process must
 //!   show progress (a report, a window) or be declared stalled; time spent pacing to the wall
-//!   clock extends it. [`Progress`] is what the emulator tells the launcher on its stdout, so
+//!   clock extends it, and time in which the watchdog itself did not run (a suspended run)
+//!   does not count (issue 24). [`Progress`] is what the emulator tells the launcher on its stdout, so
 //!   that the launcher can tell a stalled emulator from one waiting on a stalled node.
 
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
@@ -78,34 +79,67 @@ impl Watched {
 }
 
 /// The wall-clock deadline by which a process must make progress (None: no watchdog).
+///
+/// The clock counts only wall time in which the watchdog itself ran: each look adds the time
+/// since the previous look, but at most [`StallClock::max_step`]. A watchdog that was not
+/// scheduled for much longer than its period (its process stopped by Ctrl-Z or SIGSTOP, or
+/// the machine suspended) counts that gap as one step, so that on resume it does not take a
+/// peer that was stopped with it, or that ran on while it was stopped, for stalled. A peer
+/// that makes no progress while the watchdog runs is still caught after the timeout.
 #[derive(Debug, Clone, Copy)]
 pub struct StallClock {
     timeout: Option<Duration>,
-    deadline: Option<Instant>,
+    /// Wall time counted since the last progress.
+    watched: Duration,
+    /// Legitimate waits (pacing) announced since the last progress.
+    allowance: Duration,
+    last_look: Instant,
 }
 
 impl StallClock {
-    /// A clock that expires `timeout` after now (never, for None).
+    /// A clock that expires `timeout` of watched time after now (never, for None).
     pub fn new(timeout: Option<Duration>) -> Self {
-        let mut c = Self {
+        Self {
             timeout,
-            deadline: None,
-        };
-        c.progress();
-        c
+            watched: Duration::ZERO,
+            allowance: Duration::ZERO,
+            last_look: Instant::now(),
+        }
     }
     /// Progress was made now: the deadline is `timeout` from now.
     pub fn progress(&mut self) {
-        self.deadline = self.timeout.map(|t| Instant::now() + t);
+        self.look();
+        self.watched = Duration::ZERO;
+        self.allowance = Duration::ZERO;
     }
     /// A legitimate wait of `d` (pacing to the wall clock) is not a stall: push the deadline.
     pub fn extend(&mut self, d: Duration) {
-        if let Some(x) = &mut self.deadline {
-            *x += d;
-        }
+        self.allowance = self.allowance.saturating_add(d);
     }
-    pub fn expired(&self) -> bool {
-        self.deadline.is_some_and(|d| Instant::now() >= d)
+    /// The most one look counts: a quarter of the timeout, at most 1 s. Every watchdog looks
+    /// far more often (the launcher every 5 ms, the emulator every 100 to 200 ms; timeouts
+    /// are at least 0.5 s), so only a watchdog that was itself not running loses time.
+    pub fn max_step(&self) -> Duration {
+        self.timeout.map_or(Duration::from_secs(1), |t| {
+            (t / 4).min(Duration::from_secs(1))
+        })
+    }
+    /// Count the time since the last look; true if the watchdog's own process was not
+    /// scheduled for longer than [`StallClock::max_step`] (suspended).
+    pub fn look(&mut self) -> bool {
+        let now = Instant::now();
+        let step = now.saturating_duration_since(self.last_look);
+        self.last_look = now;
+        let max = self.max_step();
+        self.watched = self.watched.saturating_add(step.min(max));
+        step > max
+    }
+    /// Has the peer made no progress for the timeout (plus the announced waits) of watched
+    /// time? Counts the time since the last look first.
+    pub fn expired(&mut self) -> bool {
+        self.look();
+        self.timeout
+            .is_some_and(|t| self.watched >= t.saturating_add(self.allowance))
     }
     pub fn timeout(&self) -> Option<Duration> {
         self.timeout
@@ -176,18 +210,50 @@ mod tests {
         assert!(w.has_ended());
     }
 
+    /// Look every `period` until `limit`; whether the clock expired.
+    fn watch(c: &mut StallClock, period: Duration, limit: Duration) -> bool {
+        let t0 = Instant::now();
+        while t0.elapsed() < limit {
+            if c.expired() {
+                return true;
+            }
+            std::thread::sleep(period);
+        }
+        false
+    }
+
     #[test]
     fn a_stall_clock_expires_after_its_timeout_and_pacing_extends_it() {
-        let mut c = StallClock::new(Some(Duration::from_millis(30)));
+        let ms = Duration::from_millis;
+        let mut c = StallClock::new(Some(ms(200)));
         assert!(!c.expired());
-        c.extend(Duration::from_millis(60));
-        std::thread::sleep(Duration::from_millis(40));
-        assert!(!c.expired(), "the paced time is not a stall");
-        std::thread::sleep(Duration::from_millis(60));
-        assert!(c.expired());
+        c.extend(ms(300));
+        assert!(
+            !watch(&mut c, ms(5), ms(400)),
+            "the paced time is not a stall"
+        );
+        assert!(watch(&mut c, ms(5), ms(400)));
         c.progress();
         assert!(!c.expired());
         assert!(!StallClock::new(None).expired());
+    }
+
+    #[test]
+    fn a_watchdog_that_was_itself_suspended_counts_the_gap_as_one_step() {
+        let ms = Duration::from_millis;
+        let mut c = StallClock::new(Some(ms(400)));
+        assert_eq!(c.max_step(), ms(100));
+        // Not looked at for three timeouts (its process stopped): one step of 100 ms counted.
+        std::thread::sleep(ms(1200));
+        assert!(!c.expired(), "its own suspension is no stall of the peer");
+        // Watched while it runs, the peer's silence is a stall within the timeout.
+        let t0 = Instant::now();
+        assert!(watch(&mut c, ms(5), ms(1000)));
+        assert!(t0.elapsed() < ms(400), "{:?}", t0.elapsed());
+        let mut d = StallClock::new(Some(ms(400)));
+        std::thread::sleep(ms(150));
+        assert!(d.look(), "a gap past max_step is a suspension");
+        assert!(!d.look());
     }
 
     #[test]

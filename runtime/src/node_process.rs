@@ -38,6 +38,7 @@ pub struct NodeShell {
 }
 
 pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
+    crate::transport::take_signals();
     match serve(&mut runner, &shell) {
         Ok(code) => code,
         Err(e) => {

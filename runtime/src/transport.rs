@@ -231,6 +231,18 @@ pub enum Wake {
     Interrupt,
 }
 
+/// Take SIGINT and SIGTERM as [`signalled`] reads them (iceoryx2's handler), and leave job
+/// control as the shell expects: iceoryx2 also catches SIGTSTP, SIGTTIN, SIGTTOU and SIGCONT,
+/// so that Ctrl-Z stopped the launcher but not the fleet, which ran on unwatched (issue 24),
+/// and a SIGCONT could overwrite a SIGTERM not yet read. Call once, first thing, in a child.
+pub fn take_signals() {
+    let _ = signalled();
+    for sig in [libc::SIGTSTP, libc::SIGTTIN, libc::SIGTTOU, libc::SIGCONT] {
+        // SAFETY: restoring the default disposition of a job-control signal.
+        unsafe { libc::signal(sig, libc::SIG_DFL) };
+    }
+}
+
 /// Has SIGINT or SIGTERM reached this process? (iceoryx2 installs the handlers.) A plain
 /// atomic read: `Node::wait(0)` would cost a nanosleep, up to the 50 µs timer slack.
 pub fn signalled() -> Option<Wake> {

@@ -150,9 +150,20 @@ pub(super) struct ChildCommand<'a> {
 }
 
 impl ChildCommand<'_> {
-    /// `shoal SUBCOMMAND...` with the shared arguments after it.
+    /// `shoal SUBCOMMAND...` with the shared arguments after it. The child ignores SIGHUP
+    /// (a closed terminal sends it to the whole job): the launcher stops the fleet with
+    /// SIGTERM then, so that every child writes what it has (issue 24).
     pub(super) fn command(&self, subcommand: &[&str]) -> Command {
+        use std::os::unix::process::CommandExt;
         let mut cmd = Command::new(&self.exe);
+        // SAFETY: between fork and exec only signal(2), async-signal-safe, runs; an ignored
+        // disposition survives exec.
+        unsafe {
+            cmd.pre_exec(|| {
+                libc::signal(libc::SIGHUP, libc::SIG_IGN);
+                Ok(())
+            });
+        }
         cmd.args(subcommand)
             .arg("--out")
             .arg(self.out)

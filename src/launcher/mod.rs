@@ -9,6 +9,7 @@ mod viewer;
 use crate::report;
 use crate::run::RunOptions;
 use crate::scenario::Loaded;
+use crate::signals::Signals;
 use children::{
     abandon, await_ready, start_emulator, start_nodes, ChildCommand, Children, Proc, StartGate,
 };
@@ -17,42 +18,10 @@ use ipc::{cleanup_run, run_ipc};
 use serde_json::json;
 use shoal_runtime::exit;
 use shoal_runtime::liveness::{Progress, StallClock};
+use std::io::Write;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 use viewer::Viewer;
-
-/// SIGINT and SIGTERM, noted rather than acted on, so the watch loop can stop the fleet.
-struct Signals {
-    sigint: Arc<AtomicBool>,
-    sigterm: Arc<AtomicBool>,
-}
-
-impl Signals {
-    fn register() -> Result<Signals, String> {
-        let sigint = Arc::new(AtomicBool::new(false));
-        let sigterm = Arc::new(AtomicBool::new(false));
-        signal_hook::flag::register(signal_hook::consts::SIGINT, sigint.clone())
-            .map_err(|e| e.to_string())?;
-        signal_hook::flag::register(signal_hook::consts::SIGTERM, sigterm.clone())
-            .map_err(|e| e.to_string())?;
-        Ok(Signals { sigint, sigterm })
-    }
-
-    /// The exit code the run ends with if a signal came (SIGTERM wins over SIGINT).
-    fn received(&self) -> Option<i32> {
-        if self.sigint.load(Ordering::Relaxed) || self.sigterm.load(Ordering::Relaxed) {
-            Some(if self.sigterm.load(Ordering::Relaxed) {
-                exit::SIGTERM
-            } else {
-                exit::SIGINT
-            })
-        } else {
-            None
-        }
-    }
-}
 
 /// What the stall watchdog found (issue 12): the nodes the emulator killed as stalled, and
 /// whether the emulator itself stalled (then the launcher killed it).
@@ -66,7 +35,9 @@ struct Stalls {
 /// that fails is announced once and the fleet goes on without it. An emulator that shows no
 /// progress (no line on its stdout: it writes one at least every quarter of the timeout, and
 /// says before pacing to the wall clock for how long, which is not a stall) for `stall_timeout`
-/// is killed as stalled; the nodes then find it gone and end. Returns the exit code of a
+/// is killed as stalled; the nodes then find it gone and end. The stall clock counts only
+/// time in which this loop ran (a launcher stopped by Ctrl-Z or SIGSTOP does not, on resume,
+/// take the emulator's silence meanwhile for a stall: issue 24). Returns the exit code of a
 /// signal, if one stopped the run (every child has then been sent SIGTERM), and the stalls.
 fn watch(
     children: &mut Children,
@@ -80,11 +51,15 @@ fn watch(
     let mut stalls = Stalls::default();
     let mut emulator_clock = StallClock::new(stall_timeout);
     loop {
+        // First: after a SIGHUP, nothing below may write to the lost terminal.
+        let signal = signals.received();
         while let Ok(p) = children.emulator_progress.try_recv() {
             match p {
                 Progress::Alive { pacing_s, tick } => {
                     emulator_clock.progress();
-                    emulator_clock.extend(Duration::from_secs_f64(pacing_s.max(0.0)));
+                    emulator_clock.extend(
+                        Duration::try_from_secs_f64(pacing_s.max(0.0)).unwrap_or(Duration::MAX),
+                    );
                     if let Some(line) = &mut progress {
                         line.show(tick);
                     }
@@ -111,7 +86,7 @@ fn watch(
                 }
             }
         }
-        if let Some(code) = signals.received() {
+        if let Some(code) = signal {
             children.signal_all(libc::SIGTERM);
             return (Some(code), stalls);
         }
@@ -169,8 +144,10 @@ impl ProgressLine {
         self.last_drawn = Some(Instant::now());
         let t = shoal_base::tick_time_s(tick, self.tick_s);
         let wall = self.started.elapsed().as_secs_f64().max(1e-9);
-        eprint!(
-            "\r  t = {t:.1} s of {:.1} s ({:.0} %), {:.1}x real time   ",
+        // Not eprint!: a write to a terminal that hung up fails, and must not end the run.
+        let _ = write!(
+            std::io::stderr(),
+            "\r  t = {t:.1} s of {:.1} s ({:.0} %), {:.2}x real time   ",
             self.duration_s,
             100.0 * t / self.duration_s.max(1e-9),
             t / wall
@@ -179,7 +156,7 @@ impl ProgressLine {
 
     pub fn clear(&mut self) {
         if self.last_drawn.is_some() {
-            eprint!("\r{:70}\r", "");
+            let _ = write!(std::io::stderr(), "\r{:70}\r", "");
         }
     }
 }
@@ -254,7 +231,8 @@ fn exit_code(
     );
     if let Some(code) = signal_exit {
         eprintln!(
-            "shoal: interrupted; children stopped, partial outputs in {}",
+            "shoal: interrupted ({}); children stopped, partial outputs in {}",
+            crate::signals::name(code),
             out.display()
         );
         return code;
@@ -321,8 +299,11 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     if let Err(e) = gate.open(s.node_count()) {
         return Err(abandon(&mut children, &cmd, e));
     }
-    let viewer = match opts.view {
-        Some(port) => Some(Viewer::start(port, &ipc, s)?),
+    let viewer = match &opts.view {
+        Some(bound) => match Viewer::start(bound, &ipc, s) {
+            Ok(v) => Some(v),
+            Err(e) => return Err(abandon(&mut children, &cmd, e)),
+        },
         None => None,
     };
     let (signal_exit, stalls) = watch(

@@ -17,9 +17,10 @@ pub(super) struct Viewer {
 }
 
 impl Viewer {
-    /// Subscribe to the fleet's view services and serve the page on `port`.
+    /// Subscribe to the fleet's view services and serve the page from `bound` (the port the
+    /// run bound before it started anything).
     pub(super) fn start(
-        port: u16,
+        bound: &crate::view::Bound,
         ipc: &shoal_runtime::transport::RunIpc,
         s: &crate::scenario::Scenario,
     ) -> Result<Viewer, String> {
@@ -31,10 +32,13 @@ impl Viewer {
         let status = shoal_runtime::transport::status_subscriber(&node)?;
         let control = shoal_runtime::transport::control_publisher(&node)?;
         let state = Arc::new(Mutex::new(crate::view::ViewState::for_scenario(s)));
-        let (port, server) = crate::view::serve(port, state.clone(), stop.clone())
+        let server = crate::view::serve(bound, state.clone(), stop.clone())
             .map_err(|e| format!("live view: {e}"))?;
-        println!("live view: http://127.0.0.1:{port}/");
-        let _ = std::io::Write::flush(&mut std::io::stdout());
+        // The token is in the address: only whoever sees this line can open the page.
+        let mut out = std::io::stdout().lock();
+        let _ =
+            std::io::Write::write_all(&mut out, format!("live view: {}\n", bound.url()).as_bytes());
+        let _ = std::io::Write::flush(&mut out);
         Ok(Viewer {
             node,
             odometry,

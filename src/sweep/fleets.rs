@@ -27,6 +27,8 @@ fn progress_bar(len: usize) -> indicatif::ProgressBar {
 pub(super) struct Exec {
     pub(super) jobs: usize,
     pub(super) in_process: bool,
+    /// SIGINT, SIGTERM, SIGHUP: no fleet starts after one, and the running ones are stopped.
+    pub(super) signals: crate::signals::Signals,
 }
 
 /// Whether a fleet finished in an earlier attempt (its folder has `done.json`).
@@ -36,7 +38,9 @@ pub(super) fn is_done(out: &Path, f: Fleet) -> bool {
 
 /// Run `fleets`, `jobs` at once; `full(f)` says which keep their whole folder. The first
 /// failure stops the sweep (fleets already started finish); fleets that finished stay done,
-/// so a rerun with `--resume` runs only the rest.
+/// so a rerun with `--resume` runs only the rest. A signal stops it too: the running fleets
+/// are sent SIGTERM and end with their partial outputs, not marked done (the caller then
+/// looks at `exec.signals`).
 pub(super) fn run_fleets(
     spec: &Spec,
     points: &[Point],
@@ -54,7 +58,10 @@ pub(super) fn run_fleets(
             scope.spawn(|| loop {
                 let k = {
                     let mut n = next.lock().unwrap();
-                    if *n >= fleets.len() || failure.lock().unwrap().is_some() {
+                    if *n >= fleets.len()
+                        || failure.lock().unwrap().is_some()
+                        || exec.signals.received().is_some()
+                    {
                         return;
                     }
                     *n += 1;
@@ -118,7 +125,23 @@ fn run_fleet(
             dir.display()
         )
     };
-    let status = cmd.status().map_err(|e| failed(e.to_string()))?;
+    let mut child = cmd.spawn().map_err(|e| failed(e.to_string()))?;
+    let mut stopped = false;
+    let status = loop {
+        if let Some(s) = child.try_wait().map_err(|e| failed(e.to_string()))? {
+            break s;
+        }
+        if !stopped && exec.signals.received().is_some() {
+            // The fleet's launcher stops its fleet and writes what it has; it is not done.
+            // SAFETY: signalling our own child, not yet reaped.
+            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+            stopped = true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    if let Some(code) = exec.signals.received() {
+        return Err(failed(format!("stopped by {}", crate::signals::name(code))));
+    }
     if !status.success() {
         return Err(failed(status.to_string()));
     }

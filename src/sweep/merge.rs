@@ -70,8 +70,20 @@ pub(super) fn merge(m: &MergeArgs) -> Result<(), SweepError> {
     let exec = fleets::Exec {
         jobs: m.jobs,
         in_process: false,
+        signals: crate::signals::Signals::register().map_err(failed)?,
     };
-    super::tabulate(&spec, &points, &exec, &m.out)?;
+    let tabulated = super::tabulate(&spec, &points, &exec, &m.out);
+    if let Some(code) = exec.signals.received() {
+        return Err((
+            code,
+            format!(
+                "interrupted by {}: the merge into {} is not complete; run the same command again with --force",
+                crate::signals::name(code),
+                m.out.display()
+            ),
+        ));
+    }
+    tabulated?;
     println!(
         "merged {} folders: a sweep of {} points x {} seeds in {}",
         parts.len(),

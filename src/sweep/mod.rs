@@ -143,9 +143,11 @@ fn sweep(a: &SweepArgs) -> Result<(), SweepError> {
     let exec = fleets::Exec {
         jobs: a.jobs,
         in_process: a.in_process,
+        signals: crate::signals::Signals::register().map_err(failed)?,
     };
-    fleets::run_fleets(&spec, &points, &todo, &|f| keep.full(f.point), &exec, &out)
-        .map_err(failed)?;
+    let ran = fleets::run_fleets(&spec, &points, &todo, &|f| keep.full(f.point), &exec, &out);
+    interrupted(&exec, &out, &mine)?;
+    ran.map_err(failed)?;
     if let Some((k, n)) = shard {
         println!(
             "shard {k}/{n} of a sweep of {} points x {} seeds: {} fleets in {}; merge the shards with `shoal sweep merge DIR... --out DIR`",
@@ -156,7 +158,9 @@ fn sweep(a: &SweepArgs) -> Result<(), SweepError> {
         );
         return Ok(());
     }
-    tabulate(&spec, &points, &exec, &out)?;
+    let tabulated = tabulate(&spec, &points, &exec, &out);
+    interrupted(&exec, &out, &mine)?;
+    tabulated?;
     println!(
         "sweep of {} points x {} seeds: {}",
         points.len(),
@@ -168,6 +172,54 @@ fn sweep(a: &SweepArgs) -> Result<(), SweepError> {
         std::fs::read_to_string(out.join("sweep.md")).unwrap_or_default()
     );
     Ok(())
+}
+
+/// After a signal (SIGINT, SIGTERM, SIGHUP): the error that says what was kept and how to go
+/// on, with the signal's exit code (issue 24). Every fleet that finished is kept, marked done;
+/// a fleet the signal stopped is not, and runs again on `--resume` (its folder emptied first).
+fn interrupted(exec: &fleets::Exec, out: &Path, mine: &[spec::Fleet]) -> Result<(), SweepError> {
+    let Some(code) = exec.signals.received() else {
+        return Ok(());
+    };
+    let done = mine.iter().filter(|f| fleets::is_done(out, **f)).count();
+    Err((
+        code,
+        format!(
+            "interrupted by {}: {done} of {} fleets are done and kept in {} (each with {}); the other {} run when the sweep resumes:\n  {}",
+            crate::signals::name(code),
+            mine.len(),
+            out.join("runs").display(),
+            spec::DONE,
+            mine.len() - done,
+            resume_command()
+        ),
+    ))
+}
+
+/// This sweep's command line with `--resume` (and without `--force`, which would empty the
+/// folder), quoted for a POSIX shell.
+fn resume_command() -> String {
+    let quote = |a: &str| {
+        if !a.is_empty()
+            && a.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_./:=,+@%".contains(c))
+        {
+            a.to_string()
+        } else {
+            format!("'{}'", a.replace('\'', "'\\''"))
+        }
+    };
+    let mut words: Vec<String> = vec!["shoal".into()];
+    words.extend(
+        std::env::args()
+            .skip(1)
+            .filter(|a| a != "--force")
+            .map(|a| quote(&a)),
+    );
+    if !words.iter().any(|w| w == "--resume") {
+        words.push("--resume".into());
+    }
+    words.join(" ")
 }
 
 /// `--resume` in a folder that holds another sweep (or another shard) would mix them.
