@@ -191,14 +191,6 @@ fn the_browser_check_catches_a_javascript_error() {
     let _ = std::fs::remove_file(bad);
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 fn attr(dom: &str, name: &str) -> Option<String> {
     dom.split(&format!("{name}=\""))
         .nth(1)
@@ -207,34 +199,38 @@ fn attr(dom: &str, name: &str) -> Option<String> {
 }
 
 /// Start `shoal run SCENARIO --view` on a free port with `extra` arguments, and wait until the
-/// page is up and the fleet has run a little: the run, the page's URL, the output folder.
+/// page is up and the fleet has run a little: the run, the page's URL (with the run's token,
+/// as the run printed it), the output folder.
 fn start_live(scenario: &str, extra: &[&str]) -> (std::process::Child, String, PathBuf) {
+    use std::io::BufRead;
     static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let port = free_port();
     let out =
         std::env::temp_dir().join(format!("shoal-live-{scenario}-{}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("scenarios/thesis")
         .join(format!("{scenario}.toml"));
-    let run = Command::new(SHOAL)
+    let mut run = Command::new(SHOAL)
         .arg("run")
         .arg(&file)
-        .args(["--view", "--port", &port.to_string(), "-q"])
+        .args(["--view", "--port", "0", "-q"])
         .args(extra)
         .arg("--out")
         .arg(&out)
-        .stdout(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let t0 = std::time::Instant::now();
-    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() && t0.elapsed().as_secs() < 20
-    {
-        std::thread::sleep(std::time::Duration::from_millis(100));
-    }
+    let mut lines = std::io::BufReader::new(run.stdout.take().unwrap()).lines();
+    let url = loop {
+        let l = lines.next().expect("the live view's address").unwrap();
+        if let Some(u) = l.strip_prefix("live view: ") {
+            break u.to_string();
+        }
+    };
+    std::thread::spawn(move || for _ in lines {});
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    (run, format!("http://127.0.0.1:{port}/"), out)
+    (run, url, out)
 }
 
 #[test]
@@ -388,15 +384,17 @@ fn the_live_view_answers_unknown_paths_404_and_changes_state_only_by_post() {
         "fig6-04-cmpf-unicycle",
         &["--realtime=5", "--duration", "600"],
     );
-    let port: u16 = url
-        .trim_end_matches('/')
-        .rsplit(':')
-        .next()
-        .unwrap()
-        .parse()
+    let (port, token) = url
+        .strip_prefix("http://127.0.0.1:")
+        .and_then(|r| r.split_once("/?token="))
         .unwrap();
+    let port: u16 = port.parse().unwrap();
     let ask = |req: &str| -> String {
         use std::io::{Read, Write};
+        // The run's own Host, and its token on the request line.
+        let (line, rest) = req.split_once(" HTTP/1.1\r\n").unwrap();
+        let sep = if line.contains('?') { '&' } else { '?' };
+        let req = format!("{line}{sep}token={token} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n{rest}");
         let mut c = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
         c.write_all(req.as_bytes()).unwrap();
         let mut s = String::new();
