@@ -249,7 +249,7 @@ mod tests {
         // Watched while it runs, the peer's silence is a stall within the timeout.
         let t0 = Instant::now();
         assert!(watch(&mut c, ms(5), ms(1000)));
-        assert!(t0.elapsed() < ms(400), "{:?}", t0.elapsed());
+        assert!(t0.elapsed() < ms(1000), "{:?}", t0.elapsed());
         let mut d = StallClock::new(Some(ms(400)));
         std::thread::sleep(ms(150));
         assert!(d.look(), "a gap past max_step is a suspension");

@@ -114,6 +114,8 @@ fn sweep(a: &SweepArgs) -> Result<(), SweepError> {
         spec: spec.clone(),
         shard,
     };
+    // From here on a signal stops the sweep with what it has done (see `interrupted`).
+    let signals = crate::signals::Signals::register().map_err(failed)?;
     let _claim = if a.resume {
         let c = crate::folder::claim_to_resume(&out).map_err(|e| bad(e.0))?;
         check_resumable(&out, &manifest)?;
@@ -143,7 +145,7 @@ fn sweep(a: &SweepArgs) -> Result<(), SweepError> {
     let exec = fleets::Exec {
         jobs: a.jobs,
         in_process: a.in_process,
-        signals: crate::signals::Signals::register().map_err(failed)?,
+        signals,
     };
     let ran = fleets::run_fleets(&spec, &points, &todo, &|f| keep.full(f.point), &exec, &out);
     interrupted(&exec, &out, &mine)?;
