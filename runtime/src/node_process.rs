@@ -38,6 +38,7 @@ pub struct NodeShell {
 }
 
 pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
+    crate::transport::take_signals();
     let mut outputs = None;
     // An external node's logic ends the process by unwinding with exit::EndProcess.
     let served = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
