@@ -345,6 +345,13 @@ fn run_scenario(a: RunArgs) -> i32 {
             std::process::exit(shoal_runtime::exit::BAD_INPUT);
         }
     }
+    // The user's own folder of iceoryx2 files, checked before anything is made.
+    if !a.in_process {
+        if let Err(e) = launcher::ipc_root_base() {
+            eprintln!("error: {e}");
+            std::process::exit(shoal_runtime::exit::BAD_INPUT);
+        }
+    }
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("runs").join(folder::default_name(&loaded.scenario.name)));

@@ -304,6 +304,12 @@ impl EmulatorCore {
         self.record_death(i, Some("stalled"));
     }
 
+    /// Node `i`'s hello was refused (it named another node, or a pid that is not a process of
+    /// the run): dead from the start, how = "refused".
+    pub fn node_refused(&mut self, i: usize) {
+        self.record_death(i, Some("refused"));
+    }
+
     fn record_death(&mut self, i: usize, how: Option<&'static str>) {
         if self.alive[i] {
             self.alive[i] = false;

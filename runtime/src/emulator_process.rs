@@ -6,7 +6,7 @@
 use crate::emulator::{EmulatorCore, Grant};
 use crate::exit;
 use crate::frames::{FrameHeader, FrameKind, Hello, Uplink};
-use crate::liveness::{Progress, StallClock, Watched};
+use crate::liveness::{self, Progress, StallClock, Watched};
 use crate::pacing::Pacer;
 use crate::transport::{self, RunIpc, ShoalIpc, Wake};
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -375,7 +375,7 @@ fn exit_code(w: Wake) -> i32 {
 /// Each wake looks only at the nodes whose ids the uplink event carried (O(N) in all, not a
 /// scan of the fleet per hello); a wait that really timed out looks at every node not heard yet.
 fn await_hellos(
-    core: &EmulatorCore,
+    core: &mut EmulatorCore,
     shell: &EmulatorShell,
     ports: &Ports,
     watch: &mut Watch,
@@ -392,12 +392,12 @@ fn await_hellos(
             w @ (Wake::Terminate | Wake::Interrupt) => return Ok(Some(exit_code(w))),
             Wake::Ready => {
                 for &i in ids.iter().filter(|&&i| i < n) {
-                    heard += take_hello(ports, i, &mut hello, watch)?;
+                    heard += take_hello(core, ports, i, &mut hello, watch)?;
                 }
             }
             Wake::Timeout => {
                 for i in 0..n {
-                    heard += take_hello(ports, i, &mut hello, watch)?;
+                    heard += take_hello(core, ports, i, &mut hello, watch)?;
                 }
             }
         }
@@ -415,7 +415,7 @@ fn await_hellos(
             .map_err(|e| format!("update_connections: {e:?}"))?;
     }
     for (i, s) in ports.rx_services.iter().enumerate() {
-        if s.dynamic_config().number_of_subscribers() < 1 {
+        if core.is_alive(i) && s.dynamic_config().number_of_subscribers() < 1 {
             return Err(format!(
                 "node {} has no rx subscriber after its hello",
                 core.names()[i]
@@ -426,7 +426,11 @@ fn await_hellos(
 }
 
 /// Node i's hello, if it has come and was not heard before (1: heard now); its pid is watched.
+/// A hello that names another node, or a pid that is not a live process of this run (0, a
+/// negative one, another user's or another run's: signalling it could kill a whole process
+/// group, or every process of the user), is refused: the node is ended and the others go on.
 fn take_hello(
+    core: &mut EmulatorCore,
     ports: &Ports,
     i: usize,
     hello: &mut [bool],
@@ -437,8 +441,27 @@ fn take_hello(
         if sample.user_header().kind == FrameKind::Hello && !hello[i] {
             hello[i] = true;
             new = 1;
-            if let Ok(Hello { pid }) = codec::decode::<Hello>(sample.payload()) {
-                watch.peers[i] = Some(Watched::new(pid as i32));
+            let name = &core.names()[i];
+            let what = format!("node {name}'s hello");
+            let header_node = sample.user_header().node;
+            let checked = if header_node as usize != i {
+                let other = core.names().get(header_node as usize);
+                Err(format!(
+                    "{what} names node index {header_node} ({}), not its own {i}",
+                    other.map_or("no such node", |s| s.as_str())
+                ))
+            } else {
+                match codec::decode::<Hello>(sample.payload()) {
+                    Ok(Hello { pid }) => liveness::sibling(pid as i64, &what),
+                    Err(e) => Err(format!("{what} is malformed: {e}")),
+                }
+            };
+            match checked {
+                Ok(w) => watch.peers[i] = Some(w),
+                Err(e) => {
+                    eprintln!("shoal emulator: {e}: refused, the node is ended; the others go on");
+                    core.node_refused(i);
+                }
             }
         }
     }

@@ -196,6 +196,8 @@ impl ExternalLogic {
         let node = setup
             .ipc
             .create_node(&shoal_external::shoal_side_node_name(i))?;
+        // iceoryx2 makes this service type's node counter in /dev/shm writable by all.
+        crate::transport::make_shm_private(&setup.ipc.prefix)?;
         let ports = Ports::open(&node, i, Side::Shoal)?;
         let (body, pos_noise, vel_noise, position, velocity, heading) = match &setup.role {
             Role::Vehicle(v) => {

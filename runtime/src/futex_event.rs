@@ -21,6 +21,10 @@
 //! postcard serializer, not TOML (every node reads four of them at start-up, and the emulator
 //! writes 3N + 1).
 //!
+//! And every shared part (dynamic configurations, data segments, connections, the node
+//! counter) is a file under the run's root, not a POSIX shared-memory object in /dev/shm: the
+//! root is in the user's own folder, mode 0700, so no other user can open a run's memory.
+//!
 //! Only Shoal's own processes meet on these services. External nodes' services
 //! (`shoal/ext/...`, docs/protocol.md) stay on `ipc::Service`, so that any language's
 //! iceoryx2 bindings can open them.
@@ -241,9 +245,8 @@ impl<E: EventState, S: DynamicStorage<State<E, FutexWord>>> WaiterInterface<E, F
     }
 }
 
-type FutexStorage = iceoryx2_cal::dynamic_storage::posix_shared_memory::Storage<
-    State<RelocatableCountingBitSet, FutexWord>,
->;
+type FutexStorage =
+    iceoryx2_cal::dynamic_storage::file::Storage<State<RelocatableCountingBitSet, FutexWord>>;
 
 /// iceoryx2's event concept with the futex trigger.
 pub type FutexEvent = EventImpl<
@@ -266,23 +269,30 @@ use iceoryx2_cal::*;
 impl iceoryx2::service::Service for Service {
     type StaticStorage = static_storage::recommended::Ipc;
     type ConfigSerializer = serialize::postcard::Postcard;
+    // Every shared part is a file under the run's root (on tmpfs: the same memory as POSIX shared
+    // memory), not a POSIX shared-memory object, which lives directly in /dev/shm where every
+    // user sees it (and the node counter is made writable by all): a run's files stay in its
+    // user's own root, mode 0700 (issue 24).
     type PersistentDynamicStorage<T: Debug + Send + Sync + ZeroCopySend + 'static> =
-        dynamic_storage::recommended::PersistentIpc<T>;
+        dynamic_storage::file::Storage<T>;
     type Bag = bag::recommended::Recommended;
     type DynamicStorage<T: Debug + Send + Sync + ZeroCopySend + 'static> =
-        dynamic_storage::recommended::Ipc<T>;
+        dynamic_storage::file::Storage<T>;
     type ServiceNameHasher = hash::recommended::Recommended;
-    type SharedMemory = shared_memory::recommended::Ipc<PoolAllocator>;
-    type ResizableSharedMemory = resizable_shared_memory::recommended::Ipc<PoolAllocator>;
-    type Connection = zero_copy_connection::recommended::Ipc;
+    type SharedMemory = shared_memory::file::Memory<PoolAllocator>;
+    type ResizableSharedMemory = resizable_shared_memory::dynamic::DynamicMemory<
+        PoolAllocator,
+        shared_memory::file::Memory<PoolAllocator>,
+    >;
+    type Connection = zero_copy_connection::file::Connection;
     type Event = FutexEvent;
     type Monitoring = monitoring::recommended::Ipc;
     type Reactor = reactor::recommended::Ipc;
     type ArcThreadSafetyPolicy<T: Send + Debug + Abandonable> =
         arc_sync_policy::single_threaded::SingleThreaded<T>;
     type BlackboardMgmt<KeyType: Send + Sync + Debug + ZeroCopySend + 'static> =
-        dynamic_storage::recommended::Ipc<KeyType>;
-    type BlackboardPayload = shared_memory::recommended::Ipc<BumpAllocator>;
+        dynamic_storage::file::Storage<KeyType>;
+    type BlackboardPayload = shared_memory::file::Memory<BumpAllocator>;
     type UniqueId = iceoryx2::unique_id_generator::unique_system_id::UniqueSystemId;
 }
 

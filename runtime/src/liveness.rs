@@ -11,18 +11,91 @@
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::time::{Duration, Instant};
 
+/// A process id that can be signalled safely: 1 to `i32::MAX`. `kill(2)` reads 0 as "my process
+/// group" and a negative pid as a group, or -1 as every process the user may signal; a pid of
+/// 0 or above `i32::MAX` (read as negative) taken from a hello would let it kill them all
+/// (issue 24). Every signal Shoal sends by pid goes through this type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Pid(i32);
+
+impl Pid {
+    /// The pid, if it names one process (1 to `i32::MAX`).
+    pub fn new(pid: i64) -> Option<Self> {
+        (1..=i32::MAX as i64)
+            .contains(&pid)
+            .then_some(Self(pid as i32))
+    }
+
+    pub fn get(self) -> i32 {
+        self.0
+    }
+
+    /// `kill(pid, sig)`, to this one process only. Returns whether it was sent.
+    pub fn signal(self, sig: i32) -> bool {
+        // SAFETY: plain kill(2) of one positive pid.
+        unsafe { libc::kill(self.0, sig) == 0 }
+    }
+}
+
+impl std::fmt::Display for Pid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+/// The pid, checked to name a live sibling of this process: one its own parent (the launcher)
+/// started, which is what every peer of a run is (the emulator and each node are children of
+/// the launcher). `what` names the pid's source in the error.
+pub fn sibling(pid: i64, what: &str) -> Result<Watched, String> {
+    let Some(p) = Pid::new(pid) else {
+        return Err(format!(
+            "{what} gives pid {pid}, which is no process id (allowed 1 to {})",
+            i32::MAX
+        ));
+    };
+    if p.get() as u32 == std::process::id() {
+        return Err(format!("{what} gives pid {p}, which is this process's own"));
+    }
+    let w = Watched::new(p);
+    // The parent is read after the pidfd is open, and the process checked alive after that: so
+    // the parent read is that of the process the pidfd holds, not of one that reused its pid.
+    let parent = std::fs::read_to_string(format!("/proc/{p}/stat"))
+        .ok()
+        .and_then(|s| {
+            // After the command's closing parenthesis: state, then the parent's pid.
+            let rest = &s[s.rfind(')')? + 1..];
+            rest.split_whitespace().nth(1)?.parse::<i64>().ok()
+        });
+    if w.has_ended() {
+        return Err(format!(
+            "{what} gives pid {p}, and no such process is alive"
+        ));
+    }
+    // SAFETY: getppid has no preconditions.
+    let ours = unsafe { libc::getppid() } as i64;
+    match parent {
+        Some(pp) if pp == ours => Ok(w),
+        Some(pp) => Err(format!(
+            "{what} gives pid {p}, which is not a process of this run (its parent is {pp}, not the launcher {ours})"
+        )),
+        None => Err(format!(
+            "{what} gives pid {p}, which cannot be checked (no /proc/{p}/stat)"
+        )),
+    }
+}
+
 /// A process watched by pid: through a pidfd where the kernel has them (Linux ≥ 5.3), else
 /// through `kill(pid, 0)`.
 #[derive(Debug)]
 pub struct Watched {
-    pid: i32,
+    pid: Pid,
     pidfd: Option<OwnedFd>,
 }
 
 impl Watched {
-    pub fn new(pid: i32) -> Self {
+    pub fn new(pid: Pid) -> Self {
         // SAFETY: pidfd_open takes a pid and flags and returns a new file descriptor or -1.
-        let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid, 0) };
+        let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid.get(), 0) };
         let pidfd = (fd >= 0).then(|| {
             // SAFETY: `fd` is a descriptor we just opened and own alone.
             unsafe { OwnedFd::from_raw_fd(fd as i32) }
@@ -30,7 +103,7 @@ impl Watched {
         Self { pid, pidfd }
     }
 
-    pub fn pid(&self) -> i32 {
+    pub fn pid(&self) -> Pid {
         self.pid
     }
 
@@ -48,9 +121,8 @@ impl Watched {
                 r > 0 && p.revents != 0
             }
             None => {
-                // SAFETY: signal 0 only checks that the pid exists.
-                let r = unsafe { libc::kill(self.pid, 0) };
-                r != 0 && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH)
+                !self.pid.signal(0)
+                    && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH)
             }
         }
     }
@@ -69,10 +141,9 @@ impl Watched {
                     0,
                 );
             },
-            // SAFETY: plain kill(2).
-            None => unsafe {
-                libc::kill(self.pid, libc::SIGKILL);
-            },
+            None => {
+                self.pid.signal(libc::SIGKILL);
+            }
         }
     }
 }
@@ -161,7 +232,7 @@ mod tests {
             .arg("30")
             .spawn()
             .unwrap();
-        let w = Watched::new(child.id() as i32);
+        let w = Watched::new(Pid::new(child.id() as i64).unwrap());
         assert!(!w.has_ended());
         // SAFETY: stopping our own child.
         unsafe { libc::kill(child.id() as i32, libc::SIGSTOP) };
@@ -174,6 +245,39 @@ mod tests {
             Some(9)
         );
         assert!(w.has_ended());
+    }
+
+    #[test]
+    fn pids_that_would_signal_a_group_or_everyone_are_no_pids() {
+        for bad in [0, -1, -42, i32::MAX as i64 + 1, u32::MAX as i64] {
+            assert_eq!(Pid::new(bad), None, "{bad}");
+        }
+        assert_eq!(Pid::new(1).map(Pid::get), Some(1));
+        assert_eq!(Pid::new(i32::MAX as i64).map(Pid::get), Some(i32::MAX));
+    }
+
+    #[test]
+    fn a_hello_pid_must_be_a_live_sibling() {
+        // Our parent's children are our siblings; our own children are not.
+        for bad in [0, -1, u32::MAX as i64, i32::MAX as i64 + 1] {
+            let e = sibling(bad, "the hello").unwrap_err();
+            assert!(e.contains("no process id"), "{e}");
+        }
+        let e = sibling(std::process::id() as i64, "the hello").unwrap_err();
+        assert!(e.contains("own"), "{e}");
+        let mut child = std::process::Command::new("sleep")
+            .arg("30")
+            .spawn()
+            .unwrap();
+        let e = sibling(child.id() as i64, "the hello").unwrap_err();
+        assert!(e.contains("not a process of this run"), "{e}");
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let e = sibling(child.id() as i64, "the hello").unwrap_err();
+        assert!(
+            e.contains("alive") || e.contains("cannot be checked"),
+            "{e}"
+        );
     }
 
     #[test]

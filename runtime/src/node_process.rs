@@ -4,7 +4,7 @@
 
 use crate::exit;
 use crate::frames::{Downlink, FrameHeader, FrameKind, Hello};
-use crate::liveness::Watched;
+use crate::liveness;
 use crate::node_runner::NodeRunner;
 use crate::trace::BinaryTraceWriter;
 use crate::transport::{self, RunIpc, ShoalIpc, Wake};
@@ -240,7 +240,11 @@ fn lockstep(
     outputs: &mut Outputs,
     scratch: &mut Scratch,
 ) -> Result<i32, String> {
-    let emulator = shell.emulator_pid.map(Watched::new);
+    // Checked: a pid of 0 or below would make a kill(2) fallback signal a whole group.
+    let emulator = shell
+        .emulator_pid
+        .map(|p| liveness::sibling(p as i64, "--emulator-pid"))
+        .transpose()?;
     let mut last_check = Instant::now();
     // No polling before the first grant: the fleet is still starting, and a polling node
     // would take CPU from the processes that are.

@@ -101,6 +101,43 @@ impl RunIpc {
     }
 }
 
+/// Make this run's POSIX shared-memory objects in /dev/shm private (mode 0600). Only an external
+/// node's services (`ipc::Service`) have any, and iceoryx2 makes one of them, the node counter
+/// (`…node.<version>.global_mgmt`), writable by every user: another user could corrupt it and
+/// break the run. Called at once after that node is created, before the external process
+/// starts. Files are opened without following links, and only the user's own are changed.
+pub fn make_shm_private(prefix: &str) -> Result<(), TransportError> {
+    use std::os::unix::fs::{MetadataExt, OpenOptionsExt, PermissionsExt};
+    let Ok(dir) = std::fs::read_dir("/dev/shm") else {
+        return Ok(());
+    };
+    // SAFETY: geteuid has no preconditions.
+    let uid = unsafe { libc::geteuid() };
+    for e in dir.flatten() {
+        if !e.file_name().to_string_lossy().starts_with(prefix) {
+            continue;
+        }
+        let Ok(f) = std::fs::OpenOptions::new()
+            .read(true)
+            .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+            .open(e.path())
+        else {
+            continue;
+        };
+        let Ok(md) = f.metadata() else { continue };
+        if md.is_file() && md.uid() == uid && md.mode() & 0o077 != 0 {
+            f.set_permissions(std::fs::Permissions::from_mode(0o600))
+                .map_err(|err| {
+                    format!(
+                        "{}: cannot make it private (mode 0600): {err}",
+                        e.path().display()
+                    )
+                })?;
+        }
+    }
+    Ok(())
+}
+
 fn service_name(s: &str) -> Result<ServiceName, TransportError> {
     ServiceName::new(s).map_err(err("service name"))
 }

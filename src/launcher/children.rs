@@ -56,8 +56,10 @@ impl Proc {
     }
     pub(super) fn signal_it(&self, sig: i32) {
         if self.running() {
-            // SAFETY: signalling our own child, which we have not reaped yet.
-            unsafe { libc::kill(self.pid, sig) };
+            // Our own child, not reaped yet; a checked pid (never a group, never everyone).
+            if let Some(p) = shoal_runtime::liveness::Pid::new(self.pid as i64) {
+                p.signal(sig);
+            }
         }
     }
     pub(super) fn how(&self) -> String {

@@ -12,8 +12,8 @@ use crate::scenario::Loaded;
 use children::{
     abandon, await_ready, start_emulator, start_nodes, ChildCommand, Children, Proc, StartGate,
 };
-pub use ipc::cleanup_stale;
 use ipc::{cleanup_run, run_ipc};
+pub use ipc::{cleanup_stale, ipc_root_base};
 use serde_json::json;
 use shoal_runtime::exit;
 use shoal_runtime::liveness::{Progress, StallClock};
@@ -290,9 +290,9 @@ fn exit_code(
 /// Returns the exit code.
 pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let out = &opts.out;
+    let ipc = run_ipc()?;
     cleanup_stale();
     let s = &loaded.scenario;
-    let ipc = run_ipc();
     let signals = Signals::register()?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the shoal binary: {e}"))?;
     let wall0 = Instant::now();
