@@ -263,3 +263,51 @@ fn a_root_folder_open_to_others_is_refused() {
         "mode 0777",
     );
 }
+
+/// An external node's services are iceoryx2's `ipc::Service` (every language's bindings open
+/// them): their shared memory lies directly in /dev/shm, under the run's prefix. All of it is
+/// private to the user, iceoryx2's node counter too (it makes that one writable by all), and
+/// the root handed to the external process is in the user's own folder. No second user needed.
+#[test]
+fn an_external_nodes_shared_memory_in_dev_shm_is_private() {
+    let d = test_dir("shm-external");
+    let seen = d.join("seen.txt");
+    // The external "process" looks at the run's files, then fails (the run goes on without it).
+    let look = format!(
+        "echo \"root $SHOAL_IOX2_ROOT\" > {0}; for f in /dev/shm/\"$SHOAL_IOX2_PREFIX\"*; do stat -c '%a %n' \"$f\" >> {0}; done; exit 1",
+        seen.display()
+    );
+    let file = d.join("s.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "name = \"ext\"\nseed = 1\n[sim]\nduration_s = 1.0\ntick_s = 0.1\n[[vehicle]]\nname = \"v1\"\nposition_m = [0.0, 0.0]\npath = {{ type = \"line\", start_m = [0.0, 0.0], end_m = [100.0, 0.0] }}\n[[vehicle]]\nname = \"x\"\nposition_m = [0.0, 10.0]\npath = {{ type = \"line\", start_m = [0.0, 10.0], end_m = [100.0, 10.0] }}\nexternal = {{ kind = \"controller\", command = [\"sh\", \"-c\", {look:?}], timeout_s = 10.0 }}\n"
+        ),
+    )
+    .unwrap();
+    let o = shoal_run(None, &file, &d.join("run"), &[])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "the external node fails, the run goes on: {err}"
+    );
+    let seen = std::fs::read_to_string(&seen).unwrap();
+    // SAFETY: geteuid has no preconditions.
+    let uid = unsafe { libc::geteuid() };
+    let root = seen.lines().next().unwrap();
+    assert!(
+        root.starts_with(&format!("root /dev/shm/shoal-iox2-{uid}/")),
+        "{seen}"
+    );
+    let files: Vec<&str> = seen.lines().skip(1).collect();
+    assert!(
+        files.iter().any(|l| l.ends_with(".global_mgmt")),
+        "iceoryx2's node counter: {seen}"
+    );
+    for l in &files {
+        assert!(l.starts_with("600 "), "not private: {l}\n{seen}");
+    }
+}
