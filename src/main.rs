@@ -392,6 +392,7 @@ fn check(scenario: &std::path::Path, overrides: &Overrides) -> i32 {
         s.sim.tick_s,
         w
     );
+    print!("{}", launcher::external::describe_commands(s));
     let load = load::offered_load(s);
     print!("channel load:\n{}", load::describe(&load));
     for w in load::warnings(&load, s) {

@@ -334,9 +334,16 @@ fn killing_the_python_vehicle_ends_the_run_with_exit_3_and_the_others_finish() {
 /// Run a small scenario with a misbehaving Python node: the run ends (no hang) with exit 3,
 /// and stderr says why.
 fn misbehaving(tag: &str, serve: &str, body: &str) -> String {
+    misbehaving_as(tag, serve, body, "controller")
+}
+
+/// [`misbehaving`], for a node of `kind` ("controller" or "full"; a full node's script sets
+/// `N.kind = sn.FULL` in `serve`).
+fn misbehaving_as(tag: &str, serve: &str, body: &str, kind: &str) -> String {
     let d = TestDir::new(tag);
     let script = python_node(&d, "node.py", serve, body);
-    let f = write(&d, "s.toml", &small(5.0, &external_python(&script)));
+    let ext = external_python(&script).replace("\"controller\"", &format!("{kind:?}"));
+    let f = write(&d, "s.toml", &small(5.0, &ext));
     let out = d.join("out");
     let mut child = Command::new(SHOAL)
         .arg("run")
@@ -436,6 +443,82 @@ fn malformed_frames_are_clear_errors_never_a_panic_or_a_hang() {
     );
     assert!(
         err.contains("malformed reply to tick 0: reply of tick 0: its command is not finite"),
+        "{err}"
+    );
+}
+
+#[test]
+fn frames_naming_another_node_or_absurd_values_end_the_node_with_the_reason() {
+    // Node x is index 1; its replies claim index 0 (v1's) in their header.
+    let err = misbehaving(
+        "ext-index",
+        "import shoal_node.link as L, shoal_node.protocol as P\n\
+         old = L.Link.send\n\
+         L.Link.send = lambda self, f: old(self, f[:8] + (0).to_bytes(4, 'little') + f[12:] if f[6] == P.REPLY else f)\n\
+         sn.serve(N())",
+        STEADY,
+    );
+    assert!(
+        err.contains(
+            "its reply to tick 0 names node index 0 in its header (another node's), not its own 1"
+        ),
+        "{err}"
+    );
+    // A finite but absurd reference.
+    let err = misbehaving(
+        "ext-huge-ref",
+        "sn.serve(N())",
+        "        return sn.Reply(t.tick, heading_speed=(0.0, 1e300))",
+    );
+    assert!(
+        err.contains("implausible reply of tick 0: its speed reference = 1e300 m/s is not plausible (allowed [-100, 100] m/s)"),
+        "{err}"
+    );
+    // A full node: a velocity of 1e300 m/s, a position out of the world, a jump of 500 km.
+    let full = "N.kind = sn.FULL\nsn.serve(N())";
+    let err = misbehaving_as(
+        "ext-huge-v",
+        full,
+        "        return sn.Reply(t.tick, truth=(0.0, 10.0, 1e300, 0.0, 0.0))",
+        "full",
+    );
+    assert!(
+        err.contains("its true speed |velocity| = 1e300 m/s is not plausible"),
+        "{err}"
+    );
+    let err = misbehaving_as(
+        "ext-far",
+        full,
+        "        return sn.Reply(t.tick, truth=(1e9, 10.0, 0.5, 0.0, 0.0))",
+        "full",
+    );
+    assert!(
+        err.contains(
+            "its true position x = 1000000000 m is not plausible (allowed [-1000000, 1000000] m)"
+        ),
+        "{err}"
+    );
+    let err = misbehaving_as(
+        "ext-jump",
+        full,
+        "        return sn.Reply(t.tick, truth=(5e5 if t.tick == 3 else 0.05 * (t.tick + 1), 10.0, 0.5, 0.0, 0.0))",
+        "full",
+    );
+    assert!(
+        err.contains("implausible reply of tick 3: its true position jumps 49999")
+            && err.contains(
+                "m in one tick, more than its speed allows (0.5 m/s x 0.1 s + 1 m = 1.05 m)"
+            ),
+        "{err}"
+    );
+    // A message with an absurd position, which other nodes would have believed.
+    let err = misbehaving(
+        "ext-msg",
+        "sn.serve(N())",
+        "        return sn.Reply(t.tick, heading_speed=(0.0, 0.5), messages=[sn.Message.state(t.t_s, 1e300, 0, 0, 0)])",
+    );
+    assert!(
+        err.contains("a state message's position x = 1e300 m is not plausible"),
         "{err}"
     );
 }
@@ -663,4 +746,52 @@ fn a_padded_external_node_may_promise_its_padded_size() {
         .collect();
     assert!(sizes.len() >= 5, "{} packets from x", sizes.len());
     assert!(sizes.iter().all(|b| *b == "64"), "{sizes:?}");
+}
+
+#[test]
+fn shoal_check_lists_the_commands_a_run_will_execute_and_q_silences_their_stdout() {
+    let d = TestDir::new("ext-check-quiet");
+    let ext = "{ kind = \"controller\", command = [\"sh\", \"-c\", \"echo LEAKED-STDOUT; exit 1\"], timeout_s = 10.0 }";
+    let f = write(&d, "s.toml", &small(1.0, ext));
+    let o = Command::new(SHOAL).arg("check").arg(&f).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{text}");
+    assert!(
+        text.contains("external commands `shoal run` will execute, as you, from the current folder:\n  node x: \"sh\" \"-c\" \"echo LEAKED-STDOUT; exit 1\"\n"),
+        "{text}"
+    );
+    let attach = write(
+        &d,
+        "a.toml",
+        &small(
+            1.0,
+            "{ kind = \"controller\", attach = true, timeout_s = 5.0 }",
+        ),
+    );
+    let o = Command::new(SHOAL)
+        .arg("check")
+        .arg(&attach)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("  node x: none, it waits 5 s for a process started by hand (attach)"),
+        "{text}"
+    );
+    // -q: nothing on stdout, the external process's included (its node fails: exit 3).
+    let o = Command::new(SHOAL)
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(d.join("out"))
+        .args(["-q", "--no-plots"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(String::from_utf8_lossy(&o.stdout), "", "stdout with -q");
 }

@@ -453,6 +453,13 @@ fn a_dead_emulator_ends_every_node() {
     let mut err = String::new();
     std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
     assert!(err.contains("emulator"), "{err}");
+    // summary.json lists the killed emulator among the dead (issue 24).
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let dead = summary["dead_nodes"].as_array().unwrap();
+    assert_eq!(dead.len(), 1, "{dead:?}");
+    assert_eq!(dead[0]["name"], "emulator");
+    assert_eq!(dead[0]["how"], "killed by signal 9");
     for k in kids {
         assert!(!Path::new(&format!("/proc/{k}")).exists());
     }
@@ -475,6 +482,25 @@ fn bad_scenarios_exit_2_with_a_located_message_and_start_nothing() {
             good.replace("speed_mps = 0.5", "speed_mps = 9.0"),
             vec![],
             "vehicle[0].speed_mps: 9 is out of range",
+        ),
+        (
+            // Finite but out of the world (issue 24): was run, with packets forever in flight.
+            "outside-world",
+            good.replace("position_m = [300.0, 50.0]", "position_m = [1e300, 50.0]"),
+            vec![],
+            "target[0].position_m: 1e300 m is outside the world: allowed [-1000000, 1000000] m for each coordinate",
+        ),
+        (
+            "huge-number",
+            good.replace("speed_mps = 0.5", "speed_mps = 1e300"),
+            vec![],
+            "vehicle[0].speed_mps: 1e300 is out of range",
+        ),
+        (
+            "path-outside-world",
+            good.replace("end_m = [100.0, 0.0]", "end_m = [2e6, 0.0]"),
+            vec![],
+            "vehicle[0].path.end_m: 2000000 m is outside the world",
         ),
         (
             "syntax",

@@ -33,8 +33,22 @@ pub fn check_range(
         let lb = if lo_open { "(" } else { "[" };
         errors.push(FieldError::new(
             path,
-            format!("{value} is out of range: allowed {lb}{lo}, {hi}]"),
+            format!(
+                "{} is out of range: allowed {lb}{lo}, {hi}]",
+                short_number(value)
+            ),
         ));
+    }
+}
+
+/// A number as an error message echoes it: as Rust writes it when that is short, else in
+/// scientific notation (1e300, not its 301 digits).
+pub fn short_number(v: f64) -> String {
+    let plain = v.to_string();
+    if plain.len() <= 24 {
+        plain
+    } else {
+        format!("{v:e}")
     }
 }
 
@@ -78,5 +92,15 @@ mod tests {
         check_tick(&mut e, "r", 0.1, 0.1);
         assert_eq!(e.len(), 1);
         assert!(e[0].message.contains("shorter than one tick of 0.1 s"));
+    }
+
+    #[test]
+    fn a_huge_number_is_echoed_short() {
+        let mut e = Vec::new();
+        check_range(&mut e, "a", 1e300, 0.0, 1.0, false);
+        assert_eq!(e[0].message, "1e300 is out of range: allowed [0, 1]");
+        assert_eq!(short_number(-2.5e40), "-2.5e40");
+        assert_eq!(short_number(0.125), "0.125");
+        assert_eq!(short_number(123456.0), "123456");
     }
 }

@@ -7,5 +7,5 @@ pub mod codec;
 mod field;
 mod time;
 
-pub use field::{check_finite2, check_range, check_tick, FieldError};
+pub use field::{check_finite2, check_range, check_tick, short_number, FieldError};
 pub use time::tick_time_s;

@@ -285,6 +285,7 @@ impl ExternalLogic {
         if let Err(e) = proto::check_version(h.version, "the external node") {
             self.link.fail(&e.0, exit::FAILURE);
         }
+        self.check_index(h.node, "its hello");
         if h.kind != FrameKind::Hello {
             self.link.fail(
                 &format!("its first frame is {:?}, not a hello", h.kind),
@@ -369,6 +370,24 @@ impl ExternalLogic {
         }
     }
 
+    /// A frame from the external process must carry its own node's index in its header.
+    fn check_index(&mut self, node: u32, what: &str) {
+        if node != self.link.index {
+            let other = if (node as usize) < self.setup.nodes {
+                "another node's"
+            } else {
+                "no node's"
+            };
+            self.link.fail(
+                &format!(
+                    "{what} names node index {node} in its header ({other}), not its own {}",
+                    self.link.index
+                ),
+                exit::FAILURE,
+            );
+        }
+    }
+
     /// Send the tick, read the reply; anything malformed ends the node with its reason.
     fn exchange(&mut self, tick: &proto::Tick) -> proto::Reply {
         let f = proto::frame(FrameKind::Tick, self.link.index, &proto::encode_tick(tick));
@@ -394,6 +413,7 @@ impl ExternalLogic {
         if let Err(e) = proto::check_version(h.version, "the external node") {
             self.link.fail(&e.0, exit::FAILURE);
         }
+        self.check_index(h.node, &format!("its reply to tick {}", tick.tick));
         if h.kind != FrameKind::Reply {
             self.link.fail(
                 &format!(
@@ -410,6 +430,9 @@ impl ExternalLogic {
                 exit::FAILURE,
             ),
         };
+        if let Err(e) = proto::check_reply(&reply) {
+            self.link.fail(&format!("implausible {e}"), exit::FAILURE);
+        }
         if reply.tick != tick.tick {
             self.link.fail(
                 &format!("its reply is for tick {}, not {}", reply.tick, tick.tick),
@@ -685,6 +708,16 @@ impl NodeLogic for ExternalLogic {
                     heading_rad,
                 },
             ) => {
+                if let Err(e) = proto::check_jump(
+                    (before.position_m, before.velocity_mps),
+                    (position_m, velocity_mps),
+                    self.setup.tick_s,
+                ) {
+                    self.link.fail(
+                        &format!("implausible reply of tick {tick}: {e}"),
+                        exit::FAILURE,
+                    );
+                }
                 self.truth = (
                     Truth {
                         position_m,

@@ -149,6 +149,8 @@ pub(super) struct ChildCommand<'a> {
     pub(super) view: bool,
     /// The wall-clock pace of the run (`--realtime`, or 1 with `--view`), if paced.
     pub(super) realtime: Option<f64>,
+    /// `-q`: the nodes' stdout (and so their external processes') goes nowhere.
+    pub(super) quiet: bool,
 }
 
 impl ChildCommand<'_> {
@@ -337,6 +339,9 @@ pub(super) fn start_nodes(
     for (i, name) in s.node_names().iter().enumerate() {
         let index = i.to_string();
         let mut command = cmd.command(&["__node", "--index", &index]);
+        if cmd.quiet {
+            command.stdout(Stdio::null());
+        }
         command.args(["--emulator-pid", &emulator_pid]).env(
             shoal_runtime::node_process::START_FD_ENV,
             gate_fd.to_string(),

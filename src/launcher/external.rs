@@ -23,6 +23,35 @@ pub fn any_external(s: &Scenario) -> bool {
     (0..s.node_count()).any(|i| external_config(s, i).is_some())
 }
 
+/// What `shoal check` says of a scenario's external nodes: the commands `shoal run` will
+/// execute (as the user, from the current folder), and the nodes that wait for an attach.
+/// Empty without external nodes.
+pub fn describe_commands(s: &Scenario) -> String {
+    let names = s.node_names();
+    let mut lines = Vec::new();
+    for (i, name) in names.iter().enumerate() {
+        let Some(ext) = external_config(s, i) else {
+            continue;
+        };
+        if ext.attach {
+            lines.push(format!(
+                "  node {name}: none, it waits {} s for a process started by hand (attach)",
+                ext.timeout_s
+            ));
+        } else {
+            let argv: Vec<String> = ext.command.iter().map(|a| format!("{a:?}")).collect();
+            lines.push(format!("  node {name}: {}", argv.join(" ")));
+        }
+    }
+    if lines.is_empty() {
+        return String::new();
+    }
+    format!(
+        "external commands `shoal run` will execute, as you, from the current folder:\n{}\n",
+        lines.join("\n")
+    )
+}
+
 /// The environment an external process is given (and an attaching one needs).
 fn environment(ipc: &RunIpc, index: usize, name: &str) -> Vec<(&'static str, String)> {
     vec![

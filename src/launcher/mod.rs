@@ -186,10 +186,17 @@ impl ProgressLine {
 
 /// The nodes that failed, with how: a node stopped by the signal that stopped the run does
 /// not count, nor one stopped because the emulator stalled; a stalled emulator is listed as
-/// ("emulator", "stalled").
+/// ("emulator", "stalled"), an emulator that died otherwise as ("emulator", how), and then the
+/// nodes it stopped do not count either.
 fn deaths(children: &Children, signalled: bool, stalls: &Stalls) -> Vec<(String, String)> {
     if stalls.emulator {
         return vec![("emulator".into(), "stalled".into())];
+    }
+    let stopped_by_run =
+        |p: &Proc| signalled && matches!(p.exit_code(), Some(exit::SIGINT) | Some(exit::SIGTERM));
+    let emulator = children.emulator();
+    if emulator.exit_code() != Some(0) && !stopped_by_run(emulator) {
+        return vec![("emulator".into(), emulator.how())];
     }
     children
         .nodes()
@@ -308,6 +315,7 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         ipc: &ipc,
         view: opts.view.is_some(),
         realtime,
+        quiet: opts.quiet,
     };
     // The nodes start while the emulator creates the services; they open their ports once it
     // has (the start gate).

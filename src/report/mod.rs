@@ -218,7 +218,7 @@ const NODE_PART_FIELDS: [&str; 8] = [
 
 /// The nodes the emulator found dead, with how the launcher saw them die (a node the emulator
 /// killed as stalled keeps how = "stalled"), then what the launcher found stalled that the
-/// emulator could not list (the emulator itself: no `detected_at_s`).
+/// emulator could not list, and the emulator itself when it died (no `detected_at_s`).
 fn dead_nodes(channel: Option<&Value>, process_deaths: &[(String, String)]) -> Vec<Value> {
     let mut dead: Vec<Value> = channel
         .and_then(|c| c["dead_nodes"].as_array().cloned())
@@ -235,7 +235,10 @@ fn dead_nodes(channel: Option<&Value>, process_deaths: &[(String, String)]) -> V
         })
         .collect();
     for (name, how) in process_deaths {
-        if how == "stalled" && !dead.iter().any(|d| d["name"] == json!(name)) {
+        // The emulator is in no channel list (it wrote none when it died).
+        if (how == "stalled" || name == "emulator")
+            && !dead.iter().any(|d| d["name"] == json!(name))
+        {
             dead.push(json!({"name": name, "how": how, "detected_at_s": null}));
         }
     }

@@ -36,6 +36,30 @@ fn finite2(e: &mut Vec<FieldError>, path: String, v: [f64; 2]) {
     shoal_base::check_finite2(e, &path, v);
 }
 
+/// How far from the origin any position of a scenario may lie, m, in each coordinate: the
+/// world (scenarios/README.md). Far beyond any acoustic range (a packet is lost past
+/// tens of km); it keeps positions, distances and travel times exact to well under a
+/// millimetre and a microsecond in f64, where 1e300 m made a packet's travel time infinite
+/// (reported as packets forever in flight). External nodes' positions are held to the same
+/// world (`shoal_external::protocol::WORLD_HALF_EXTENT_M`).
+pub const WORLD_HALF_EXTENT_M: f64 = 1e6;
+
+/// A position: two finite numbers within the world (|x|, |y| <= [`WORLD_HALF_EXTENT_M`]).
+fn position2(e: &mut Vec<FieldError>, path: String, v: [f64; 2]) {
+    if !v.iter().all(|x| x.is_finite()) {
+        e.push(FieldError::new(path, "must be two finite numbers"));
+    } else if let Some(x) = v.iter().find(|x| x.abs() > WORLD_HALF_EXTENT_M) {
+        e.push(FieldError::new(
+            path,
+            format!(
+                "{} m is outside the world: allowed [-{W}, {W}] m for each coordinate",
+                shoal_base::short_number(*x),
+                W = WORLD_HALF_EXTENT_M
+            ),
+        ));
+    }
+}
+
 /// One `[[vehicle]]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
@@ -46,7 +70,7 @@ pub struct VehicleConfig {
     /// The motion model and its parameters (absent: a MEDUSA with defaults).
     #[serde(default)]
     pub model: ModelConfig,
-    /// Initial position, m.
+    /// Initial position, m (|x|, |y| <= 1e6: the world).
     pub position_m: [f64; 2],
     /// Initial heading, degrees from the x axis, counter-clockwise.
     #[serde(default)]
@@ -222,7 +246,7 @@ impl WorldConfig {
 #[serde(deny_unknown_fields)]
 pub struct TargetConfig {
     pub name: String,
-    /// Initial position, m.
+    /// Initial position, m (|x|, |y| <= 1e6: the world).
     pub position_m: [f64; 2],
     /// Constant velocity over ground, m/s (the thesis' v_P = [0.05, 0.05]).
     #[serde(default = "default_target_velocity")]

@@ -3,7 +3,7 @@
 //! Every shape takes `speeds_mps`: one value per segment (lines and arcs in order), or one
 //! for all; absent, the vehicle's `speed_mps`.
 
-use super::{finite2, range};
+use super::{position2, range};
 use serde::{Deserialize, Serialize};
 use shoal_base::FieldError;
 
@@ -108,8 +108,8 @@ fn positive(e: &mut Vec<FieldError>, p: &str, k: &str, v: f64) {
 
 impl LinePath {
     fn validate(&self, e: &mut Vec<FieldError>, p: &str) {
-        finite2(e, format!("{p}.start_m"), self.start_m);
-        finite2(e, format!("{p}.end_m"), self.end_m);
+        position2(e, format!("{p}.start_m"), self.start_m);
+        position2(e, format!("{p}.end_m"), self.end_m);
         if self.start_m == self.end_m {
             e.push(FieldError::new(
                 format!("{p}.end_m"),
@@ -127,6 +127,11 @@ impl WaypointsPath {
                 "needs at least two points",
             ));
         }
+        for (i, w) in self.points_m.iter().enumerate() {
+            if w.iter().all(|x| x.is_finite()) {
+                position2(e, format!("{p}.points_m.{i}"), *w);
+            }
+        }
         for (i, w) in self.points_m.windows(2).enumerate() {
             if w[0] == w[1] || !w.iter().flatten().all(|x| x.is_finite()) {
                 e.push(FieldError::new(
@@ -140,7 +145,7 @@ impl WaypointsPath {
 
 impl LawnmowerPath {
     fn validate(&self, e: &mut Vec<FieldError>, p: &str) {
-        finite2(e, format!("{p}.origin_m"), self.origin_m);
+        position2(e, format!("{p}.origin_m"), self.origin_m);
         range(
             e,
             format!("{p}.heading_deg"),
@@ -162,14 +167,14 @@ impl LawnmowerPath {
 
 impl CirclePath {
     fn validate(&self, e: &mut Vec<FieldError>, p: &str) {
-        finite2(e, format!("{p}.center_m"), self.center_m);
+        position2(e, format!("{p}.center_m"), self.center_m);
         positive(e, p, "radius_m", self.radius_m);
     }
 }
 
 impl EllipsePath {
     fn validate(&self, e: &mut Vec<FieldError>, p: &str) {
-        finite2(e, format!("{p}.center_m"), self.center_m);
+        position2(e, format!("{p}.center_m"), self.center_m);
         let [a, b] = self.semi_axes_m;
         positive(e, p, "semi_axes_m", a.min(b));
         range(

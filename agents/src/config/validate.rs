@@ -84,7 +84,7 @@ impl WorldConfig {
 impl VehicleConfig {
     pub fn validate(&self, p: &str, tick_s: f64) -> Vec<FieldError> {
         let mut e = Vec::new();
-        finite2(&mut e, format!("{p}.position_m"), self.position_m);
+        position2(&mut e, format!("{p}.position_m"), self.position_m);
         range_all(
             &mut e,
             p,
@@ -161,7 +161,7 @@ impl VehicleConfig {
 impl TargetConfig {
     pub fn validate(&self, p: &str, tick_s: f64) -> Vec<FieldError> {
         let mut e = Vec::new();
-        finite2(&mut e, format!("{p}.position_m"), self.position_m);
+        position2(&mut e, format!("{p}.position_m"), self.position_m);
         finite2(&mut e, format!("{p}.velocity_mps"), self.velocity_mps);
         if let Some(x) = &self.external {
             e.extend(x.validate(&format!("{p}.external"), true));
