@@ -223,21 +223,23 @@ fn explain(message: &str) -> String {
 }
 
 /// A modem preset fills every `[channel]` field that neither the file nor the command line set.
-fn apply_modem_preset(doc: &mut toml_edit::DocumentMut) -> Result<(), String> {
+/// Returns the keys it wrote (`channel.<key>`): only errors about them are the preset's.
+fn apply_modem_preset(doc: &mut toml_edit::DocumentMut) -> Result<Vec<String>, String> {
+    let mut wrote = Vec::new();
     let Some(name) = doc
         .get("channel")
         .and_then(|c| c.get("modem"))
         .and_then(|m| m.as_str())
         .map(String::from)
     else {
-        return Ok(());
+        return Ok(wrote);
     };
     // An unknown name is reported by validation, with its location.
     let Some((_, _, fields)) = shoal_channel::modems::preset(&name) else {
-        return Ok(());
+        return Ok(wrote);
     };
     let Some(table) = doc.get_mut("channel").and_then(|c| c.as_table_like_mut()) else {
-        return Ok(());
+        return Ok(wrote);
     };
     for (key, value) in fields.iter() {
         if table.get(key).is_none() {
@@ -245,9 +247,10 @@ fn apply_modem_preset(doc: &mut toml_edit::DocumentMut) -> Result<(), String> {
                 .parse()
                 .map_err(|e| format!("preset {name}.{key}: {e}"))?;
             table.insert(key, toml_edit::Item::Value(v));
+            wrote.push(format!("channel.{key}"));
         }
     }
-    Ok(())
+    Ok(wrote)
 }
 
 /// Load `path`, apply `overrides` in order, validate, resolve.
@@ -276,7 +279,8 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
     for o in overrides {
         apply_override(&mut doc, o).map_err(|m| ScenarioError(format!("{}: {m}", o.origin)))?;
     }
-    apply_modem_preset(&mut doc).map_err(|m| ScenarioError(format!("{file}: {m}")))?;
+    let preset_wrote =
+        apply_modem_preset(&mut doc).map_err(|m| ScenarioError(format!("{file}: {m}")))?;
     let merged = doc.to_string();
     // Overrides and the preset add lines: a place in `merged` is told as the user's line.
     let lines = std::cell::OnceCell::new();
@@ -303,7 +307,7 @@ pub fn load_str(file: &str, text: &str, overrides: &[Override]) -> Result<Loaded
                                 .is_some_and(|k| line_col(&merged, k.start).0 == l)
                         })
                         .map_or_else(
-                            || format!("{file} (a value the modem preset wrote)"),
+                            || unmapped_place(file, text, &merged, l, path, &preset_wrote),
                             |o| o.origin.clone(),
                         ),
                 }
@@ -379,6 +383,45 @@ fn line_map(merged: &str, text: &str) -> Vec<Option<usize>> {
         }
     }
     map
+}
+
+/// Where an error on line `l` of `merged`, a line not in the file (nor an override's), is:
+/// a field the modem preset wrote says so; a field of the user's in a line the preset
+/// rewrote (an inline `channel = { ... }` table) is found in the file itself; else the file.
+fn unmapped_place(
+    file: &str,
+    text: &str,
+    merged: &str,
+    l: usize,
+    path: Option<&str>,
+    preset_wrote: &[String],
+) -> String {
+    let by_preset = |p: &str| {
+        preset_wrote
+            .iter()
+            .any(|k| p == k || p.starts_with(&format!("{k}.")))
+    };
+    let preset = format!("{file} (a value the modem preset wrote)");
+    match path {
+        Some(p) if by_preset(p) => preset,
+        Some(p) => match locate(text, p) {
+            (Some(s), true) => {
+                let (l, c) = line_col(text, s.start);
+                format!("{file}:{l}:{c}")
+            }
+            _ => file.to_string(),
+        },
+        None => {
+            // A message without a field: the preset's if the line is one of its keys.
+            let line = merged.lines().nth(l - 1).unwrap_or("").trim_start();
+            let key = line.split(['=', ' ']).next().unwrap_or("");
+            if !key.is_empty() && preset_wrote.iter().any(|k| k == &format!("channel.{key}")) {
+                preset
+            } else {
+                file.to_string()
+            }
+        }
+    }
 }
 
 /// Validation errors, each told where it is: `where_` turns a span of `merged` (or the

@@ -55,6 +55,18 @@ path = { type = "line", start_m = [0.0, 5.0], end_m = [10.0, 5.0] }
     }
 
     #[test]
+    fn the_preset_label_is_only_for_what_the_preset_wrote() {
+        // An inline channel table: the preset rewrites its line, but `loss` is the user's.
+        let text = format!("channel = {{ modem = \"whoi_psk\", loss = 2.0 }}\n{GOOD}");
+        let e = load_str("x.toml", &text, &[]).unwrap_err().0;
+        assert!(!e.contains("preset"), "{e}");
+        assert!(
+            e.starts_with("x.toml:1:") && e.contains("channel.loss: 2 is out of range"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn loads_resolves_and_round_trips() {
         let l = load_str(
             "x.toml",
