@@ -453,6 +453,11 @@ fn a_dead_emulator_ends_every_node() {
     let mut err = String::new();
     std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
     assert!(err.contains("emulator"), "{err}");
+    // Nodes are named by name, not index (issue 24).
+    assert!(
+        err.contains("shoal node v0: the channel emulator is gone; ending"),
+        "{err}"
+    );
     // summary.json lists the killed emulator among the dead (issue 24).
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();

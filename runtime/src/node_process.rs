@@ -41,7 +41,7 @@ pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
     match serve(&mut runner, &shell) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("shoal node {}: {e}", runner.index);
+            eprintln!("shoal node {}: {e}", runner.name());
             exit::FAILURE
         }
     }
@@ -290,7 +290,7 @@ fn lockstep(
         if gone {
             eprintln!(
                 "shoal node {}: the channel emulator is gone; ending",
-                runner.index
+                runner.name()
             );
             return Ok(exit::EMULATOR_DIED);
         }

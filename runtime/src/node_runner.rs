@@ -174,6 +174,11 @@ impl NodeRunner {
     }
 
     /// Pad every message the node says to at least `bytes` (the node's `min_payload_bytes`).
+    /// The node's name (messages name nodes by name, not index).
+    pub fn name(&self) -> &str {
+        self.names.get(self.index).map_or("?", |n| n.as_str())
+    }
+
     pub fn with_min_payload_bytes(mut self, bytes: usize) -> Self {
         self.min_payload_bytes = bytes;
         self
