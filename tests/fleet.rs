@@ -453,11 +453,15 @@ fn a_dead_emulator_ends_every_node() {
     let mut err = String::new();
     std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
     assert!(err.contains("emulator"), "{err}");
-    // Nodes are named by name, not index (issue 24).
+    // Nodes are named by name, not index (issue 24); the processes' lines may interleave.
     assert!(
-        err.contains("shoal node v0: the channel emulator is gone; ending"),
+        err.contains("the channel emulator is gone; ending"),
         "{err}"
     );
+    assert!(err.contains("target: the channel emulator"), "{err}");
+    for i in 0..4 {
+        assert!(!err.contains(&format!("shoal node {i}:")), "{err}");
+    }
     // summary.json lists the killed emulator among the dead (issue 24).
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
@@ -696,15 +700,37 @@ fn a_killed_launcher_leaves_no_orphans_and_the_next_run_cleans_up() {
     let kids = wait_for_children(child.id(), 5);
     assert_eq!(kids.len(), 5);
     std::thread::sleep(Duration::from_millis(800));
+    // The run's iceoryx2 files: all in its root, in the user's own folder (issue 24), none
+    // directly in /dev/shm.
     let prefix = format!("iox2_shoal_{}_", child.id());
-    let left = || -> usize {
+    let in_shm = || -> usize {
         std::fs::read_dir("/dev/shm")
             .unwrap()
             .flatten()
             .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
             .count()
     };
-    assert!(left() > 0, "the run has shared memory");
+    // SAFETY: geteuid has no preconditions.
+    let base = PathBuf::from(format!("/dev/shm/shoal-iox2-{}", unsafe {
+        libc::geteuid()
+    }));
+    let root_tag = format!("{}_", child.id());
+    let left = || -> usize {
+        let roots = std::fs::read_dir(&base)
+            .map(|d| {
+                d.flatten()
+                    .filter(|e| e.file_name().to_string_lossy().starts_with(&root_tag))
+                    .count()
+            })
+            .unwrap_or(0);
+        roots + in_shm()
+    };
+    assert!(left() > 0, "the run has iceoryx2 files");
+    assert_eq!(
+        in_shm(),
+        0,
+        "the run's files are in its root, not in /dev/shm"
+    );
     unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
     child.wait().unwrap();
     let t0 = Instant::now();

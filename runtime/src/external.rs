@@ -859,3 +859,14 @@ impl Drop for ExternalLogic {
         self.link.reap(Duration::from_secs(2));
     }
 }
+
+#[cfg(test)]
+mod world_tests {
+    #[test]
+    fn the_protocol_world_is_the_scenarios() {
+        assert_eq!(
+            shoal_external::protocol::WORLD_HALF_EXTENT_M,
+            shoal_agents::config::WORLD_HALF_EXTENT_M
+        );
+    }
+}

@@ -37,11 +37,18 @@ pub struct NodeShell {
     pub wait_spin: Duration,
 }
 
+/// A line on stderr in one write (the fleet's processes share the terminal).
+fn say(line: &str) {
+    use std::io::Write;
+    let _ = std::io::stderr().write_all(line.as_bytes());
+}
+
 pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
     match serve(&mut runner, &shell) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("shoal node {}: {e}", runner.name());
+            // One write, so that the fleet's lines do not interleave.
+            say(&format!("shoal node {}: {e}\n", runner.name()));
             exit::FAILURE
         }
     }
@@ -288,10 +295,11 @@ fn lockstep(
                 .any(|n| n == transport::EMULATOR_NODE_NAME),
         };
         if gone {
-            eprintln!(
-                "shoal node {}: the channel emulator is gone; ending",
+            // One write, so that the fleet's lines do not interleave.
+            say(&format!(
+                "shoal node {}: the channel emulator is gone; ending\n",
                 runner.name()
-            );
+            ));
             return Ok(exit::EMULATOR_DIED);
         }
     }
