@@ -363,6 +363,13 @@ fn run_scenario(a: RunArgs) -> i32 {
                 std::process::exit(shoal_runtime::exit::BAD_INPUT)
             })
     });
+    // The user's own folder of iceoryx2 files, checked before anything is made.
+    if !a.in_process {
+        if let Err(e) = launcher::ipc_root_base() {
+            eprintln!("error: {e}");
+            std::process::exit(shoal_runtime::exit::BAD_INPUT);
+        }
+    }
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("runs").join(folder::default_name(&loaded.scenario.name)));
@@ -414,6 +421,7 @@ fn check(scenario: &std::path::Path, overrides: &Overrides) -> i32 {
     if let Some(r) = budget.refusal() {
         println!("warning: {r}");
     }
+    print!("{}", launcher::external::describe_commands(s));
     let load = load::offered_load(s);
     print!("channel load:\n{}", load::describe(&load));
     for w in load::warnings(&load, s) {

@@ -453,6 +453,22 @@ fn a_dead_emulator_ends_every_node() {
     let mut err = String::new();
     std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
     assert!(err.contains("emulator"), "{err}");
+    // Nodes are named by name, not index (issue 24); the processes' lines may interleave.
+    assert!(
+        err.contains("the channel emulator is gone; ending"),
+        "{err}"
+    );
+    assert!(err.contains("target: the channel emulator"), "{err}");
+    for i in 0..4 {
+        assert!(!err.contains(&format!("shoal node {i}:")), "{err}");
+    }
+    // summary.json lists the killed emulator among the dead (issue 24).
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let dead = summary["dead_nodes"].as_array().unwrap();
+    assert_eq!(dead.len(), 1, "{dead:?}");
+    assert_eq!(dead[0]["name"], "emulator");
+    assert_eq!(dead[0]["how"], "killed by signal 9");
     for k in kids {
         assert!(!Path::new(&format!("/proc/{k}")).exists());
     }
@@ -475,6 +491,25 @@ fn bad_scenarios_exit_2_with_a_located_message_and_start_nothing() {
             good.replace("speed_mps = 0.5", "speed_mps = 9.0"),
             vec![],
             "vehicle[0].speed_mps: 9 is out of range",
+        ),
+        (
+            // Finite but out of the world (issue 24): was run, with packets forever in flight.
+            "outside-world",
+            good.replace("position_m = [300.0, 50.0]", "position_m = [1e300, 50.0]"),
+            vec![],
+            "target[0].position_m: 1e300 m is outside the world: allowed [-1000000, 1000000] m for each coordinate",
+        ),
+        (
+            "huge-number",
+            good.replace("speed_mps = 0.5", "speed_mps = 1e300"),
+            vec![],
+            "vehicle[0].speed_mps: 1e300 is out of range",
+        ),
+        (
+            "path-outside-world",
+            good.replace("end_m = [100.0, 0.0]", "end_m = [2e6, 0.0]"),
+            vec![],
+            "vehicle[0].path.end_m: 2000000 m is outside the world",
         ),
         (
             "syntax",
@@ -665,15 +700,37 @@ fn a_killed_launcher_leaves_no_orphans_and_the_next_run_cleans_up() {
     let kids = wait_for_children(child.id(), 5);
     assert_eq!(kids.len(), 5);
     std::thread::sleep(Duration::from_millis(800));
+    // The run's iceoryx2 files: all in its root, in the user's own folder (issue 24), none
+    // directly in /dev/shm.
     let prefix = format!("iox2_shoal_{}_", child.id());
-    let left = || -> usize {
+    let in_shm = || -> usize {
         std::fs::read_dir("/dev/shm")
             .unwrap()
             .flatten()
             .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
             .count()
     };
-    assert!(left() > 0, "the run has shared memory");
+    // SAFETY: geteuid has no preconditions.
+    let base = PathBuf::from(format!("/dev/shm/shoal-iox2-{}", unsafe {
+        libc::geteuid()
+    }));
+    let root_tag = format!("{}_", child.id());
+    let left = || -> usize {
+        let roots = std::fs::read_dir(&base)
+            .map(|d| {
+                d.flatten()
+                    .filter(|e| e.file_name().to_string_lossy().starts_with(&root_tag))
+                    .count()
+            })
+            .unwrap_or(0);
+        roots + in_shm()
+    };
+    assert!(left() > 0, "the run has iceoryx2 files");
+    assert_eq!(
+        in_shm(),
+        0,
+        "the run's files are in its root, not in /dev/shm"
+    );
     unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
     child.wait().unwrap();
     let t0 = Instant::now();

@@ -197,6 +197,8 @@ impl ExternalLogic {
         let node = setup
             .ipc
             .create_node(&shoal_external::shoal_side_node_name(i))?;
+        // iceoryx2 makes this service type's node counter in /dev/shm writable by all.
+        crate::transport::make_shm_private(&setup.ipc.prefix)?;
         let ports = Ports::open(&node, i, Side::Shoal)?;
         let (body, pos_noise, vel_noise, position, velocity, heading) = match &setup.role {
             Role::Vehicle(v) => {
@@ -284,6 +286,7 @@ impl ExternalLogic {
         if let Err(e) = proto::check_version(h.version, "the external node") {
             self.link.fail(&e.0, exit::FAILURE);
         }
+        self.check_index(h.node, "its hello");
         if h.kind != FrameKind::Hello {
             self.link.fail(
                 &format!("its first frame is {:?}, not a hello", h.kind),
@@ -368,6 +371,24 @@ impl ExternalLogic {
         }
     }
 
+    /// A frame from the external process must carry its own node's index in its header.
+    fn check_index(&mut self, node: u32, what: &str) {
+        if node != self.link.index {
+            let other = if (node as usize) < self.setup.nodes {
+                "another node's"
+            } else {
+                "no node's"
+            };
+            self.link.fail(
+                &format!(
+                    "{what} names node index {node} in its header ({other}), not its own {}",
+                    self.link.index
+                ),
+                exit::FAILURE,
+            );
+        }
+    }
+
     /// Send the tick, read the reply; anything malformed ends the node with its reason.
     fn exchange(&mut self, tick: &proto::Tick) -> proto::Reply {
         let f = proto::frame(FrameKind::Tick, self.link.index, &proto::encode_tick(tick));
@@ -393,6 +414,7 @@ impl ExternalLogic {
         if let Err(e) = proto::check_version(h.version, "the external node") {
             self.link.fail(&e.0, exit::FAILURE);
         }
+        self.check_index(h.node, &format!("its reply to tick {}", tick.tick));
         if h.kind != FrameKind::Reply {
             self.link.fail(
                 &format!(
@@ -409,6 +431,9 @@ impl ExternalLogic {
                 exit::FAILURE,
             ),
         };
+        if let Err(e) = proto::check_reply(&reply) {
+            self.link.fail(&format!("implausible {e}"), exit::FAILURE);
+        }
         if reply.tick != tick.tick {
             self.link.fail(
                 &format!("its reply is for tick {}, not {}", reply.tick, tick.tick),
@@ -684,6 +709,16 @@ impl NodeLogic for ExternalLogic {
                     heading_rad,
                 },
             ) => {
+                if let Err(e) = proto::check_jump(
+                    (before.position_m, before.velocity_mps),
+                    (position_m, velocity_mps),
+                    self.setup.tick_s,
+                ) {
+                    self.link.fail(
+                        &format!("implausible reply of tick {tick}: {e}"),
+                        exit::FAILURE,
+                    );
+                }
                 self.truth = (
                     Truth {
                         position_m,
@@ -823,5 +858,16 @@ impl Drop for ExternalLogic {
             let _ = self.link.ports.send(&f);
         }
         self.link.reap(Duration::from_secs(2));
+    }
+}
+
+#[cfg(test)]
+mod world_tests {
+    #[test]
+    fn the_protocol_world_is_the_scenarios() {
+        assert_eq!(
+            shoal_external::protocol::WORLD_HALF_EXTENT_M,
+            shoal_agents::config::WORLD_HALF_EXTENT_M
+        );
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::exit;
 use crate::frames::{Downlink, FrameHeader, FrameKind, Hello};
-use crate::liveness::Watched;
+use crate::liveness;
 use crate::node_runner::NodeRunner;
 use crate::trace::BinaryTraceWriter;
 use crate::transport::{self, RunIpc, ShoalIpc, Wake};
@@ -37,6 +37,12 @@ pub struct NodeShell {
     pub wait_spin: Duration,
 }
 
+/// A line on stderr in one write (the fleet's processes share the terminal).
+fn say(line: &str) {
+    use std::io::Write;
+    let _ = std::io::stderr().write_all(line.as_bytes());
+}
+
 pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
     crate::transport::take_signals();
     let mut outputs = None;
@@ -48,7 +54,8 @@ pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
     let code = match served {
         Ok(Ok(code)) => return code,
         Ok(Err(e)) => {
-            eprintln!("shoal node {}: {e}", runner.index);
+            // One write, so that the fleet's lines do not interleave.
+            say(&format!("shoal node {}: {e}\n", runner.name()));
             said = e;
             exit::FAILURE
         }
@@ -61,7 +68,7 @@ pub fn run_node_process(mut runner: NodeRunner, shell: NodeShell) -> i32 {
     // window that failed up to its failing tick (whose own row was never recorded).
     if let Some(o) = &mut outputs {
         match o.keep(&mut runner) {
-            Err(e) if e != said => eprintln!("shoal node {}: {e}", runner.index),
+            Err(e) if e != said => say(&format!("shoal node {}: {e}\n", runner.name())),
             _ => {}
         }
     }
@@ -294,7 +301,11 @@ fn lockstep(
     outputs: &mut Outputs,
     scratch: &mut Scratch,
 ) -> Result<i32, String> {
-    let emulator = shell.emulator_pid.map(Watched::new);
+    // Checked: a pid of 0 or below would make a kill(2) fallback signal a whole group.
+    let emulator = shell
+        .emulator_pid
+        .map(|p| liveness::sibling(p as i64, "--emulator-pid"))
+        .transpose()?;
     let mut last_check = Instant::now();
     // No polling before the first grant: the fleet is still starting, and a polling node
     // would take CPU from the processes that are.
@@ -338,10 +349,11 @@ fn lockstep(
                 .any(|n| n == transport::EMULATOR_NODE_NAME),
         };
         if gone {
-            eprintln!(
-                "shoal node {}: the channel emulator is gone; ending",
-                runner.index
-            );
+            // One write, so that the fleet's lines do not interleave.
+            say(&format!(
+                "shoal node {}: the channel emulator is gone; ending\n",
+                runner.name()
+            ));
             return Ok(exit::EMULATOR_DIED);
         }
     }

@@ -13,8 +13,8 @@ use crate::signals::Signals;
 use children::{
     abandon, await_ready, start_emulator, start_nodes, ChildCommand, Children, Proc, StartGate,
 };
-pub use ipc::cleanup_stale;
 use ipc::{cleanup_run, run_ipc};
+pub use ipc::{cleanup_stale, ipc_root_base};
 use serde_json::json;
 use shoal_runtime::exit;
 use shoal_runtime::liveness::{Progress, StallClock};
@@ -163,10 +163,17 @@ impl ProgressLine {
 
 /// The nodes that failed, with how: a node stopped by the signal that stopped the run does
 /// not count, nor one stopped because the emulator stalled; a stalled emulator is listed as
-/// ("emulator", "stalled").
+/// ("emulator", "stalled"), an emulator that died otherwise as ("emulator", how), and then the
+/// nodes it stopped do not count either.
 fn deaths(children: &Children, signalled: bool, stalls: &Stalls) -> Vec<(String, String)> {
     if stalls.emulator {
         return vec![("emulator".into(), "stalled".into())];
+    }
+    let stopped_by_run =
+        |p: &Proc| signalled && matches!(p.exit_code(), Some(exit::SIGINT) | Some(exit::SIGTERM));
+    let emulator = children.emulator();
+    if emulator.exit_code() != Some(0) && !stopped_by_run(emulator) {
+        return vec![("emulator".into(), emulator.how())];
     }
     children
         .nodes()
@@ -267,9 +274,9 @@ fn exit_code(
 /// Returns the exit code.
 pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let out = &opts.out;
+    let ipc = run_ipc()?;
     cleanup_stale();
     let s = &loaded.scenario;
-    let ipc = run_ipc();
     let signals = Signals::register()?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the shoal binary: {e}"))?;
     let wall0 = Instant::now();
@@ -285,6 +292,7 @@ pub fn launch(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         ipc: &ipc,
         view: opts.view.is_some(),
         realtime,
+        quiet: opts.quiet,
     };
     // The nodes start while the emulator creates the services; they open their ports once it
     // has (the start gate).
