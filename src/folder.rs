@@ -67,6 +67,19 @@ pub fn claim(dir: &Path, force: bool) -> Result<Claim, ClaimError> {
     let claim = Claim { lock, _file: file };
     let left = entries(dir)?;
     if !left.is_empty() {
+        if force {
+            // The folder itself must be the user's own and no link: another user who planted
+            // `runs/sweep-x` as a link to one of the user's Shoal folders would have it emptied.
+            use std::os::unix::fs::MetadataExt;
+            let m = std::fs::symlink_metadata(dir)
+                .map_err(|e| ClaimError(format!("--out {shown}: {e}")))?;
+            // SAFETY: geteuid cannot fail.
+            if m.file_type().is_symlink() || m.uid() != unsafe { libc::geteuid() } {
+                return Err(ClaimError(format!(
+                    "--out {shown}: --force empties only a folder of your own that is not a symbolic link: give the folder itself, or another --out"
+                )));
+            }
+        }
         if force && !has_marker(dir)? {
             return Err(ClaimError(format!(
                 "--out {shown}: --force empties only a folder shoal made (one holding {MARKER}), and this one holds {} entries without it: remove them yourself, or give another --out",
@@ -99,11 +112,15 @@ pub fn claim(dir: &Path, force: bool) -> Result<Claim, ClaimError> {
 
 /// Does `dir` hold Shoal's marker, as a regular file (not a link)?
 fn has_marker(dir: &Path) -> Result<bool, ClaimError> {
+    use std::os::unix::fs::MetadataExt;
     let p = dir.join(MARKER);
     match std::fs::symlink_metadata(&p) {
-        Ok(m) if m.file_type().is_file() => Ok(true),
+        // SAFETY: geteuid cannot fail.
+        Ok(m) if m.file_type().is_file() && m.uid() == unsafe { libc::geteuid() } && m.nlink() == 1 => {
+            Ok(true)
+        }
         Ok(_) => Err(ClaimError(format!(
-            "--out {}: {MARKER} is not a regular file (a link, a folder or a device): refusing the folder",
+            "--out {}: {MARKER} is not a regular file of yours with one link (a link, a folder, a device or another user's): refusing the folder",
             dir.display()
         ))),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
@@ -335,6 +352,15 @@ mod tests {
             std::fs::read_to_string(outside.join("precious")).unwrap(),
             "keep"
         );
+        // A link to a Shoal folder, given as --out with --force, is refused: it stays whole.
+        std::fs::write(d.join("kept"), "").unwrap();
+        let link = tmp("mark-link");
+        std::os::unix::fs::symlink(&d, &link).unwrap();
+        let e = claim(&link, true).unwrap_err();
+        assert!(e.0.contains("not a symbolic link"), "{e}");
+        assert!(d.join("kept").exists());
+        std::fs::remove_file(&link).unwrap();
+        std::fs::remove_file(d.join("kept")).unwrap();
         // A marker that is a link is refused, not trusted.
         std::fs::remove_file(d.join(MARKER)).unwrap();
         std::os::unix::fs::symlink(outside.join("precious"), d.join(MARKER)).unwrap();

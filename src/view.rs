@@ -359,6 +359,15 @@ impl Request {
 /// Content-Length says (a body may come in a packet of its own).
 fn read_request(conn: &mut std::net::TcpStream) -> Option<Request> {
     const HEAD: usize = 8192;
+    // One deadline for the whole request (a client sending a byte at a time would otherwise
+    // hold the one serving thread, and the run's end, for as long as it likes).
+    let deadline = std::time::Instant::now() + REQUEST_DEADLINE;
+    let read = |conn: &mut std::net::TcpStream, chunk: &mut [u8]| -> Option<usize> {
+        let left = deadline.checked_duration_since(std::time::Instant::now())?;
+        conn.set_read_timeout(Some(left.max(std::time::Duration::from_millis(1))))
+            .ok()?;
+        conn.read(chunk).ok()
+    };
     let mut buf = Vec::with_capacity(1024);
     let mut chunk = [0u8; 2048];
     let head_end = loop {
@@ -368,7 +377,7 @@ fn read_request(conn: &mut std::net::TcpStream) -> Option<Request> {
         if buf.len() > HEAD {
             return None;
         }
-        let n = conn.read(&mut chunk).ok()?;
+        let n = read(conn, &mut chunk)?;
         if n == 0 {
             return None;
         }
@@ -392,7 +401,7 @@ fn read_request(conn: &mut std::net::TcpStream) -> Option<Request> {
     }
     let mut body = buf[head_end + 4..].to_vec();
     while body.len() < len {
-        let n = conn.read(&mut chunk).ok()?;
+        let n = read(conn, &mut chunk)?;
         if n == 0 {
             break;
         }
@@ -407,25 +416,33 @@ fn read_request(conn: &mut std::net::TcpStream) -> Option<Request> {
     })
 }
 
+/// How long a client has to send its whole request, and to take the answer.
+pub const REQUEST_DEADLINE: std::time::Duration = std::time::Duration::from_secs(2);
+
 /// Equal strings, compared in time independent of where they differ.
 fn same_secret(a: &str, b: &str) -> bool {
     a.len() == b.len() && a.bytes().zip(b.bytes()).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
 }
 
-/// Why a request is refused (403), if it is: a Host other than this server's loopback name
-/// and port (DNS rebinding: a page of another site that resolves its name to 127.0.0.1), an
-/// Origin other than this server's on a request that is not a GET (another site's page
-/// posting a pace), or no valid token (another local user; any page guessing the port).
+/// Why a request is refused (403), if it is: a Host that is not a loopback name (DNS
+/// rebinding: a page of another site that resolves its name to 127.0.0.1), an Origin that is
+/// not a loopback page on a request that is not a GET (another site's page posting a pace),
+/// or no valid token (another local user; any page guessing the port). Any port goes with a
+/// loopback name: an ssh tunnel (`-L 9000:127.0.0.1:PORT`) gives its own.
 fn refusal(req: &Request, port: u16, token: &str) -> Option<String> {
     let ours = |host: &str| {
         let host = host.to_ascii_lowercase();
-        [format!("127.0.0.1:{port}"), format!("localhost:{port}")].contains(&host)
+        let name = match host.rsplit_once(':') {
+            Some((name, p)) if !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()) => name,
+            _ => return false,
+        };
+        ["127.0.0.1", "localhost", "[::1]"].contains(&name)
     };
     match req.header("host") {
         Some(h) if ours(h) => {}
         Some(h) => {
             return Some(format!(
-                "Host {h:?} is not this live view's (127.0.0.1:{port} or localhost:{port})"
+                "Host {h:?} is not this live view's (127.0.0.1:{port} or localhost:{port}, or a loopback tunnel's port)"
             ))
         }
         None => return Some("no Host header".into()),
@@ -459,7 +476,7 @@ pub fn serve(
             match listener.accept() {
                 Ok((mut conn, _)) => {
                     let _ = conn.set_nonblocking(false);
-                    let _ = conn.set_read_timeout(Some(std::time::Duration::from_millis(500)));
+                    let _ = conn.set_write_timeout(Some(REQUEST_DEADLINE));
                     let (status, ctype, body) = match read_request(&mut conn) {
                         None => ("400 Bad Request", "text/plain", "bad request\n".to_string()),
                         Some(req) => match refusal(&req, port, &token) {

@@ -276,10 +276,13 @@ fn the_live_view_answers_only_its_token_its_host_and_its_origin_and_bounds_the_p
     assert_eq!(get(port, &wrong, &host).0, 403);
     let (code, _) = post(port, "/speed", None, "f=5");
     assert_eq!(code, 403, "a pace change needs the token too");
-    // DNS rebinding: another name, or another port, in Host; or no Host at all.
+    // DNS rebinding: another name in Host, or no port, or no Host at all. Another port with
+    // a loopback name is a tunnel's (ssh -L 9000:127.0.0.1:PORT): served.
+    let tunnel = format!("localhost:{}", port.wrapping_add(1));
+    assert_eq!(get(port, &with("/state"), &tunnel).0, 200, "{tunnel}");
     for h in [
         format!("evil.example:{port}"),
-        format!("127.0.0.1:{}", port.wrapping_add(1)),
+        format!("127.0.0.1.evil.example:{port}"),
         "127.0.0.1".to_string(),
     ] {
         let (code, body) = get(port, &with("/state"), &h);
@@ -293,7 +296,8 @@ fn the_live_view_answers_only_its_token_its_host_and_its_origin_and_bounds_the_p
     for o in [
         "http://evil.example",
         "null",
-        &format!("http://127.0.0.1:{}", port + 1),
+        &format!("http://evil.example:{port}"),
+        &format!("https://127.0.0.1:{port}"),
     ] {
         let (code, body) = post(port, &speed, Some(o), "f=5");
         assert_eq!(code, 403, "Origin {o}: {body}");
@@ -325,6 +329,35 @@ fn the_live_view_answers_only_its_token_its_host_and_its_origin_and_bounds_the_p
             "reachable on {ip}"
         );
     }
+    // A client that sends its request a byte at a time holds the server at most its
+    // deadline (2 s): others are served after it, and the run's end is not held up.
+    let slow = std::thread::spawn(move || {
+        let mut c = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+        let t0 = std::time::Instant::now();
+        for b in b"GET /state HTTP/1.1\r\nHost: 127.0.0.1\r\nX: "
+            .iter()
+            .cycle()
+            .take(40)
+        {
+            if c.write_all(&[*b]).is_err() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(300));
+        }
+        t0.elapsed()
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    let t0 = std::time::Instant::now();
+    assert_eq!(get(port, &with("/state"), &host).0, 200);
+    assert!(
+        t0.elapsed() < Duration::from_secs(4),
+        "waited {:?}",
+        t0.elapsed()
+    );
+    assert!(
+        slow.join().unwrap() < Duration::from_secs(6),
+        "the slow client was cut off"
+    );
     std::thread::sleep(Duration::from_millis(500));
     let mut run = live.run;
     assert!(

@@ -296,7 +296,7 @@ impl Outputs {
         self.binary
             .finish()
             .map_err(|e| format!("parts/packets.bin: {e}"))?;
-        crate::parts::write_atomic(
+        crate::parts::write_part(
             &self.part_path,
             serde_json::to_string_pretty(part).unwrap().as_bytes(),
         )

@@ -203,7 +203,7 @@ impl Outputs<'_> {
             .finish()
             .map_err(|e| format!("{}: {e}", self.binary_path.display()))?;
         let json = serde_json::to_string_pretty(&runner.summary()).expect("summary serialises");
-        crate::parts::write_atomic(self.part_path, json.as_bytes())
+        crate::parts::write_part(self.part_path, json.as_bytes())
     }
 }
 

@@ -23,17 +23,59 @@ pub(crate) fn create(path: &std::path::Path) -> Result<std::io::BufWriter<std::f
 /// file (`summary.json: No space left on device (os error 28)`), and the temporary file is
 /// removed.
 pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<(), String> {
+    replace_file(path, bytes, true)
+}
+
+/// As [`write_atomic`] without the `sync_all` (a part of `parts/`, read back by the
+/// launcher moments later and then removed: whole, but not worth a disk flush per node).
+pub fn write_part(path: &std::path::Path, bytes: &[u8]) -> Result<(), String> {
+    replace_file(path, bytes, false)
+}
+
+fn replace_file(path: &std::path::Path, bytes: &[u8], sync: bool) -> Result<(), String> {
+    use std::os::unix::fs::OpenOptionsExt;
+    static COUNT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    let written = std::fs::File::create(&tmp)
-        .and_then(|mut f| f.write_all(bytes).and_then(|()| f.flush()))
+    let fail = |e: std::io::Error| format!("{}: {e}", path.display());
+    // A new file of ours, never through a link that whoever can write the folder planted at
+    // a name they guessed (create_new is O_EXCL: an existing name, link or not, is refused,
+    // and another name tried).
+    let (tmp, mut f) = (0..16)
+        .find_map(|_| {
+            let nanos = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.subsec_nanos());
+            let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let tmp = path.with_file_name(format!(
+                ".{name}.tmp-{}-{n}-{nanos:08x}",
+                std::process::id()
+            ));
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC)
+                .mode(0o644)
+                .open(&tmp)
+            {
+                Ok(f) => Some(Ok((tmp, f))),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => None,
+                Err(e) => Some(Err(e)),
+            }
+        })
+        .unwrap_or_else(|| Err(std::io::Error::other("no free temporary name")))
+        .map_err(fail)?;
+    // sync_all: a deferred error (a quota, a network file system) is seen here, not after
+    // the rename put a cut file in place.
+    let written = f
+        .write_all(bytes)
+        .and_then(|()| if sync { f.sync_all() } else { Ok(()) })
         .and_then(|()| std::fs::rename(&tmp, path));
     written.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        format!("{}: {e}", path.display())
+        fail(e)
     })
 }
 
@@ -79,6 +121,15 @@ mod tests {
             1,
             "no temporary file left"
         );
+        // A link planted at the name is replaced, its target never written.
+        let victim = d.join("victim");
+        std::fs::write(&victim, "keep").unwrap();
+        std::fs::remove_file(&p).unwrap();
+        std::os::unix::fs::symlink(&victim, &p).unwrap();
+        write_atomic(&p, b"{}").unwrap();
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
+        assert!(std::fs::symlink_metadata(&p).unwrap().is_file());
+        std::fs::remove_file(&victim).unwrap();
         let e = write_atomic(&d.join("no/such/summary.json"), b"x").unwrap_err();
         assert!(e.contains("no/such/summary.json: "), "{e}");
         std::fs::remove_dir_all(&d).unwrap();

@@ -84,7 +84,15 @@ impl Viewer {
         } = self;
         state.lock().unwrap().finished = true;
         stop.store(true, Ordering::Relaxed);
-        let _ = server.join();
+        // The server ends within one request's deadline of `stop`; never wait longer than
+        // that (the run's outputs are written after this).
+        let until = std::time::Instant::now() + crate::view::REQUEST_DEADLINE * 2;
+        while !server.is_finished() && std::time::Instant::now() < until {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        if server.is_finished() {
+            let _ = server.join();
+        }
         drop((odometry, status, control));
         drop(node);
     }

@@ -91,11 +91,6 @@ fn locate(text: &str, path: &str) -> (Option<Range<usize>>, bool) {
 }
 
 fn apply_override(doc: &mut toml_edit::DocumentMut, o: &Override) -> Result<(), String> {
-    let value: toml_edit::Value = match format!("v = {}", o.value).parse::<toml_edit::DocumentMut>()
-    {
-        Ok(d) => d["v"].as_value().cloned().ok_or("not a value")?,
-        Err(_) => toml_edit::Value::from(o.value.as_str()),
-    };
     let comps: Vec<&str> = o.key.split('.').collect();
     if comps.len() > MAX_KEY_PARTS || o.key.chars().count() > MAX_KEY_CHARS {
         return Err(format!(
@@ -113,6 +108,12 @@ fn apply_override(doc: &mut toml_edit::DocumentMut, o: &Override) -> Result<(), 
     if comps.iter().any(|c| c.is_empty()) {
         return Err(format!("{:?} is not a dotted key", o.key));
     }
+    // Parsed only once its size is known to be bounded.
+    let value: toml_edit::Value = match format!("v = {}", o.value).parse::<toml_edit::DocumentMut>()
+    {
+        Ok(d) => d["v"].as_value().cloned().ok_or("not a value")?,
+        Err(_) => toml_edit::Value::from(o.value.as_str()),
+    };
     let mut item: &mut toml_edit::Item = doc.as_item_mut();
     for (k, comp) in comps.iter().enumerate() {
         let last = k + 1 == comps.len();

@@ -213,8 +213,10 @@ fn resume_command() -> String {
     };
     let mut words: Vec<String> = vec!["shoal".into()];
     words.extend(
-        std::env::args()
+        // args_os: a path that is not UTF-8 is shown lossily, never a panic.
+        std::env::args_os()
             .skip(1)
+            .map(|a| a.to_string_lossy().into_owned())
             .filter(|a| a != "--force")
             .map(|a| quote(&a)),
     );
