@@ -1,5 +1,5 @@
 //! `shoal compare RUN_A RUN_B`: the metrics of two finished runs that differ (every number in
-//! their `summary.json`, by its dotted path), and an overlay of their trajectories
+//! their `summary.json`, by its dotted path, and in a small `links.csv`, by pair), and an overlay of their trajectories
 //! (`compare-trajectories.svg`: A solid, B dashed, each node in its colour).
 
 use crate::figure::{figure, node_color, Line, Panel};
@@ -61,7 +61,32 @@ fn summary(run: &Path) -> Result<Vec<(String, f64)>, String> {
             flatten(k, x, &mut out);
         }
     }
+    links(run, &mut out);
     Ok(out)
+}
+
+/// Most rows of `links.csv` whose numbers are compared pair by pair (`summary.json`'s `links`
+/// summarises any table: its counts and worst pairs).
+const MAX_LINK_ROWS: usize = 64;
+
+/// Every number of each row of a small `links.csv`, as `links.csv.<src>.<dst>.<column>`.
+fn links(run: &Path, out: &mut Vec<(String, f64)>) {
+    let Some((header, rows)) = crate::report::links::read_table(run) else {
+        return;
+    };
+    if rows.len() > MAX_LINK_ROWS {
+        return;
+    }
+    for r in rows {
+        let (Some(src), Some(dst)) = (r.first(), r.get(1)) else {
+            continue;
+        };
+        for (col, v) in header.iter().zip(&r).skip(2) {
+            if let Ok(x) = v.parse::<f64>() {
+                out.push((format!("links.csv.{src}.{dst}.{col}"), x));
+            }
+        }
+    }
 }
 
 /// The rows of the table: (metric, A, B) for every metric in either run that differs (or all).

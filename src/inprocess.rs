@@ -166,6 +166,21 @@ fn write_chunks(
     Ok(packets)
 }
 
+/// The channel's per-link part (`parts/links.csv`), as the emulator process writes it.
+fn write_link_part(
+    out: &std::path::Path,
+    core: &shoal_runtime::emulator::EmulatorCore,
+) -> Result<(), String> {
+    let path = out
+        .join("parts")
+        .join(shoal_runtime::records::LINKS_PART_FILE);
+    let err = |e: std::io::Error| format!("{}: {e}", path.display());
+    let mut file = std::io::BufWriter::new(std::fs::File::create(&path).map_err(err)?);
+    core.write_link_rows(&mut file)
+        .and_then(|()| file.flush())
+        .map_err(err)
+}
+
 pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let s = &loaded.scenario;
     let out = &opts.out;
@@ -249,13 +264,14 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let packets = writer.join().expect("the writer thread does not panic")?;
     let part = part?;
     let nodes = runners.iter().map(|r| r.summary()).collect::<Vec<_>>();
-    let parts = Parts {
-        channel: Some(part),
-        nodes: nodes
+    write_link_part(out, &core)?;
+    let parts = Parts::new(
+        Some(part),
+        nodes
             .iter()
             .map(|n| Some(serde_json::to_value(n).expect("a summary is JSON")))
             .collect(),
-    };
+    );
     let data = RunData {
         broadcast_times_s: nodes.into_iter().map(|n| n.broadcast_times_s).collect(),
         traces: runners.into_iter().map(|r| r.into_trace()).collect(),

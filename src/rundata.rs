@@ -6,6 +6,7 @@
 use crate::scenario::Scenario;
 use serde_json::Value;
 use shoal_channel::model::{DropReason, PacketRecord};
+use shoal_runtime::node_runner::NewsSummary;
 use shoal_runtime::trace::Trace;
 use std::path::Path;
 
@@ -20,28 +21,59 @@ pub struct RunData {
 }
 
 /// The parts the processes wrote for the summary: the channel's, and each node's (None where
-/// the node's process died before writing it).
+/// the node's process died before writing it), without its news, which are held apart in
+/// typed form (a JSON value per number of a large fleet's news took gigabytes).
 #[derive(Debug, Clone, Default)]
 pub struct Parts {
     pub channel: Option<Value>,
     pub nodes: Vec<Option<Value>>,
+    /// Per receiving node (in node order), its news from each sender it heard, by sender.
+    pub news: Vec<Vec<NewsSummary>>,
 }
 
 impl Parts {
+    /// The parts from the channel's and each node's values (their `news` taken out).
+    pub fn new(channel: Option<Value>, mut nodes: Vec<Option<Value>>) -> Self {
+        let news = nodes
+            .iter_mut()
+            .map(|n| n.as_mut().map(take_news).unwrap_or_default())
+            .collect();
+        Self {
+            channel,
+            nodes,
+            news,
+        }
+    }
+
     /// Read `parts/` as the processes of a multi-process run left it.
     pub fn read(out: &Path, s: &Scenario) -> Self {
         let read = |p: &Path| -> Option<Value> {
             serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()
         };
         let parts = out.join("parts");
-        Self {
-            channel: read(&parts.join("channel.json")),
-            nodes: s
-                .node_names()
-                .iter()
-                .map(|n| read(&parts.join(crate::fleet::node_part_file(n))))
-                .collect(),
+        let mut all = Self::new(read(&parts.join("channel.json")), Vec::new());
+        // One part at a time, so that only one node's news are ever JSON values.
+        for n in s.node_names() {
+            let mut part = read(&parts.join(crate::fleet::node_part_file(&n)));
+            all.news
+                .push(part.as_mut().map(take_news).unwrap_or_default());
+            all.nodes.push(part);
         }
+        all
+    }
+}
+
+/// Take a node part's `news` out of it, typed (rows that do not read are left out).
+fn take_news(part: &mut Value) -> Vec<NewsSummary> {
+    let Some(news) = part.as_object_mut().and_then(|p| p.remove("news")) else {
+        return Vec::new();
+    };
+    match news {
+        Value::Array(rows) => rows
+            .into_iter()
+            .filter_map(|r| serde_json::from_value(r).ok())
+            .collect(),
+        _ => Vec::new(),
     }
 }
 

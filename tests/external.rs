@@ -217,10 +217,13 @@ fn the_mixed_fleet_reaches_formation_and_its_python_vehicle_is_counted_like_the_
         .lines()
         .filter(|l| l.split(',').nth(2) == Some("v2"))
         .all(|l| l.split(',').nth(5) == Some("25")));
+    let received = |src: &str, dst: &str| -> u64 {
+        common::link(&out, src, dst)["news_received"].parse().unwrap()
+    };
     for n in ["v1", "v3"] {
-        assert!(s["nodes"][n]["news"]["v2"]["received"].as_u64().unwrap() > 0);
+        assert!(received("v2", n) > 0);
     }
-    assert!(s["nodes"]["v2"]["news"]["v1"]["received"].as_u64().unwrap() > 0);
+    assert!(received("v1", "v2") > 0);
     assert_eq!(s["nodes"]["v2"]["ticks"], 3000);
     assert_clean(&out);
 }

@@ -1,6 +1,8 @@
 //! Integration tests that start real fleets (one process per node plus the emulator).
 //! Every run has its own iceoryx2 prefix and root, so these run in parallel.
 
+mod common;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -815,8 +817,11 @@ fn receptions_in_the_water_at_the_end_are_in_flight_not_drops() {
         lat["max"].as_f64().unwrap(),
     );
     assert!(3.0 < lo && lo <= mean && mean <= hi && hi < 4.0, "{lat}");
-    for l in s["links"].as_array().unwrap() {
-        assert!(l["latency_s"]["min"].as_f64().unwrap() >= lo - 1e-12);
+    let links = common::read_links(&out);
+    assert_eq!(links.len() as u64, s["links"]["pairs"].as_u64().unwrap());
+    assert!(!links.is_empty());
+    for l in links {
+        assert!(l["latency_min_s"].parse::<f64>().unwrap() >= lo - 1e-12, "{l:?}");
     }
     for n in s["nodes"].as_object().unwrap().values() {
         assert!(n["in_flight_at_end"].as_u64().unwrap() > 0);

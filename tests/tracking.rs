@@ -245,8 +245,8 @@ fn trackers_that_know_the_target_only_through_a_lossy_channel_still_converge_and
             belief["mean"].as_f64().unwrap() > 0.0 && belief["max"].as_f64().unwrap() > 0.05,
             "{name}: {belief}"
         );
-        let age = &s["nodes"][name]["news"]["auv"];
-        assert!(age["age_mean_s"].as_f64().unwrap() > 2.5, "{name}: {age}");
+        let age = common::link(&out, "auv", name)["news_age_mean_s"].clone();
+        assert!(age.parse::<f64>().unwrap() > 2.5, "{name}: {age}");
     }
     let drops = &s["totals"];
     assert!(drops.to_string().contains("collision"), "{drops}");

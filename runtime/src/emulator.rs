@@ -461,7 +461,7 @@ impl EmulatorCore {
                 }
                 d
             }).collect::<Vec<_>>(),
-            "channel": stats_json(self.model.stats(), &self.names, self.model.adjacency()),
+            "channel": stats_json(self.model.stats(), &self.names),
         });
         // Never expected (the model is the target's own code, stepped alike): if it happens,
         // the trackers saw the model's truth, and the summary must say so, not only stderr.
@@ -469,5 +469,11 @@ impl EmulatorCore {
             part["oracle_mismatched_ticks"] = json!(self.oracle_mismatches);
         }
         part
+    }
+
+    /// The channel's per-link table (`parts/links.csv`, [`crate::records::write_link_rows`]),
+    /// once the run is [`EmulatorCore::finish`]ed.
+    pub fn write_link_rows(&self, out: &mut impl std::io::Write) -> std::io::Result<()> {
+        crate::records::write_link_rows(self.model.stats(), &self.names, out)
     }
 }

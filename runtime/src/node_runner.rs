@@ -45,15 +45,19 @@ pub struct NodeSummary {
     pub received: u64,
     /// Packets delivered to the node that did not decode (should be 0: the channel drops them).
     pub decode_errors: u64,
-    /// Per neighbour (by name): packets received and age of information, s.
-    pub news: BTreeMap<String, NewsSummary>,
+    /// Per sender it heard (by index, in index order): packets received and age of
+    /// information, s. Only the senders heard: a row per node of the fleet made every node's
+    /// part, and the summary, grow with the square of the fleet (`links.csv` carries them).
+    pub news: Vec<NewsSummary>,
     pub mission: Mission,
     /// Ticks the node ran.
     pub ticks: u64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct NewsSummary {
+    /// The sender's node index.
+    pub src: u32,
     pub received: u64,
     /// Mean and max over the ticks after the first reception of how old the newest news was.
     pub age_mean_s: Option<f64>,
@@ -95,13 +99,15 @@ pub fn node_rng_stream(index: usize) -> u64 {
 /// Drives one node through synchronisation windows.
 pub struct NodeRunner {
     pub index: usize,
-    names: Vec<String>,
+    /// Its own name (not every node's: N runners of a run in one process held N² names).
+    name: String,
     kind: &'static str,
     logic: Box<dyn NodeLogic>,
     tick_s: f64,
     faults: Vec<(FaultConfig, Periodic)>,
     rng: ChaCha8Rng,
-    news: Vec<NewsAge>,
+    /// Per sender heard, by index, sorted (sparse: see [`NodeSummary::news`]).
+    news: Vec<(u32, NewsAge)>,
     broadcast_times: Vec<f64>,
     broadcasts_by_kind: BTreeMap<&'static str, u64>,
     kinds_handed: String,
@@ -148,8 +154,8 @@ impl NodeRunner {
             .collect();
         Self {
             index,
-            news: vec![NewsAge::default(); names.len()],
-            names,
+            news: Vec::new(),
+            name: names.into_iter().nth(index).unwrap_or_default(),
             kind,
             logic,
             tick_s,
@@ -226,7 +232,14 @@ impl NodeRunner {
             match message::decode_packet(&d.bytes) {
                 Ok(message) => {
                     self.received += 1;
-                    let n = &mut self.news[d.src as usize];
+                    let k = match self.news.binary_search_by_key(&d.src, |(j, _)| *j) {
+                        Ok(k) => k,
+                        Err(k) => {
+                            self.news.insert(k, (d.src, NewsAge::default()));
+                            k
+                        }
+                    };
+                    let n = &mut self.news[k].1;
                     n.received += 1;
                     n.newest_t_tx = Some(n.newest_t_tx.map_or(d.t_tx, |x: f64| x.max(d.t_tx)));
                     self.inbox.push(Received {
@@ -245,7 +258,7 @@ impl NodeRunner {
 
     /// Sample the age of the newest news from every neighbour heard so far.
     fn age_news(&mut self, t: f64) {
-        for n in &mut self.news {
+        for (_, n) in &mut self.news {
             if let Some(tx) = n.newest_t_tx {
                 let age = t - tx;
                 n.sum_s += age;
@@ -316,17 +329,17 @@ impl NodeRunner {
         let news_age_s = self
             .news
             .iter()
-            .enumerate()
-            .filter(|(j, _)| *j != self.index)
+            .filter(|(j, _)| *j as usize != self.index)
             .filter_map(|(_, n)| n.newest_t_tx.map(|tx| t_s - tx))
             .fold(f64::INFINITY, f64::min);
         let mut link_news_age_s = [-1.0; crate::frames::ODOMETRY_LINKS];
-        for (j, n) in self.news.iter().enumerate().take(link_news_age_s.len()) {
-            link_news_age_s[j] = match n.newest_t_tx {
-                _ if j == self.index => f64::NAN,
-                Some(tx) => t_s - tx,
-                None => -1.0,
-            };
+        for &(j, ref n) in &self.news {
+            if let (Some(a), Some(tx)) = (link_news_age_s.get_mut(j as usize), n.newest_t_tx) {
+                *a = t_s - tx;
+            }
+        }
+        if let Some(a) = link_news_age_s.get_mut(self.index) {
+            *a = f64::NAN;
         }
         Odometry {
             t_s,
@@ -393,26 +406,23 @@ impl NodeRunner {
         let news = self
             .news
             .iter()
-            .enumerate()
-            .filter(|(j, _)| *j != self.index)
-            .map(|(j, n)| {
+            .filter(|(j, _)| *j as usize != self.index)
+            .map(|&(src, ref n)| {
                 let (mean, max) = if n.samples > 0 {
                     (Some(n.sum_s / n.samples as f64), Some(n.max_s))
                 } else {
                     (None, None)
                 };
-                (
-                    self.names[j].clone(),
-                    NewsSummary {
-                        received: n.received,
-                        age_mean_s: mean,
-                        age_max_s: max,
-                    },
-                )
+                NewsSummary {
+                    src,
+                    received: n.received,
+                    age_mean_s: mean,
+                    age_max_s: max,
+                }
             })
             .collect();
         NodeSummary {
-            name: self.names[self.index].clone(),
+            name: self.name.clone(),
             kind: self.kind,
             broadcasts: self.broadcast_times.len() as u64,
             broadcast_times_s: self.broadcast_times.clone(),

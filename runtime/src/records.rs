@@ -194,8 +194,10 @@ fn ratio(a: u64, b: u64) -> Value {
     }
 }
 
-/// The channel's counters as JSON: per node (as sender and receiver) and per directed link.
-pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>]) -> Value {
+/// The channel's counters as JSON: per node (as sender and receiver) and over the fleet. The
+/// per-link counters are a table of their own ([`write_link_rows`]): as JSON they made
+/// `summary.json` grow with the square of the fleet.
+pub fn stats_json(stats: &ChannelStats, names: &[String]) -> Value {
     let nodes: serde_json::Map<String, Value> = names
         .iter()
         .enumerate()
@@ -220,25 +222,6 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
             )
         })
         .collect();
-    let mut links = Vec::new();
-    for (i, a) in names.iter().enumerate() {
-        for (j, b) in names.iter().enumerate() {
-            if !adjacency[i][j] {
-                continue;
-            }
-            let l = &stats.links[i][j];
-            let (drops, in_flight) = drops_and_in_flight(&l.drops);
-            links.push(json!({
-                "src": a, "dst": b,
-                "attempts": l.attempts,
-                "delivered": l.delivered,
-                "dropped": drops,
-                "in_flight_at_end": in_flight,
-                "delivered_ratio": ratio(l.delivered, l.attempts - in_flight),
-                "latency_s": latency(l),
-            }));
-        }
-    }
     let attempts: u64 = stats.as_receiver.iter().map(|c| c.attempts).sum();
     let delivered: u64 = stats.as_receiver.iter().map(|c| c.delivered).sum();
     let mut dropped = DropCounts::default();
@@ -270,7 +253,6 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
     );
     json!({
         "nodes": nodes,
-        "links": links,
         "totals": {
             "sent": stats.as_sender.iter().map(|c| c.handed).sum::<u64>(),
             "transmitted": stats.as_sender.iter().map(|c| c.transmitted).sum::<u64>(),
@@ -284,6 +266,80 @@ pub fn stats_json(stats: &ChannelStats, names: &[String], adjacency: &[Vec<bool>
             "latency_s": latency(&fleet),
         }
     })
+}
+
+/// The channel's per-link table in the run's `parts/` ([`write_link_rows`]), which the
+/// launcher joins with the receivers' news into `links.csv`.
+pub const LINKS_PART_FILE: &str = "links.csv";
+
+/// The columns of `links.csv` that the channel fills, after `src` and `dst`: counts of the
+/// receptions of that link, one `dropped_<reason>` per drop reason but `in_flight` (its own
+/// column), and the latency of the delivered ones.
+pub fn link_columns() -> String {
+    let mut h = String::from(
+        "src,dst,attempts,delivered,dropped,in_flight_at_end,delivered_ratio,\
+         latency_mean_s,latency_min_s,latency_max_s",
+    );
+    for r in DropReason::ALL {
+        if r != DropReason::InFlight {
+            h.push_str(",dropped_");
+            h.push_str(r.as_str());
+        }
+    }
+    h
+}
+
+/// Write one line per directed link with at least one reception attempt, in (src, dst) index
+/// order: the two indices, then the [`link_columns`] (names for `src` and `dst`). A value
+/// that does not exist (a ratio of no judged attempt, the latency of no delivery) is empty.
+pub fn write_link_rows(
+    stats: &ChannelStats,
+    names: &[String],
+    out: &mut impl std::io::Write,
+) -> std::io::Result<()> {
+    use crate::trace::push_float;
+    let mut line = String::new();
+    for (&(src, dst), l) in &stats.links {
+        line.clear();
+        push_u64(&mut line, src as u64);
+        line.push(',');
+        push_u64(&mut line, dst as u64);
+        line.push(',');
+        line.push_str(&names[src as usize]);
+        line.push(',');
+        line.push_str(&names[dst as usize]);
+        let in_flight = l.drops.get(DropReason::InFlight);
+        let dropped = l.drops.without(DropReason::InFlight);
+        for v in [l.attempts, l.delivered, dropped.total(), in_flight] {
+            line.push(',');
+            push_u64(&mut line, v);
+        }
+        let judged = l.attempts - in_flight;
+        let ratio = (judged > 0).then(|| l.delivered as f64 / judged as f64);
+        let latency = (l.delivered > 0).then(|| {
+            [
+                l.latency_sum_s / l.delivered as f64,
+                l.latency_min_s,
+                l.latency_max_s,
+            ]
+        });
+        let latency = latency.map_or([None; 3], |x| x.map(Some));
+        for v in std::iter::once(ratio).chain(latency) {
+            line.push(',');
+            if let Some(v) = v {
+                push_float(&mut line, v);
+            }
+        }
+        for r in DropReason::ALL {
+            if r != DropReason::InFlight {
+                line.push(',');
+                push_u64(&mut line, l.drops.get(r));
+            }
+        }
+        line.push('\n');
+        out.write_all(line.as_bytes())?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //! run, read once) and the table on stdout.
 
 mod coordination;
+pub mod links;
 mod table;
 mod tracking;
 
@@ -36,6 +37,7 @@ struct Summary<'a> {
     oracle_mismatched_ticks: Option<Value>,
     dead_nodes: Vec<Value>,
     nodes: Map<String, Value>,
+    /// What `links.csv` holds: how many pairs, the worst ones.
     links: Value,
     totals: Value,
     /// Per kind of packet: sent, sender drops, attempts, delivered, in flight, ratio.
@@ -80,7 +82,7 @@ pub fn write_summary(
         oracle_mismatched_ticks: channel.and_then(|c| c.get("oracle_mismatched_ticks").cloned()),
         dead_nodes: dead_nodes(channel, process_deaths),
         nodes,
-        links: channel.map_or(json!([]), |c| c["channel"]["links"].clone()),
+        links: links::write_links(out, parts)?,
         totals: channel.map_or(Value::Null, |c| c["channel"]["totals"].clone()),
         delivery_by_kind: delivery_by_kind(parts, data),
         coordination,
@@ -193,6 +195,7 @@ fn node_entries(s: &Scenario, parts: &Parts) -> Map<String, Value> {
                 for k in NODE_PART_FIELDS {
                     n.insert(k.into(), p[k].clone());
                 }
+                n.insert("news".into(), news_entry(parts.news.get(i).map_or(&[], |n| n)));
                 n.insert("process".into(), json!("finished"));
             }
             None => {
@@ -205,16 +208,25 @@ fn node_entries(s: &Scenario, parts: &Parts) -> Map<String, Value> {
 }
 
 /// The fields of a node's part (`NodeSummary`) that its summary entry carries.
-const NODE_PART_FIELDS: [&str; 8] = [
+const NODE_PART_FIELDS: [&str; 7] = [
     "broadcasts",
     "broadcasts_by_kind",
     "broadcast_times_s",
     "received",
     "decode_errors",
-    "news",
     "mission",
     "ticks",
 ];
+
+/// `nodes.<name>.news`: how many senders the node heard and the oldest its news from any of
+/// them got (the news per sender are rows of `links.csv`).
+fn news_entry(news: &[shoal_runtime::node_runner::NewsSummary]) -> Value {
+    let oldest = news
+        .iter()
+        .filter_map(|n| n.age_max_s)
+        .fold(None, |m: Option<f64>, a| Some(m.map_or(a, |m| m.max(a))));
+    json!({ "senders_heard": news.len(), "age_max_s": oldest })
+}
 
 /// The nodes the emulator found dead, with how the launcher saw them die (a node the emulator
 /// killed as stalled keeps how = "stalled"), then what the launcher found stalled that the

@@ -48,6 +48,32 @@ pub fn read_summary(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
+/// The rows of a run's `links.csv`, each by its column names.
+pub fn read_links(out: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(out.join("links.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            assert_eq!(cells.len(), header.len(), "{l}");
+            header
+                .iter()
+                .zip(cells)
+                .map(|(h, c)| (h.to_string(), c.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+/// The row of `links.csv` of the link `src` → `dst`.
+pub fn link(out: &Path, src: &str, dst: &str) -> std::collections::BTreeMap<String, String> {
+    read_links(out)
+        .into_iter()
+        .find(|r| r["src"] == src && r["dst"] == dst)
+        .unwrap_or_else(|| panic!("no row {src} -> {dst} in links.csv"))
+}
+
 /// A test's own folder, removed when the test ends (even when it fails).
 pub struct TestDir(pub PathBuf);
 

@@ -152,7 +152,7 @@ impl LinkModel {
     fn account(&mut self, a: &Attempt, reason: Option<DropReason>, key: RowKey) {
         let latency = a.t_rx - a.t_tx;
         self.stats.as_receiver[a.dst as usize].count_attempt(reason, latency);
-        self.stats.links[a.src as usize][a.dst as usize].count_attempt(reason, latency);
+        (self.stats.links.entry((a.src, a.dst)).or_default()).count_attempt(reason, latency);
         let row = PacketRecord {
             t_handed: a.t_handed,
             t_tx: Some(a.t_tx),

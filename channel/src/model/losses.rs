@@ -24,20 +24,20 @@ pub(super) struct LinkDraws {
 /// The channel's generator and the Gilbert–Elliott state of every directed link.
 pub(super) struct Losses {
     rng: ChaCha8Rng,
-    /// `ge_bad[src * n + dst]`: the link is in its bad state.
-    ge_bad: Vec<bool>,
-    n: usize,
+    /// The directed links (src, dst) whose Gilbert–Elliott chain has moved, and whether each
+    /// is in its bad state now (a link never drawn is in its good state). Sparse: a dense
+    /// table was N² states.
+    ge_bad: std::collections::HashMap<(u32, u32), bool>,
 }
 
 impl Losses {
     /// `seed` is the scenario's; the channel draws from its own ChaCha8 stream of it.
-    pub(super) fn new(seed: u64, n: usize) -> Self {
+    pub(super) fn new(seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(CHANNEL_RNG_STREAM);
         Self {
             rng,
-            ge_bad: vec![false; n * n],
-            n,
+            ge_bad: Default::default(),
         }
     }
 
@@ -50,7 +50,10 @@ impl Losses {
         let u_bit = self.rng.random::<f64>();
         let burst_lost = match &cfg.burst {
             None => false,
-            Some(b) => gilbert_elliott(&mut self.ge_bad[src * self.n + dst], b, u_state, u_loss),
+            Some(b) => {
+                let state = self.ge_bad.entry((src as u32, dst as u32)).or_default();
+                gilbert_elliott(state, b, u_state, u_loss)
+            },
         };
         LinkDraws {
             jitter,
@@ -98,7 +101,7 @@ mod tests {
             loss: 0.5,
             ..ChannelConfig::default()
         };
-        let (mut a, mut b) = (Losses::new(3, 2), Losses::new(3, 2));
+        let (mut a, mut b) = (Losses::new(3), Losses::new(3));
         for _ in 0..100 {
             let (x, y) = (a.draw(&plain, 0, 1), b.draw(&lossy, 0, 1));
             assert_eq!(x.u_bit, y.u_bit);

@@ -96,7 +96,7 @@ impl LinkModel {
             tick_s,
             n,
             outages: Outages::from_config(cfg, &names),
-            losses: Losses::new(seed, n),
+            losses: Losses::new(seed),
             prop: Propagation::new(nodes, cfg.sound_speed(), cfg.max_range_m, tick_s),
             modems: vec![Modem::default(); n],
             arrivals: vec![VecDeque::new(); n],

@@ -175,8 +175,20 @@ pub struct ChannelStats {
     /// Per node: as sender (handed, transmitted, sender drops) and as receiver (attempts...).
     pub as_sender: Vec<Counters>,
     pub as_receiver: Vec<Counters>,
-    /// Per directed link, `links[src][dst]`, receiver-side counters.
-    pub links: Vec<Vec<Counters>>,
+    /// Per directed link (src, dst) with at least one reception attempt, receiver-side
+    /// counters, in (src, dst) order. Sparse: a dense table was N² counters (328 MB at 1000
+    /// nodes) where most pairs of a large fleet never hear each other.
+    pub links: std::collections::BTreeMap<(u32, u32), Counters>,
+}
+
+impl ChannelStats {
+    /// The counters of the link src → dst (zero if it never had an attempt).
+    pub fn link(&self, src: usize, dst: usize) -> Counters {
+        self.links
+            .get(&(src as u32, dst as u32))
+            .cloned()
+            .unwrap_or_default()
+    }
 }
 
 impl ChannelStats {
@@ -184,7 +196,7 @@ impl ChannelStats {
         Self {
             as_sender: vec![Counters::default(); n],
             as_receiver: vec![Counters::default(); n],
-            links: vec![vec![Counters::default(); n]; n],
+            links: Default::default(),
         }
     }
 }

@@ -335,12 +335,12 @@ fn every_packet_is_accounted_for() {
         let s = &st.as_sender[i];
         assert_eq!(s.handed, s.transmitted + s.sender_drops.total());
         // Complete graph: every transmission gives 3 attempts.
-        let sent_attempts: u64 = (0..4).map(|j| st.links[i][j].attempts).sum();
+        let sent_attempts: u64 = (0..4).map(|j| st.link(i, j).attempts).sum();
         assert_eq!(sent_attempts, 3 * s.transmitted);
         let r = &st.as_receiver[i];
         assert_eq!(r.attempts, r.delivered + r.dropped());
         for j in 0..4 {
-            let l = &st.links[i][j];
+            let l = &st.link(i, j);
             assert_eq!(l.attempts, l.delivered + l.dropped());
         }
     }
