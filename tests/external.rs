@@ -218,7 +218,9 @@ fn the_mixed_fleet_reaches_formation_and_its_python_vehicle_is_counted_like_the_
         .filter(|l| l.split(',').nth(2) == Some("v2"))
         .all(|l| l.split(',').nth(5) == Some("25")));
     let received = |src: &str, dst: &str| -> u64 {
-        common::link(&out, src, dst)["news_received"].parse().unwrap()
+        common::link(&out, src, dst)["news_received"]
+            .parse()
+            .unwrap()
     };
     for n in ["v1", "v3"] {
         assert!(received("v2", n) > 0);

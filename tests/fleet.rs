@@ -821,7 +821,10 @@ fn receptions_in_the_water_at_the_end_are_in_flight_not_drops() {
     assert_eq!(links.len() as u64, s["links"]["pairs"].as_u64().unwrap());
     assert!(!links.is_empty());
     for l in links {
-        assert!(l["latency_min_s"].parse::<f64>().unwrap() >= lo - 1e-12, "{l:?}");
+        assert!(
+            l["latency_min_s"].parse::<f64>().unwrap() >= lo - 1e-12,
+            "{l:?}"
+        );
     }
     for n in s["nodes"].as_object().unwrap().values() {
         assert!(n["in_flight_at_end"].as_u64().unwrap() > 0);

@@ -60,3 +60,86 @@ fn a_scenario_of_300_nodes_validates() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("299 vehicles, 1 targets"));
 }
+
+/// Run `shoal` with `args` and reap it with `wait4`: its exit status and its peak RSS (KiB;
+/// the kernel's maximum over the process and every descendant it waited for).
+fn run_measured(args: &[&std::ffi::OsStr]) -> (std::process::ExitStatus, i64) {
+    use std::os::unix::process::ExitStatusExt;
+    let child = Command::new(SHOAL)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let pid = child.id() as libc::pid_t;
+    let mut status = 0;
+    // SAFETY: wait4 writes into the zeroed struct we pass; the child is ours and not yet reaped.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    assert_eq!(r, pid, "wait4: {}", std::io::Error::last_os_error());
+    std::mem::forget(child);
+    (std::process::ExitStatus::from_raw(status), usage.ru_maxrss)
+}
+
+/// Issue 24, item 10: `summary.json` and the run's memory grew with the square of the fleet (a
+/// `links[]` entry and a news entry per node pair, a dense N x N table of link counters and
+/// of news ages): 1000 vehicles for 10 s in one process wrote a 412 MB summary and peaked at
+/// 12.2 GB. Now the pairs are rows of `links.csv`, and the fleet (999 vehicles and a target on
+/// the complete graph, every pair heard, figures and replay drawn) stays under 2 GB. A memory
+/// bound, not a timing: about 20 s on 2 cores.
+#[test]
+fn a_fleet_of_1000_nodes_runs_in_process_within_2_gb_and_its_pairs_are_a_table() {
+    let d = test_dir("scale-1000");
+    let f = d.join("s.toml");
+    // A fast modem (1 ms of airtime per packet), so that most pairs hear each other and
+    // every receiver keeps news of hundreds of senders (at 500 bit/s everything collides).
+    let scenario = fleet(999, 5.0).replace("[channel]\n", "[channel]\nbitrate_bps = 500000.0\n");
+    std::fs::write(&f, scenario).unwrap();
+    let out = d.join("out");
+    let (status, peak_kib) = run_measured(&[
+        "run".as_ref(),
+        f.as_os_str(),
+        "--in-process".as_ref(),
+        "-q".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(status.success(), "{status:?}");
+    let peak_mib = peak_kib / 1024;
+    assert!(peak_mib < 2048, "peak RSS {peak_mib} MiB");
+    let s = read_summary(&out);
+    assert_eq!(s["completed"], true);
+    let summary_bytes = std::fs::metadata(out.join("summary.json")).unwrap().len();
+    // O(N): a node's entry, with its broadcast instants (was 412 MB).
+    assert!(
+        summary_bytes < 4_000_000,
+        "summary.json: {summary_bytes} bytes"
+    );
+    assert!(s.get("links").is_some_and(|l| l.get("pairs").is_some()));
+    // Every vehicle broadcast once at least, so every directed pair had an attempt: one row
+    // each, and the summary counts them.
+    let table = std::fs::read_to_string(out.join("links.csv")).unwrap();
+    let rows: Vec<&str> = table.lines().skip(1).collect();
+    assert_eq!(rows.len(), 1000 * 999);
+    assert_eq!(s["links"]["pairs"], rows.len());
+    let delivered = rows
+        .iter()
+        .filter(|r| r.split(',').nth(3) != Some("0"))
+        .count();
+    assert_eq!(s["links"]["pairs_with_deliveries"], delivered);
+    assert_eq!(
+        s["links"]["lowest_delivered_ratio"]
+            .as_array()
+            .unwrap()
+            .len(),
+        5
+    );
+    // A node's news are two numbers (they were an entry per node of the fleet).
+    let n = s["nodes"]["v500"]["news"].as_object().unwrap();
+    assert_eq!(n.len(), 2, "{n:?}");
+    assert!(n["senders_heard"].as_u64().unwrap() > 100, "{n:?}");
+    assert!(delivered > 100_000, "{delivered} pairs delivered");
+    eprintln!(
+        "peak RSS {peak_mib} MiB, summary.json {summary_bytes} bytes, {delivered} pairs delivered"
+    );
+    assert!(out.join("fig-trajectories.svg").exists() && out.join("replay.html").exists());
+}

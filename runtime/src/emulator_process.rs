@@ -283,7 +283,9 @@ impl Outputs {
         self.binary
             .finish()
             .map_err(|e| format!("parts/packets.bin: {e}"))?;
-        let links = self.part_path.with_file_name(crate::records::LINKS_PART_FILE);
+        let links = self
+            .part_path
+            .with_file_name(crate::records::LINKS_PART_FILE);
         let mut file = crate::parts::create(&links)?;
         core.write_link_rows(&mut file)
             .and_then(|()| file.flush())

@@ -54,11 +54,10 @@ pub fn write_links(out: &Path, parts: &Parts) -> std::io::Result<Value> {
             let (Ok(src), Ok(dst)) = (src.parse::<u32>(), dst.parse::<usize>()) else {
                 continue;
             };
-            let news = parts.news.get(dst).and_then(|n| {
-                n.binary_search_by_key(&src, |x| x.src)
-                    .ok()
-                    .map(|k| &n[k])
-            });
+            let news = parts
+                .news
+                .get(dst)
+                .and_then(|n| n.binary_search_by_key(&src, |x| x.src).ok().map(|k| &n[k]));
             text.clear();
             text.push_str(rest);
             push_news(&mut text, news);
@@ -141,7 +140,11 @@ impl Tally {
 }
 
 /// Keep the [`WORST`] entries by `worse` (strictly: the first of equals stays ahead).
-fn keep_worst<T>(list: &mut Vec<(f64, T, T, u64)>, x: (f64, T, T, u64), worse: fn(f64, f64) -> bool) {
+fn keep_worst<T>(
+    list: &mut Vec<(f64, T, T, u64)>,
+    x: (f64, T, T, u64),
+    worse: fn(f64, f64) -> bool,
+) {
     let at = list
         .iter()
         .position(|y| worse(x.0, y.0))

@@ -195,7 +195,10 @@ fn node_entries(s: &Scenario, parts: &Parts) -> Map<String, Value> {
                 for k in NODE_PART_FIELDS {
                     n.insert(k.into(), p[k].clone());
                 }
-                n.insert("news".into(), news_entry(parts.news.get(i).map_or(&[], |n| n)));
+                n.insert(
+                    "news".into(),
+                    news_entry(parts.news.get(i).map_or(&[], |n| n)),
+                );
                 n.insert("process".into(), json!("finished"));
             }
             None => {

@@ -53,7 +53,7 @@ impl Losses {
             Some(b) => {
                 let state = self.ge_bad.entry((src as u32, dst as u32)).or_default();
                 gilbert_elliott(state, b, u_state, u_loss)
-            },
+            }
         };
         LinkDraws {
             jitter,

@@ -42,7 +42,7 @@ pub use interface::{
 };
 pub use losses::CHANNEL_RNG_STREAM;
 pub use mac::MAC_RNG_STREAM;
-pub use stats::{ChannelStats, Counters, DropCounts, DropReason, PacketRecord};
+pub use stats::{ChannelStats, Counters, DropCounts, DropReason, LinkCounters, PacketRecord};
 
 use crate::config::{ChannelConfig, QueuePolicy};
 use finalise::RowKey;

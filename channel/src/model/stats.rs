@@ -169,6 +169,44 @@ impl Counters {
     }
 }
 
+/// Receiver-side counters of one directed link: [`Counters`] without the sender's fields,
+/// half the size (a fleet of 1000 nodes on a complete graph has 10^6 links).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LinkCounters {
+    pub attempts: u64,
+    pub delivered: u64,
+    pub drops: DropCounts,
+    pub latency_sum_s: f64,
+    pub latency_min_s: f64,
+    pub latency_max_s: f64,
+}
+
+impl LinkCounters {
+    pub(super) fn count_attempt(&mut self, reason: Option<DropReason>, latency: f64) {
+        let mut c = Counters {
+            attempts: self.attempts,
+            delivered: self.delivered,
+            drops: self.drops,
+            latency_sum_s: self.latency_sum_s,
+            latency_min_s: self.latency_min_s,
+            latency_max_s: self.latency_max_s,
+            ..Counters::default()
+        };
+        c.count_attempt(reason, latency);
+        *self = Self {
+            attempts: c.attempts,
+            delivered: c.delivered,
+            drops: c.drops,
+            latency_sum_s: c.latency_sum_s,
+            latency_min_s: c.latency_min_s,
+            latency_max_s: c.latency_max_s,
+        };
+    }
+    pub fn dropped(&self) -> u64 {
+        self.drops.total()
+    }
+}
+
 /// Everything the model counted.
 #[derive(Debug, Clone, Default)]
 pub struct ChannelStats {
@@ -178,12 +216,12 @@ pub struct ChannelStats {
     /// Per directed link (src, dst) with at least one reception attempt, receiver-side
     /// counters, in (src, dst) order. Sparse: a dense table was N² counters (328 MB at 1000
     /// nodes) where most pairs of a large fleet never hear each other.
-    pub links: std::collections::BTreeMap<(u32, u32), Counters>,
+    pub links: std::collections::BTreeMap<(u32, u32), LinkCounters>,
 }
 
 impl ChannelStats {
     /// The counters of the link src → dst (zero if it never had an attempt).
-    pub fn link(&self, src: usize, dst: usize) -> Counters {
+    pub fn link(&self, src: usize, dst: usize) -> LinkCounters {
         self.links
             .get(&(src as u32, dst as u32))
             .cloned()
