@@ -6,7 +6,7 @@
 use crate::fleet;
 use crate::report;
 use crate::run::{node_paths, RunOptions};
-use crate::rundata::{Parts, RunData};
+use crate::rundata::{Parts, RunData, TraceHolder};
 use crate::scenario::Loaded;
 use serde_json::json;
 use std::io::Write;
@@ -193,9 +193,13 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let mut core = fleet::emulator_core(s);
     core.keep_records_only();
     let names = s.node_names();
-    // Every series stays in memory: summary, figures and replay read it from there.
+    // The series stay in memory, bounded (`TraceHolder`): summary, figures and replay read
+    // them from there.
     let mut runners: Vec<_> = (0..names.len())
-        .map(|i| fleet::node_runner(s, i).keep_trace())
+        .map(|i| fleet::node_runner(s, i))
+        .collect();
+    let mut held: Vec<TraceHolder> = (runners.iter().enumerate())
+        .map(|(i, r)| TraceHolder::new(s, i, r.trace().columns()))
         .collect();
     let traces = names
         .iter()
@@ -225,16 +229,15 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         let names = names.clone();
         std::thread::spawn(move || write_chunks(chunks, traces, csv, names))
     };
-    // Rows of each trace already handed to the writer; the tick of the last chunk.
-    let mut sent = vec![0usize; runners.len()];
+    // The tick of the last chunk.
     let mut chunk_tick = 0u64;
     let mut windows = 0u64;
-    let send_rows = |runners: &[shoal_runtime::NodeRunner], sent: &mut [usize]| {
-        for (i, r) in runners.iter().enumerate() {
-            let t = r.trace();
+    let send_rows = |runners: &mut [shoal_runtime::NodeRunner], held: &mut [TraceHolder]| {
+        for (i, r) in runners.iter_mut().enumerate() {
+            let rows = r.take_rows();
+            held[i].push_rows(&rows);
             // A send fails only if the writer has stopped on an error, which its join reports.
-            let _ = tx.send(Chunk::Rows(i, t.rows_from(sent[i]).to_vec()));
-            sent[i] = t.len();
+            let _ = tx.send(Chunk::Rows(i, rows));
         }
     };
     let driven = drive(&mut core, &mut runners, |core, runners, window_start| {
@@ -246,7 +249,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
         let next = core.next_tick();
         if windows == 1 || next - chunk_tick >= CHUNK_TICKS {
             chunk_tick = next;
-            send_rows(runners, &mut sent);
+            send_rows(runners, &mut held);
             let _ = tx.send(Chunk::Packets(core.take_records()));
         }
         Ok(signals.code().is_none())
@@ -257,7 +260,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let code = signals.code().unwrap_or(shoal_runtime::exit::OK);
     let part = driven.map(|()| core.finish(code == shoal_runtime::exit::OK));
     if windows > 0 {
-        send_rows(&runners, &mut sent);
+        send_rows(&mut runners, &mut held);
     }
     let _ = tx.send(Chunk::Packets(core.take_records()));
     drop(tx);
@@ -274,9 +277,10 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     );
     let data = RunData {
         broadcast_times_s: nodes.into_iter().map(|n| n.broadcast_times_s).collect(),
-        traces: runners.into_iter().map(|r| r.into_trace()).collect(),
         packets,
-    };
+        ..RunData::default()
+    }
+    .with_held(held);
     let summary = crate::run::write_outputs(out, s, &[], &parts, &data, opts)?;
     write_processes_json(opts, wall0)?;
     if !opts.quiet {

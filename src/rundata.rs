@@ -11,10 +11,15 @@ use shoal_runtime::trace::Trace;
 use std::path::Path;
 
 /// The series a run produced: every node's trace (in node order), every packet row, and
-/// every node's broadcast instants.
+/// every node's broadcast instants. A long mission's traces are held decimated (see
+/// [`TraceHolder`]): `traces` for the figures and the replay, `summary_traces` (the columns
+/// the summary reads, every row) for `summary.json`.
 #[derive(Debug, Clone, Default)]
 pub struct RunData {
     pub traces: Vec<Trace>,
+    /// Per node, the columns [`summary_columns`] names, every row; None: read `traces`
+    /// (which then hold every row).
+    pub summary_traces: Option<Vec<Trace>>,
     pub packets: Vec<PacketRecord>,
     /// Per node, the times it handed its modem a packet, s.
     pub broadcast_times_s: Vec<Vec<f64>>,
@@ -148,21 +153,23 @@ impl RunData {
                 .map(|w| {
                     let (names, read_trace, read_packets) = (&names, &read_trace, &read_packets);
                     scope.spawn(move || {
-                        let traces: Vec<(usize, Trace)> = (w..names.len())
+                        // Held as a run holds them (decimated past the budget) as soon as
+                        // read: a long mission's whole traces are never all in memory.
+                        let traces: Vec<(usize, TraceHolder)> = (w..names.len())
                             .step_by(workers)
-                            .map(|i| (i, read_trace(&names[i])))
+                            .map(|i| (i, TraceHolder::of(s, i, read_trace(&names[i]))))
                             .collect();
                         let packets = (w + 1 == workers).then(read_packets);
                         (traces, packets)
                     })
                 })
                 .collect();
-            let mut traces: Vec<Trace> = vec![Trace::default(); names.len()];
+            let mut traces: Vec<Option<TraceHolder>> = vec![None; names.len()];
             let mut packets = Vec::new();
             for h in handles {
                 let (t, p) = h.join().expect("a reader thread does not panic");
                 for (i, tr) in t {
-                    traces[i] = tr;
+                    traces[i] = Some(tr);
                 }
                 if let Some(p) = p {
                     packets = p;
@@ -170,19 +177,166 @@ impl RunData {
             }
             (traces, packets)
         });
+        let holders = (traces.into_iter().enumerate())
+            .map(|(i, h)| h.unwrap_or_else(|| TraceHolder::of(s, i, Trace::default())))
+            .collect();
         Self {
-            traces,
             packets,
             broadcast_times_s,
+            ..Self::default()
         }
+        .with_held(holders)
     }
 
-    /// Node `i`'s trace (empty if it has none).
+    /// Node `i`'s trace (empty if it has none), decimated past [`TraceHolder`]'s budget:
+    /// for the figures and the replay.
     pub fn trace(&self, i: usize) -> &Trace {
         static EMPTY: std::sync::OnceLock<Trace> = std::sync::OnceLock::new();
         self.traces
             .get(i)
             .unwrap_or_else(|| EMPTY.get_or_init(Trace::default))
+    }
+
+    /// Node `i`'s columns that the summary reads ([`summary_columns`]), every row.
+    pub fn summary_trace(&self, i: usize) -> &Trace {
+        match &self.summary_traces {
+            Some(t) => t.get(i).unwrap_or_else(|| self.trace(usize::MAX)),
+            None => self.trace(i),
+        }
+    }
+
+    /// The data of traces held by `holders` (in node order).
+    pub fn with_held(mut self, holders: Vec<TraceHolder>) -> Self {
+        let (wide, narrow): (Vec<Trace>, Vec<Trace>) =
+            holders.into_iter().map(TraceHolder::finish).unzip();
+        self.traces = wide;
+        self.summary_traces = Some(narrow);
+        self
+    }
+}
+
+/// The trace columns of node `i` that `summary.json` reads (`report::coordination`,
+/// `report::tracking`): kept at every row however long the mission.
+pub fn summary_columns(s: &Scenario, i: usize) -> Vec<&'static str> {
+    let name = match s.vehicles.get(i) {
+        Some(v) => Some(&v.name),
+        None => s.targets.get(i - s.vehicles.len()).map(|t| &t.name),
+    };
+    let mut c = Vec::new();
+    if let Some(t) = &s.tracking {
+        if i < s.vehicles.len() && s.is_tracker(i) {
+            c.extend(["t_s", "x_m", "y_m", "target_est_x_m", "target_est_y_m"]);
+        }
+        // The target: a [[target]] or a vehicle.
+        if name == Some(&t.target) {
+            c.extend(["t_s", "x_m", "y_m"]);
+        }
+    }
+    if i < s.vehicles.len() && crate::fleet::coordinated(s, i) {
+        c.extend(["t_s", "along_track_m"]);
+    }
+    let mut seen = Vec::new();
+    c.retain(|x| {
+        let new = !seen.contains(x);
+        seen.push(*x);
+        new
+    });
+    c
+}
+
+/// Most trace values (rows × columns, over the fleet) held for the figures and the replay
+/// before rows are decimated: 64 MB. Every shipped scenario is under it (the largest,
+/// `ch7-mission`, holds 1.5 M), so their figures are drawn from every row; a 24 h mission is
+/// drawn from every 8th or so (the figures thin each line to 2000 points anyway).
+const HELD_VALUES: usize = 1 << 23;
+/// Fewest rows held per node, whatever the fleet.
+const MIN_HELD_ROWS: usize = 4096;
+
+/// A node's trace as a run holds it for after the run, fed row by row: every row of the
+/// columns the summary reads, and all columns of every `stride`-th row (the stride doubles
+/// whenever the rows held would pass `cap`, so the rows held never exceed it; the last row is
+/// always kept, for the figures' end markers).
+#[derive(Debug, Clone)]
+pub struct TraceHolder {
+    wide: Trace,
+    /// The last row fed, if `wide` did not keep it.
+    last: Option<Vec<f64>>,
+    narrow: Trace,
+    narrow_of: Vec<usize>,
+    cap: usize,
+    stride: usize,
+    seen: usize,
+}
+
+impl TraceHolder {
+    /// A holder of trace `columns` of node `i` of `s`.
+    pub fn new(s: &Scenario, i: usize, columns: &[String]) -> Self {
+        let wanted = summary_columns(s, i);
+        let narrow_of: Vec<usize> = wanted
+            .iter()
+            .filter_map(|c| columns.iter().position(|x| x == c))
+            .collect();
+        let names: Vec<&str> = narrow_of.iter().map(|&k| columns[k].as_str()).collect();
+        let width = columns.len().max(1) * s.node_count().max(1);
+        Self {
+            wide: Trace::new(&columns.iter().map(String::as_str).collect::<Vec<_>>()),
+            last: None,
+            narrow: Trace::new(&names),
+            narrow_of,
+            cap: (HELD_VALUES / width).max(MIN_HELD_ROWS),
+            stride: 1,
+            seen: 0,
+        }
+    }
+
+    /// Feed rows (row-major, the trace's width each).
+    pub fn push_rows(&mut self, values: &[f64]) {
+        let w = self.wide.columns().len().max(1);
+        for row in values.chunks_exact(w) {
+            self.push_row(row);
+        }
+    }
+
+    fn push_row(&mut self, row: &[f64]) {
+        let narrow = self.narrow.values_mut();
+        narrow.extend(self.narrow_of.iter().map(|&k| row[k]));
+        if self.seen % self.stride == 0 {
+            self.wide.values_mut().extend_from_slice(row);
+            self.last = None;
+            if self.wide.len() > self.cap {
+                self.halve();
+            }
+        } else {
+            self.last = Some(row.to_vec());
+        }
+        self.seen += 1;
+    }
+
+    /// Keep every other row held, and every `2 stride`-th from now on.
+    fn halve(&mut self) {
+        let w = self.wide.columns().len().max(1);
+        let values = self.wide.values_mut();
+        let rows = values.len() / w;
+        for k in 0..rows.div_ceil(2) {
+            values.copy_within(2 * k * w..(2 * k + 1) * w, k * w);
+        }
+        values.truncate(rows.div_ceil(2) * w);
+        self.stride *= 2;
+    }
+
+    /// A whole trace, fed at once.
+    pub fn of(s: &Scenario, i: usize, trace: Trace) -> Self {
+        let mut h = Self::new(s, i, trace.columns());
+        h.push_rows(trace.rows_from(0));
+        h
+    }
+
+    /// (the trace for the figures, the summary's columns).
+    pub fn finish(mut self) -> (Trace, Trace) {
+        if let Some(last) = self.last.take() {
+            self.wide.values_mut().extend_from_slice(&last);
+        }
+        (self.wide, self.narrow)
     }
 }
 

@@ -392,6 +392,12 @@ impl NodeRunner {
         (&self.trace, self.trace_taken)
     }
 
+    /// The trace rows recorded since the last call (row-major), which the runner then
+    /// forgets: an in-process run hands them to its writer and holds them decimated.
+    pub fn take_rows(&mut self) -> Vec<f64> {
+        std::mem::take(self.trace.values_mut())
+    }
+
     /// The trace recorded so far (every row with [`NodeRunner::keep_trace`]).
     pub fn trace(&self) -> &Trace {
         &self.trace

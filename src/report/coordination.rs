@@ -12,6 +12,14 @@ use serde::Serialize;
 /// vehicle has), not from its navigation gamma; NaN where a vehicle has no projection yet
 /// (a tracker on its approach). Over the ticks every trace has.
 pub fn zeta_series(data: &RunData, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
+    zeta_series_of(&|i| data.trace(i), s)
+}
+
+/// [`zeta_series`] of the traces `trace` gives by node index.
+fn zeta_series_of<'a>(
+    trace: &dyn Fn(usize) -> &'a shoal_runtime::trace::Trace,
+    s: &Scenario,
+) -> Vec<(String, Vec<(f64, f64)>)> {
     use shoal_agents::coordination::{coordination_error, GammaTrack};
     use shoal_agents::vehicle::gamma_map;
     let adj = crate::fleet::vehicle_graph(s);
@@ -31,7 +39,7 @@ pub fn zeta_series(data: &RunData, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>
         .zip(&maps)
         .map(|(&i, map)| {
             let mut track = GammaTrack::new(*map);
-            let trace = data.trace(i);
+            let trace = trace(i);
             // Row by row (a tracker's approach has no projection), so that tick k is the
             // same instant in every vehicle's series.
             trace
@@ -92,7 +100,7 @@ pub struct VehicleCoordination {
 #[allow(clippy::needless_range_loop)]
 pub fn coordination_report(data: &RunData, s: &Scenario, threshold: f64) -> CoordinationReport {
     let (names, zetas): (Vec<String>, Vec<Vec<(f64, f64)>>) =
-        zeta_series(data, s).into_iter().unzip();
+        zeta_series_of(&|i| data.summary_trace(i), s).into_iter().unzip();
     let n = zetas.len();
     let ticks = zetas.iter().map(|g| g.len()).min().unwrap_or(0);
     let final_from = s.final_window_from_s();

@@ -26,18 +26,22 @@ struct TrackerTrace {
 }
 
 impl TrackingTraces {
-    fn read(data: &RunData, s: &Scenario) -> Option<Self> {
+    /// From the traces `trace` gives by node index.
+    fn read<'a>(
+        trace: &dyn Fn(usize) -> &'a shoal_runtime::trace::Trace,
+        s: &Scenario,
+    ) -> Option<Self> {
         use shoal_agents::config::PathConfig;
         let t = s.tracking.as_ref()?;
         let names = s.node_names();
-        let target = data.trace(names.iter().position(|n| *n == t.target)?);
+        let target = trace(names.iter().position(|n| *n == t.target)?);
         let times_s = target.pairs("t_s", "t_s").iter().map(|x| x.0).collect();
         let target_m = target.pairs("x_m", "y_m");
         let trackers = (0..s.vehicles.len())
             .filter(|&i| s.is_tracker(i))
             .map(|i| {
                 let v = &s.vehicles[i];
-                let trace = data.trace(i);
+                let trace = trace(i);
                 TrackerTrace {
                     name: v.name.clone(),
                     radius_m: match &v.path {
@@ -79,7 +83,7 @@ impl TrackingTraces {
 /// Per tracker on a circle, its distance to the true target less the radius over time, m:
 /// the error in relation to {P} (Fig. 6.12), from the traces.
 pub fn distance_series(data: &RunData, s: &Scenario) -> Vec<(String, Vec<(f64, f64)>)> {
-    TrackingTraces::read(data, s).map_or_else(Vec::new, |t| t.distances())
+    TrackingTraces::read(&|i| data.trace(i), s).map_or_else(Vec::new, |t| t.distances())
 }
 
 /// `summary.json` → `tracking`.
@@ -112,7 +116,7 @@ pub fn tracking_report(
     s: &Scenario,
     t: &shoal_agents::tracking::TrackingConfig,
 ) -> Option<TrackingReport> {
-    let traces = TrackingTraces::read(data, s)?;
+    let traces = TrackingTraces::read(&|i| data.summary_trace(i), s)?;
     let distances = traces.distances();
     let (times, target) = (&traces.times_s, &traces.target_m);
     let final_from = s.final_window_from_s();
