@@ -195,9 +195,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<i32, String> {
     let names = s.node_names();
     // The series stay in memory, bounded (`TraceHolder`): summary, figures and replay read
     // them from there.
-    let mut runners: Vec<_> = (0..names.len())
-        .map(|i| fleet::node_runner(s, i))
-        .collect();
+    let mut runners: Vec<_> = (0..names.len()).map(|i| fleet::node_runner(s, i)).collect();
     let mut held: Vec<TraceHolder> = (runners.iter().enumerate())
         .map(|(i, r)| TraceHolder::new(s, i, r.trace().columns()))
         .collect();

@@ -497,6 +497,7 @@ mod tests {
                         .collect()
                 })
                 .collect(),
+            summary_traces: None,
         };
         (s, data, names)
     }

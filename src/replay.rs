@@ -10,16 +10,21 @@ use crate::scenario::Scenario;
 use shoal_runtime::trace::Trace;
 use std::path::Path;
 
-/// Samples per second of simulated time kept for the replay.
+/// Samples per second of simulated time kept for the replay...
 const RATE_HZ: f64 = 2.0;
+/// ...but at most this many per node: a 24 h mission at 2 Hz made a 25 MB page (the
+/// longest shipped scenario has 3000).
+const MAX_SAMPLES: f64 = 20_000.0;
 /// Most per-packet receptions the page carries (a continuous-coordination run has 10^5).
 const MAX_RECEPTIONS: usize = 20_000;
 /// The rings spread at the speed of sound divided by this (at the true speed a ring crosses
 /// the view in a fraction of a frame); the page says so.
 const RING_SLOWDOWN: f64 = 100.0;
 
-/// One sample of (t, x, y, heading) per 1/RATE_HZ of simulated time.
-fn thinned(trace: &Trace) -> Vec<[f64; 4]> {
+/// One sample of (t, x, y, heading) per 1/RATE_HZ of simulated time (fewer past
+/// [`MAX_SAMPLES`] over `duration_s`).
+fn thinned(trace: &Trace, duration_s: f64) -> Vec<[f64; 4]> {
+    let rate_hz = RATE_HZ.min(MAX_SAMPLES / duration_s.max(1.0));
     let cols = ["t_s", "x_m", "y_m", "heading_rad"].map(|c| trace.column_index(c));
     let [Some(it), Some(ix), Some(iy), Some(ip)] = cols else {
         return vec![];
@@ -31,7 +36,7 @@ fn thinned(trace: &Trace) -> Vec<[f64; 4]> {
         let t = r[it];
         if t + 1e-9 >= next {
             v.push([t, r[ix], r[iy], r[ip]]);
-            next += 1.0 / RATE_HZ;
+            next += 1.0 / rate_hz;
         }
     }
     v
@@ -42,7 +47,9 @@ pub fn write_replay(out: &Path, s: &Scenario, data: &RunData) -> std::io::Result
     let kinds: Vec<&str> = (0..names.len())
         .map(|i| crate::fleet::node_kind(s, i))
         .collect();
-    let tracks: Vec<Vec<[f64; 4]>> = (0..names.len()).map(|i| thinned(data.trace(i))).collect();
+    let tracks: Vec<Vec<[f64; 4]>> = (0..names.len())
+        .map(|i| thinned(data.trace(i), s.sim.duration_s))
+        .collect();
     // Transmissions: (t_tx, src index), once per packet; receptions: (t, src, dst, outcome)
     // per packet row, at its reception time (a drop without one: at its handing time, on the
     // sender), at most MAX_RECEPTIONS of them (drops first).

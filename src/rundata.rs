@@ -119,14 +119,22 @@ impl RunData {
         binary: bool,
     ) -> Self {
         let names = s.node_names();
-        let read_trace = |n: &String| {
+        // Held as a run holds them (decimated past the budget) as they are read: a long
+        // mission's whole traces are never in memory (the binary part is streamed).
+        let read_trace = |i: usize| {
+            let n = &names[i];
             let whole = binary
-                .then(|| std::fs::read(crate::run::binary_trace_path(out, n)).ok())
-                .flatten()
-                .and_then(|bytes| Trace::parse_binary(&bytes));
+                .then(|| {
+                    Trace::stream_binary(
+                        &crate::run::binary_trace_path(out, n),
+                        |columns| TraceHolder::new(s, i, columns),
+                        |h, rows| h.push_rows(rows),
+                    )
+                })
+                .flatten();
             whole.unwrap_or_else(|| {
                 let text = std::fs::read_to_string(out.join(crate::fleet::trace_file(n)));
-                Trace::parse_csv(&text.unwrap_or_default())
+                TraceHolder::of(s, i, Trace::parse_csv(&text.unwrap_or_default()))
             })
         };
         let read_packets = || {
@@ -153,11 +161,9 @@ impl RunData {
                 .map(|w| {
                     let (names, read_trace, read_packets) = (&names, &read_trace, &read_packets);
                     scope.spawn(move || {
-                        // Held as a run holds them (decimated past the budget) as soon as
-                        // read: a long mission's whole traces are never all in memory.
                         let traces: Vec<(usize, TraceHolder)> = (w..names.len())
                             .step_by(workers)
-                            .map(|i| (i, TraceHolder::of(s, i, read_trace(&names[i]))))
+                            .map(|i| (i, read_trace(i)))
                             .collect();
                         let packets = (w + 1 == workers).then(read_packets);
                         (traces, packets)
@@ -382,6 +388,55 @@ pub fn parse_packets(text: &str, names: &[String]) -> Vec<PacketRecord> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn holder(rows: usize, cap: usize) -> (Trace, Trace) {
+        let s = crate::scenario::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("scenarios/thesis/fig4-05-parallel-lines.toml"),
+            &[],
+        )
+        .unwrap()
+        .scenario;
+        let cols: Vec<String> = ["t_s", "x_m", "along_track_m"].map(String::from).to_vec();
+        let mut h = TraceHolder::new(&s, 0, &cols);
+        h.cap = cap;
+        let values: Vec<f64> = (0..rows)
+            .flat_map(|k| [k as f64, 2.0 * k as f64, 3.0 * k as f64])
+            .collect();
+        // In chunks, as a run feeds it.
+        for chunk in values.chunks(3 * 7) {
+            h.push_rows(chunk);
+        }
+        h.finish()
+    }
+
+    #[test]
+    fn a_trace_under_the_budget_is_held_whole() {
+        let (wide, narrow) = holder(100, 100);
+        assert_eq!(wide.len(), 100);
+        assert_eq!(wide.row(57), &[57.0, 114.0, 171.0]);
+        // The columns the summary reads of a coordinated vehicle, every row.
+        assert_eq!(narrow.columns(), &["t_s", "along_track_m"]);
+        assert_eq!(narrow.len(), 100);
+        assert_eq!(narrow.row(99), &[99.0, 297.0]);
+    }
+
+    /// Issue 24, item 11: a long mission's trace is held within its budget, evenly decimated,
+    /// its first and last rows kept; the summary's columns keep every row.
+    #[test]
+    fn a_long_trace_is_held_decimated_within_its_budget_with_its_ends() {
+        let rows = 100_003;
+        let (wide, narrow) = holder(rows, 1000);
+        assert!(wide.len() <= 1001 && wide.len() > 500, "{}", wide.len());
+        let t: Vec<f64> = (0..wide.len()).map(|k| wide.row(k)[0]).collect();
+        assert_eq!(t[0], 0.0);
+        assert_eq!(*t.last().unwrap(), (rows - 1) as f64);
+        let stride = t[1] - t[0];
+        assert_eq!(stride, 128.0);
+        assert!(t[..t.len() - 1].windows(2).all(|w| w[1] - w[0] == stride));
+        assert!((0..wide.len()).all(|k| wide.row(k)[1] == 2.0 * wide.row(k)[0]));
+        assert_eq!(narrow.len(), rows);
+    }
 
     #[test]
     fn packet_rows_read_back_as_written() {

@@ -143,3 +143,45 @@ fn a_fleet_of_1000_nodes_runs_in_process_within_2_gb_and_its_pairs_are_a_table()
     );
     assert!(out.join("fig-trajectories.svg").exists() && out.join("replay.html").exists());
 }
+
+/// Issue 24, item 11: the runner held every trace row of a mission (in one process, or read
+/// back whole by the launcher), so memory grew with the mission's length (`two-lines`, 24 h:
+/// 596 MB in one process, 644 MB in the launcher). Now a run holds every row only of the
+/// columns the summary reads (none here) and decimates the rest past a fixed budget: a
+/// mission four times as long costs about the same memory, in both modes.
+#[test]
+fn a_long_missions_memory_does_not_grow_with_its_length() {
+    let d = test_dir("long-mission");
+    let scenario =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/two-lines.toml");
+    let peak = |hours: u32, mode: &[&str]| {
+        let out = d.join(format!("out-{hours}-{}", mode.len()));
+        let set = format!("sim.duration_s={}", hours * 3600);
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "run".as_ref(),
+            scenario.as_os_str(),
+            "-q".as_ref(),
+            "--set".as_ref(),
+            set.as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ];
+        args.extend(mode.iter().map(|m| std::ffi::OsStr::new(*m)));
+        let (status, kib) = run_measured(&args);
+        assert!(status.success(), "{hours} h {mode:?}: {status:?}");
+        assert!(out.join("fig-trajectories.svg").exists());
+        let _ = std::fs::remove_dir_all(&out);
+        kib / 1024
+    };
+    for mode in [&["--in-process"][..], &[]] {
+        // Both past the budget (6 h: 12 M trace values).
+        let (short, long) = (peak(6, mode), peak(24, mode));
+        eprintln!("{mode:?}: 6 h {short} MiB, 24 h {long} MiB");
+        // Held whole, 18 h more were about 450 MB more; the packet rows and broadcast
+        // instants still held (and summary.json's broadcast instants) grow by about 40 MB a day.
+        assert!(
+            long < short + 60,
+            "{mode:?}: 6 h {short} MiB, 24 h {long} MiB"
+        );
+    }
+}

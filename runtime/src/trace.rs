@@ -127,6 +127,59 @@ impl Trace {
     }
 }
 
+impl Trace {
+    /// [`Trace::parse_binary`] of the file at `path`, streamed: `init` gets the columns, then
+    /// `feed` the rows, row-major, a few thousand at a time, so the trace is never whole in
+    /// memory (a 24 h mission's is 130 MB per vehicle). None (and no row fed) unless the file
+    /// is whole, as for [`Trace::parse_binary`].
+    pub fn stream_binary<S>(
+        path: &std::path::Path,
+        init: impl FnOnce(&[String]) -> S,
+        mut feed: impl FnMut(&mut S, &[f64]),
+    ) -> Option<S> {
+        use std::io::{Read, Seek, SeekFrom};
+        let mut f = std::fs::File::open(path).ok()?;
+        let size = f.metadata().ok()?.len();
+        let mut head = [0u8; 12];
+        f.read_exact(&mut head).ok()?;
+        if &head[..8] != BINARY_MAGIC {
+            return None;
+        }
+        let len = u32::from_le_bytes(head[8..].try_into().expect("4 bytes")) as u64;
+        let mut header = vec![0u8; len as usize];
+        f.read_exact(&mut header).ok()?;
+        let columns = columns_of(std::str::from_utf8(&header).ok()?);
+        let body = size.checked_sub(12 + len + 16)?;
+        f.seek(SeekFrom::Start(12 + len + body)).ok()?;
+        let mut trailer = [0u8; 16];
+        f.read_exact(&mut trailer).ok()?;
+        let (_, count) = crate::parts::items_and_count(&trailer)?;
+        let width = 8 * columns.len() as u64;
+        if body != count.checked_mul(width)? {
+            return None;
+        }
+        f.seek(SeekFrom::Start(12 + len)).ok()?;
+        let mut state = init(&columns);
+        let rows_per_chunk = 4096usize;
+        let mut bytes = vec![0u8; rows_per_chunk * width.max(8) as usize];
+        let mut values: Vec<f64> = Vec::with_capacity(bytes.len() / 8);
+        let mut left = body;
+        while left > 0 {
+            let n = left.min(bytes.len() as u64 - bytes.len() as u64 % width.max(1)) as usize;
+            f.read_exact(&mut bytes[..n]).ok()?;
+            values.clear();
+            values.extend(
+                bytes[..n]
+                    .chunks_exact(8)
+                    .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes"))),
+            );
+            feed(&mut state, &values);
+            left -= n as u64;
+        }
+        Some(state)
+    }
+}
+
 /// The columns a header line names (`a,b,c`; empty names are dropped).
 fn columns_of(header: &str) -> Vec<String> {
     header
@@ -314,5 +367,27 @@ mod tests {
         assert_eq!(Trace::parse_binary(&value_less), None);
         let rebuilt = Trace::parse_binary(&body(&unfinished)).expect("the same bytes");
         assert_eq!(bits(&rebuilt), bits(&from_csv));
+
+        // Streamed from a file (the launcher, issue 24): the same rows, and only when whole.
+        let dir = std::env::temp_dir().join(format!("shoal-trace-stream-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.f64");
+        let stream = |b: &[u8]| {
+            std::fs::write(&path, b).unwrap();
+            Trace::stream_binary(
+                &path,
+                |c| Trace::new(&c.iter().map(String::as_str).collect::<Vec<_>>()),
+                |t, rows| t.values_mut().extend_from_slice(rows),
+            )
+        };
+        let streamed = stream(&bytes).expect("a whole file streams");
+        assert_eq!(streamed.columns(), from_csv.columns());
+        assert_eq!(bits(&streamed), bits(&from_csv));
+        for n in (0..bytes.len()).step_by(5) {
+            assert_eq!(stream(&bytes[..n]), None, "cut at {n}");
+        }
+        assert_eq!(stream(&row_more), None);
+        assert_eq!(stream(&value_less), None);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -100,7 +100,9 @@ pub struct VehicleCoordination {
 #[allow(clippy::needless_range_loop)]
 pub fn coordination_report(data: &RunData, s: &Scenario, threshold: f64) -> CoordinationReport {
     let (names, zetas): (Vec<String>, Vec<Vec<(f64, f64)>>) =
-        zeta_series_of(&|i| data.summary_trace(i), s).into_iter().unzip();
+        zeta_series_of(&|i| data.summary_trace(i), s)
+            .into_iter()
+            .unzip();
     let n = zetas.len();
     let ticks = zetas.iter().map(|g| g.len()).min().unwrap_or(0);
     let final_from = s.final_window_from_s();
