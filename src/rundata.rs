@@ -306,7 +306,7 @@ impl TraceHolder {
     fn push_row(&mut self, row: &[f64]) {
         let narrow = self.narrow.values_mut();
         narrow.extend(self.narrow_of.iter().map(|&k| row[k]));
-        if self.seen % self.stride == 0 {
+        if self.seen.is_multiple_of(self.stride) {
             self.wide.values_mut().extend_from_slice(row);
             self.last = None;
             if self.wide.len() > self.cap {
