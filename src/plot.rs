@@ -498,6 +498,7 @@ mod tests {
                         .collect()
                 })
                 .collect(),
+            summary_traces: None,
         };
         (s, data, names)
     }

@@ -6,42 +6,79 @@
 use crate::scenario::Scenario;
 use serde_json::Value;
 use shoal_channel::model::{DropReason, PacketRecord};
+use shoal_runtime::node_runner::NewsSummary;
 use shoal_runtime::trace::Trace;
 use std::path::Path;
 
 /// The series a run produced: every node's trace (in node order), every packet row, and
-/// every node's broadcast instants.
+/// every node's broadcast instants. A long mission's traces are held decimated (see
+/// [`TraceHolder`]): `traces` for the figures and the replay, `summary_traces` (the columns
+/// the summary reads, every row) for `summary.json`.
 #[derive(Debug, Clone, Default)]
 pub struct RunData {
     pub traces: Vec<Trace>,
+    /// Per node, the columns [`summary_columns`] names, every row; None: read `traces`
+    /// (which then hold every row).
+    pub summary_traces: Option<Vec<Trace>>,
     pub packets: Vec<PacketRecord>,
     /// Per node, the times it handed its modem a packet, s.
     pub broadcast_times_s: Vec<Vec<f64>>,
 }
 
 /// The parts the processes wrote for the summary: the channel's, and each node's (None where
-/// the node's process died before writing it).
+/// the node's process died before writing it), without its news, which are held apart in
+/// typed form (a JSON value per number of a large fleet's news took gigabytes).
 #[derive(Debug, Clone, Default)]
 pub struct Parts {
     pub channel: Option<Value>,
     pub nodes: Vec<Option<Value>>,
+    /// Per receiving node (in node order), its news from each sender it heard, by sender.
+    pub news: Vec<Vec<NewsSummary>>,
 }
 
 impl Parts {
+    /// The parts from the channel's and each node's values (their `news` taken out).
+    pub fn new(channel: Option<Value>, mut nodes: Vec<Option<Value>>) -> Self {
+        let news = nodes
+            .iter_mut()
+            .map(|n| n.as_mut().map(take_news).unwrap_or_default())
+            .collect();
+        Self {
+            channel,
+            nodes,
+            news,
+        }
+    }
+
     /// Read `parts/` as the processes of a multi-process run left it.
     pub fn read(out: &Path, s: &Scenario) -> Self {
         let read = |p: &Path| -> Option<Value> {
             serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()
         };
         let parts = out.join("parts");
-        Self {
-            channel: read(&parts.join("channel.json")),
-            nodes: s
-                .node_names()
-                .iter()
-                .map(|n| read(&parts.join(crate::fleet::node_part_file(n))))
-                .collect(),
+        let mut all = Self::new(read(&parts.join("channel.json")), Vec::new());
+        // One part at a time, so that only one node's news are ever JSON values.
+        for n in s.node_names() {
+            let mut part = read(&parts.join(crate::fleet::node_part_file(&n)));
+            all.news
+                .push(part.as_mut().map(take_news).unwrap_or_default());
+            all.nodes.push(part);
         }
+        all
+    }
+}
+
+/// Take a node part's `news` out of it, typed (rows that do not read are left out).
+fn take_news(part: &mut Value) -> Vec<NewsSummary> {
+    let Some(news) = part.as_object_mut().and_then(|p| p.remove("news")) else {
+        return Vec::new();
+    };
+    match news {
+        Value::Array(rows) => rows
+            .into_iter()
+            .filter_map(|r| serde_json::from_value(r).ok())
+            .collect(),
+        _ => Vec::new(),
     }
 }
 
@@ -82,14 +119,22 @@ impl RunData {
         binary: bool,
     ) -> Self {
         let names = s.node_names();
-        let read_trace = |n: &String| {
+        // Held as a run holds them (decimated past the budget) as they are read: a long
+        // mission's whole traces are never in memory (the binary part is streamed).
+        let read_trace = |i: usize| {
+            let n = &names[i];
             let whole = binary
-                .then(|| std::fs::read(crate::run::binary_trace_path(out, n)).ok())
-                .flatten()
-                .and_then(|bytes| Trace::parse_binary(&bytes));
+                .then(|| {
+                    Trace::stream_binary(
+                        &crate::run::binary_trace_path(out, n),
+                        |columns| TraceHolder::new(s, i, columns),
+                        |h, rows| h.push_rows(rows),
+                    )
+                })
+                .flatten();
             whole.unwrap_or_else(|| {
                 let text = std::fs::read_to_string(out.join(crate::fleet::trace_file(n)));
-                Trace::parse_csv(&text.unwrap_or_default())
+                TraceHolder::of(s, i, Trace::parse_csv(&text.unwrap_or_default()))
             })
         };
         let read_packets = || {
@@ -116,21 +161,21 @@ impl RunData {
                 .map(|w| {
                     let (names, read_trace, read_packets) = (&names, &read_trace, &read_packets);
                     scope.spawn(move || {
-                        let traces: Vec<(usize, Trace)> = (w..names.len())
+                        let traces: Vec<(usize, TraceHolder)> = (w..names.len())
                             .step_by(workers)
-                            .map(|i| (i, read_trace(&names[i])))
+                            .map(|i| (i, read_trace(i)))
                             .collect();
                         let packets = (w + 1 == workers).then(read_packets);
                         (traces, packets)
                     })
                 })
                 .collect();
-            let mut traces: Vec<Trace> = vec![Trace::default(); names.len()];
+            let mut traces: Vec<Option<TraceHolder>> = vec![None; names.len()];
             let mut packets = Vec::new();
             for h in handles {
                 let (t, p) = h.join().expect("a reader thread does not panic");
                 for (i, tr) in t {
-                    traces[i] = tr;
+                    traces[i] = Some(tr);
                 }
                 if let Some(p) = p {
                     packets = p;
@@ -138,19 +183,166 @@ impl RunData {
             }
             (traces, packets)
         });
+        let holders = (traces.into_iter().enumerate())
+            .map(|(i, h)| h.unwrap_or_else(|| TraceHolder::of(s, i, Trace::default())))
+            .collect();
         Self {
-            traces,
             packets,
             broadcast_times_s,
+            ..Self::default()
         }
+        .with_held(holders)
     }
 
-    /// Node `i`'s trace (empty if it has none).
+    /// Node `i`'s trace (empty if it has none), decimated past [`TraceHolder`]'s budget:
+    /// for the figures and the replay.
     pub fn trace(&self, i: usize) -> &Trace {
         static EMPTY: std::sync::OnceLock<Trace> = std::sync::OnceLock::new();
         self.traces
             .get(i)
             .unwrap_or_else(|| EMPTY.get_or_init(Trace::default))
+    }
+
+    /// Node `i`'s columns that the summary reads ([`summary_columns`]), every row.
+    pub fn summary_trace(&self, i: usize) -> &Trace {
+        match &self.summary_traces {
+            Some(t) => t.get(i).unwrap_or_else(|| self.trace(usize::MAX)),
+            None => self.trace(i),
+        }
+    }
+
+    /// The data of traces held by `holders` (in node order).
+    pub fn with_held(mut self, holders: Vec<TraceHolder>) -> Self {
+        let (wide, narrow): (Vec<Trace>, Vec<Trace>) =
+            holders.into_iter().map(TraceHolder::finish).unzip();
+        self.traces = wide;
+        self.summary_traces = Some(narrow);
+        self
+    }
+}
+
+/// The trace columns of node `i` that `summary.json` reads (`report::coordination`,
+/// `report::tracking`): kept at every row however long the mission.
+pub fn summary_columns(s: &Scenario, i: usize) -> Vec<&'static str> {
+    let name = match s.vehicles.get(i) {
+        Some(v) => Some(&v.name),
+        None => s.targets.get(i - s.vehicles.len()).map(|t| &t.name),
+    };
+    let mut c = Vec::new();
+    if let Some(t) = &s.tracking {
+        if i < s.vehicles.len() && s.is_tracker(i) {
+            c.extend(["t_s", "x_m", "y_m", "target_est_x_m", "target_est_y_m"]);
+        }
+        // The target: a [[target]] or a vehicle.
+        if name == Some(&t.target) {
+            c.extend(["t_s", "x_m", "y_m"]);
+        }
+    }
+    if i < s.vehicles.len() && crate::fleet::coordinated(s, i) {
+        c.extend(["t_s", "along_track_m"]);
+    }
+    let mut seen = Vec::new();
+    c.retain(|x| {
+        let new = !seen.contains(x);
+        seen.push(*x);
+        new
+    });
+    c
+}
+
+/// Most trace values (rows × columns, over the fleet) held for the figures and the replay
+/// before rows are decimated: 64 MB. Every shipped scenario is under it (the largest,
+/// `ch7-mission`, holds 1.5 M), so their figures are drawn from every row; a 24 h mission is
+/// drawn from every 8th or so (the figures thin each line to 2000 points anyway).
+const HELD_VALUES: usize = 1 << 23;
+/// Fewest rows held per node, whatever the fleet.
+const MIN_HELD_ROWS: usize = 4096;
+
+/// A node's trace as a run holds it for after the run, fed row by row: every row of the
+/// columns the summary reads, and all columns of every `stride`-th row (the stride doubles
+/// whenever the rows held would pass `cap`, so the rows held never exceed it; the last row is
+/// always kept, for the figures' end markers).
+#[derive(Debug, Clone)]
+pub struct TraceHolder {
+    wide: Trace,
+    /// The last row fed, if `wide` did not keep it.
+    last: Option<Vec<f64>>,
+    narrow: Trace,
+    narrow_of: Vec<usize>,
+    cap: usize,
+    stride: usize,
+    seen: usize,
+}
+
+impl TraceHolder {
+    /// A holder of trace `columns` of node `i` of `s`.
+    pub fn new(s: &Scenario, i: usize, columns: &[String]) -> Self {
+        let wanted = summary_columns(s, i);
+        let narrow_of: Vec<usize> = wanted
+            .iter()
+            .filter_map(|c| columns.iter().position(|x| x == c))
+            .collect();
+        let names: Vec<&str> = narrow_of.iter().map(|&k| columns[k].as_str()).collect();
+        let width = columns.len().max(1) * s.node_count().max(1);
+        Self {
+            wide: Trace::new(&columns.iter().map(String::as_str).collect::<Vec<_>>()),
+            last: None,
+            narrow: Trace::new(&names),
+            narrow_of,
+            cap: (HELD_VALUES / width).max(MIN_HELD_ROWS),
+            stride: 1,
+            seen: 0,
+        }
+    }
+
+    /// Feed rows (row-major, the trace's width each).
+    pub fn push_rows(&mut self, values: &[f64]) {
+        let w = self.wide.columns().len().max(1);
+        for row in values.chunks_exact(w) {
+            self.push_row(row);
+        }
+    }
+
+    fn push_row(&mut self, row: &[f64]) {
+        let narrow = self.narrow.values_mut();
+        narrow.extend(self.narrow_of.iter().map(|&k| row[k]));
+        if self.seen.is_multiple_of(self.stride) {
+            self.wide.values_mut().extend_from_slice(row);
+            self.last = None;
+            if self.wide.len() > self.cap {
+                self.halve();
+            }
+        } else {
+            self.last = Some(row.to_vec());
+        }
+        self.seen += 1;
+    }
+
+    /// Keep every other row held, and every `2 stride`-th from now on.
+    fn halve(&mut self) {
+        let w = self.wide.columns().len().max(1);
+        let values = self.wide.values_mut();
+        let rows = values.len() / w;
+        for k in 0..rows.div_ceil(2) {
+            values.copy_within(2 * k * w..(2 * k + 1) * w, k * w);
+        }
+        values.truncate(rows.div_ceil(2) * w);
+        self.stride *= 2;
+    }
+
+    /// A whole trace, fed at once.
+    pub fn of(s: &Scenario, i: usize, trace: Trace) -> Self {
+        let mut h = Self::new(s, i, trace.columns());
+        h.push_rows(trace.rows_from(0));
+        h
+    }
+
+    /// (the trace for the figures, the summary's columns).
+    pub fn finish(mut self) -> (Trace, Trace) {
+        if let Some(last) = self.last.take() {
+            self.wide.values_mut().extend_from_slice(&last);
+        }
+        (self.wide, self.narrow)
     }
 }
 
@@ -196,6 +388,55 @@ pub fn parse_packets(text: &str, names: &[String]) -> Vec<PacketRecord> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn holder(rows: usize, cap: usize) -> (Trace, Trace) {
+        let s = crate::scenario::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("scenarios/thesis/fig4-05-parallel-lines.toml"),
+            &[],
+        )
+        .unwrap()
+        .scenario;
+        let cols: Vec<String> = ["t_s", "x_m", "along_track_m"].map(String::from).to_vec();
+        let mut h = TraceHolder::new(&s, 0, &cols);
+        h.cap = cap;
+        let values: Vec<f64> = (0..rows)
+            .flat_map(|k| [k as f64, 2.0 * k as f64, 3.0 * k as f64])
+            .collect();
+        // In chunks, as a run feeds it.
+        for chunk in values.chunks(3 * 7) {
+            h.push_rows(chunk);
+        }
+        h.finish()
+    }
+
+    #[test]
+    fn a_trace_under_the_budget_is_held_whole() {
+        let (wide, narrow) = holder(100, 100);
+        assert_eq!(wide.len(), 100);
+        assert_eq!(wide.row(57), &[57.0, 114.0, 171.0]);
+        // The columns the summary reads of a coordinated vehicle, every row.
+        assert_eq!(narrow.columns(), &["t_s", "along_track_m"]);
+        assert_eq!(narrow.len(), 100);
+        assert_eq!(narrow.row(99), &[99.0, 297.0]);
+    }
+
+    /// Issue 24, item 11: a long mission's trace is held within its budget, evenly decimated,
+    /// its first and last rows kept; the summary's columns keep every row.
+    #[test]
+    fn a_long_trace_is_held_decimated_within_its_budget_with_its_ends() {
+        let rows = 100_003;
+        let (wide, narrow) = holder(rows, 1000);
+        assert!(wide.len() <= 1001 && wide.len() > 500, "{}", wide.len());
+        let t: Vec<f64> = (0..wide.len()).map(|k| wide.row(k)[0]).collect();
+        assert_eq!(t[0], 0.0);
+        assert_eq!(*t.last().unwrap(), (rows - 1) as f64);
+        let stride = t[1] - t[0];
+        assert_eq!(stride, 128.0);
+        assert!(t[..t.len() - 1].windows(2).all(|w| w[1] - w[0] == stride));
+        assert!((0..wide.len()).all(|k| wide.row(k)[1] == 2.0 * wide.row(k)[0]));
+        assert_eq!(narrow.len(), rows);
+    }
 
     #[test]
     fn packet_rows_read_back_as_written() {

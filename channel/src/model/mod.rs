@@ -42,7 +42,7 @@ pub use interface::{
 };
 pub use losses::CHANNEL_RNG_STREAM;
 pub use mac::MAC_RNG_STREAM;
-pub use stats::{ChannelStats, Counters, DropCounts, DropReason, PacketRecord};
+pub use stats::{ChannelStats, Counters, DropCounts, DropReason, LinkCounters, PacketRecord};
 
 use crate::config::{ChannelConfig, QueuePolicy};
 use finalise::RowKey;
@@ -96,7 +96,7 @@ impl LinkModel {
             tick_s,
             n,
             outages: Outages::from_config(cfg, &names),
-            losses: Losses::new(seed, n),
+            losses: Losses::new(seed),
             prop: Propagation::new(nodes, cfg.sound_speed(), cfg.max_range_m, tick_s),
             modems: vec![Modem::default(); n],
             arrivals: vec![VecDeque::new(); n],
