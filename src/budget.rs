@@ -4,7 +4,9 @@
 //! is full).
 //!
 //! Traces: one row per tick per node, 12 bytes a value in the CSV (shortest round-trip
-//! floats: 11.6 on the shipped scenarios), 8 in memory. Packets: the periodic sources of
+//! floats: 11.6 on the shipped scenarios). In memory (8 bytes a value) a run holds every row
+//! of the few columns its summary reads and at most `rundata::HELD_VALUES` values of the rest
+//! (`rundata::TraceHolder`). Packets: the periodic sources of
 //! `load::offered_load` over the mission, one `packets.csv` row of about 60 bytes per
 //! reception attempt (every other node); event-triggered broadcasts are not known before the
 //! run, so packet figures are lower bounds for event-triggered fleets.
@@ -34,7 +36,8 @@ pub struct Budget {
     pub event_triggered: bool,
     /// Everything written, bytes (the traces and packets.csv dominate).
     pub output_bytes: u64,
-    /// The traces and packet records held for the summary and the figures, bytes.
+    /// The traces and packet records held for the summary and the figures, bytes (what
+    /// grows with the mission; the fleet's own state is not counted).
     pub memory_bytes: u64,
 }
 
@@ -44,6 +47,16 @@ pub fn estimate(s: &Scenario) -> Budget {
     let values_per_tick = s.vehicles.len() as u64 * VehicleRecord::COLUMNS.len() as u64
         + s.targets.len() as u64 * TargetRecord::COLUMNS.len() as u64;
     let values = ticks.saturating_mul(values_per_tick);
+    // What the trace holders keep: the summary's columns whole, the rest thinned.
+    let narrow: u64 = (0..s.node_count())
+        .map(|i| crate::rundata::summary_columns(s, i).len() as u64)
+        .sum();
+    let floor = (crate::rundata::MIN_HELD_ROWS as u64)
+        .saturating_mul(values_per_tick)
+        .max(crate::rundata::HELD_VALUES as u64);
+    let held = ticks
+        .saturating_mul(narrow)
+        .saturating_add(values.min(floor));
     let load = crate::load::offered_load(s);
     let receivers = (load.nodes.len() as u64).saturating_sub(1).max(1);
     let packets: f64 = (load.nodes.iter())
@@ -59,7 +72,7 @@ pub fn estimate(s: &Scenario) -> Budget {
         packet_rows,
         event_triggered: load.nodes.iter().any(|n| n.event_triggered),
         output_bytes: trace_bytes.saturating_add(packet_rows.saturating_mul(PACKET_ROW_BYTES)),
-        memory_bytes: values
+        memory_bytes: held
             .saturating_mul(MEMORY_BYTES_PER_VALUE)
             .saturating_add(packet_rows.saturating_mul(PACKET_RECORD_BYTES)),
     }

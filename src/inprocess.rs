@@ -103,7 +103,17 @@ fn write_chunks(
 ) -> Result<Vec<shoal_channel::model::PacketRecord>, String> {
     let mut text = String::new();
     let mut packets = Vec::new();
+    let mut flushed = std::time::Instant::now();
     for chunk in chunks {
+        // As the process shells do (parts::FLUSH_EVERY): a run killed loses at most that.
+        if flushed.elapsed() >= shoal_runtime::parts::FLUSH_EVERY {
+            flushed = std::time::Instant::now();
+            for (i, (file, _, _)) in traces.iter_mut().enumerate() {
+                file.flush()
+                    .map_err(|e| format!("{}: {e}", crate::fleet::trace_file(&names[i])))?;
+            }
+            csv.flush().map_err(|e| format!("packets.csv: {e}"))?;
+        }
         text.clear();
         match chunk {
             Chunk::Rows(i, values) => {

@@ -254,9 +254,9 @@ pub fn summary_columns(s: &Scenario, i: usize) -> Vec<&'static str> {
 /// before rows are decimated: 64 MB. Every shipped scenario is under it (the largest,
 /// `ch7-mission`, holds 1.5 M), so their figures are drawn from every row; a 24 h mission is
 /// drawn from every 8th or so (the figures thin each line to 2000 points anyway).
-const HELD_VALUES: usize = 1 << 23;
+pub const HELD_VALUES: usize = 1 << 23;
 /// Fewest rows held per node, whatever the fleet.
-const MIN_HELD_ROWS: usize = 4096;
+pub const MIN_HELD_ROWS: usize = 4096;
 
 /// A node's trace as a run holds it for after the run, fed row by row: every row of the
 /// columns the summary reads, and all columns of every `stride`-th row (the stride doubles

@@ -165,6 +165,33 @@ fn a_tick_typo_is_refused_and_a_huge_run_needs_allow_large() {
         stderr(&o)
     );
     assert!(!dir.exists(), "nothing was made");
+    // A sweep of such fleets is refused before it makes its folder, the same way.
+    let sweep_out = unique_out("safety-large-sweep");
+    let ring = shipped("thesis/fig4-05-parallel-lines.toml");
+    let mut args: Vec<&std::ffi::OsStr> = vec!["sweep".as_ref(), ring.as_os_str()];
+    args.extend(long.iter().map(|a| std::ffi::OsStr::new(*a)));
+    args.extend(
+        [
+            "--kc",
+            "0.2",
+            "--seeds",
+            "1",
+            "--vary",
+            "coordination.policy.type=event",
+            "--out",
+        ]
+        .iter()
+        .map(|a| std::ffi::OsStr::new(*a)),
+    );
+    args.push(sweep_out.as_os_str());
+    let o = shoal_within(&args, Duration::from_secs(20));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("or give --allow-large"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!sweep_out.exists(), "nothing was made");
 }
 
 /// A full disk (a 256 kB tmpfs: needs root to mount, which CI has): every mode ends with an

@@ -174,6 +174,14 @@ fn a_stopped_emulator_is_killed_as_stalled_and_nothing_is_left_behind() {
     let mut child = spawn(&f, &out, &["--realtime=10"]);
     let kids = children(child.id());
     std::thread::sleep(Duration::from_millis(1500));
+    // Stopped once its packets have reached the file (pushed every second): a busy machine
+    // may start the fleet late.
+    let t0 = Instant::now();
+    while std::fs::read_to_string(out.join("packets.csv")).map_or(0, |p| p.lines().count()) < 3
+        && t0.elapsed() < Duration::from_secs(20)
+    {
+        std::thread::sleep(Duration::from_millis(50));
+    }
     signal(child_with(&kids, "__emulator"), libc::SIGSTOP);
     let (code, err, took) = finish(&mut child, Duration::from_secs(30));
     assert_eq!(code, Some(5), "{err}");

@@ -187,12 +187,13 @@ impl StallClock {
     pub fn extend(&mut self, d: Duration) {
         self.allowance = self.allowance.saturating_add(d);
     }
-    /// The most one look counts: a quarter of the timeout, at most 1 s. Every watchdog looks
-    /// far more often (the launcher every 5 ms, the emulator every 100 to 200 ms; timeouts
-    /// are at least 0.5 s), so only a watchdog that was itself not running loses time.
+    /// The most one look counts: half the timeout, at most 1 s. Every watchdog looks more
+    /// often (the launcher every 5 ms, the emulator every 100 to 200 ms; timeouts are at
+    /// least 0.5 s, so a step is at least 250 ms), so only a watchdog that was itself not
+    /// running loses time, and one suspension alone never makes a stall.
     pub fn max_step(&self) -> Duration {
         self.timeout.map_or(Duration::from_secs(1), |t| {
-            (t / 4).min(Duration::from_secs(1))
+            (t / 2).min(Duration::from_secs(1))
         })
     }
     /// Count the time since the last look; true if the watchdog's own process was not
@@ -346,8 +347,8 @@ mod tests {
     fn a_watchdog_that_was_itself_suspended_counts_the_gap_as_one_step() {
         let ms = Duration::from_millis;
         let mut c = StallClock::new(Some(ms(400)));
-        assert_eq!(c.max_step(), ms(100));
-        // Not looked at for three timeouts (its process stopped): one step of 100 ms counted.
+        assert_eq!(c.max_step(), ms(200));
+        // Not looked at for three timeouts (its process stopped): one step of 200 ms counted.
         std::thread::sleep(ms(1200));
         assert!(!c.expired(), "its own suspension is no stall of the peer");
         // Watched while it runs, the peer's silence is a stall within the timeout.
@@ -355,7 +356,7 @@ mod tests {
         assert!(watch(&mut c, ms(5), ms(1000)));
         assert!(t0.elapsed() < ms(1000), "{:?}", t0.elapsed());
         let mut d = StallClock::new(Some(ms(400)));
-        std::thread::sleep(ms(150));
+        std::thread::sleep(ms(300));
         assert!(d.look(), "a gap past max_step is a suspension");
         assert!(!d.look());
     }

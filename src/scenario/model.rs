@@ -86,7 +86,9 @@ impl Default for SimConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
-    /// Short name, used for the default output folder.
+    /// Short name, used for the default output folder: one plain path component, 1 to 64 of
+    /// [A-Za-z0-9_.-], not starting with '.' or '-'.
+    #[schemars(regex(pattern = r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}$"))]
     pub name: String,
     #[serde(default)]
     pub description: String,

@@ -75,6 +75,10 @@ pub struct SweepArgs {
     /// Empty an existing --out folder first (refused while another run writes there).
     #[arg(long)]
     pub(super) force: bool,
+    /// Run fleets even if their outputs or memory would pass the documented limits (as
+    /// `shoal run --allow-large`).
+    #[arg(long)]
+    pub(super) allow_large: bool,
     /// Run every fleet in-process (faster; identical results).
     #[arg(long)]
     pub(super) in_process: bool,

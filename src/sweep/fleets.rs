@@ -27,6 +27,8 @@ fn progress_bar(len: usize) -> indicatif::ProgressBar {
 pub(super) struct Exec {
     pub(super) jobs: usize,
     pub(super) in_process: bool,
+    /// Pass `--allow-large` to every fleet's run.
+    pub(super) allow_large: bool,
     /// SIGINT, SIGTERM, SIGHUP: no fleet starts after one, and the running ones are stopped.
     pub(super) signals: crate::signals::Signals,
 }
@@ -114,6 +116,9 @@ fn run_fleet(
     if exec.in_process {
         cmd.arg("--in-process");
     }
+    if exec.allow_large {
+        cmd.arg("--allow-large");
+    }
     if !full {
         cmd.arg("--no-plots");
     }
@@ -139,7 +144,9 @@ fn run_fleet(
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
-    if let Some(code) = exec.signals.received() {
+    // Only a fleet this thread stopped is "stopped": one that had ended well just before the
+    // signal is done, and is kept as such.
+    if let (true, Some(code)) = (stopped, exec.signals.received()) {
         return Err(failed(format!("stopped by {}", crate::signals::name(code))));
     }
     if !status.success() {

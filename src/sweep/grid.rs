@@ -122,6 +122,7 @@ pub(super) fn check_points(
     scenario: &Path,
     sets: &[(String, String)],
     points: &[Point],
+    allow_large: bool,
 ) -> Result<(), String> {
     for p in points {
         let fixed = sets.iter().map(|(k, v)| crate::scenario::Override {
@@ -136,13 +137,23 @@ pub(super) fn check_points(
                 origin: format!("sweep {k}={v}"),
             }))
             .collect();
-        crate::scenario::load(scenario, &ov).map_err(|e| {
+        let loaded = crate::scenario::load(scenario, &ov).map_err(|e| {
             if e.0.starts_with("sweep coordination.policy.k_c=") {
                 format!("{} (--kc sets the event policy's threshold: the scenario needs policy = {{ type = \"event\" }}, or --vary coordination.policy.type=event)", e.0)
             } else {
                 e.0
             }
         })?;
+        // Each fleet's run would refuse it; say so before the sweep's folder is made.
+        if let Some(r) = crate::budget::estimate(&loaded.scenario).refusal() {
+            if !allow_large {
+                return Err(format!(
+                    "{} at {}: {r}",
+                    scenario.display(),
+                    super::spec::point_name(p)
+                ));
+            }
+        }
     }
     Ok(())
 }

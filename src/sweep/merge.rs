@@ -70,6 +70,7 @@ pub(super) fn merge(m: &MergeArgs) -> Result<(), SweepError> {
     let exec = fleets::Exec {
         jobs: m.jobs,
         in_process: false,
+        allow_large: false,
         signals: crate::signals::Signals::register().map_err(failed)?,
     };
     let tabulated = super::tabulate(&spec, &points, &exec, &m.out);

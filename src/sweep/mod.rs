@@ -65,7 +65,7 @@ fn sweep(a: &SweepArgs) -> Result<(), SweepError> {
     }
     let points = grid::grid(&axes);
     let sets = grid::parse_sets(&a.set).map_err(bad)?;
-    grid::check_points(&scenario, &sets, &points).map_err(bad)?;
+    grid::check_points(&scenario, &sets, &points, a.allow_large).map_err(bad)?;
     let keep = Keep::parse(&a.keep, points.len()).map_err(bad)?;
     if keep == Keep::Best && a.max_coord_error.is_none() {
         return Err(bad(
@@ -145,6 +145,7 @@ fn sweep(a: &SweepArgs) -> Result<(), SweepError> {
     let exec = fleets::Exec {
         jobs: a.jobs,
         in_process: a.in_process,
+        allow_large: a.allow_large,
         signals,
     };
     let ran = fleets::run_fleets(&spec, &points, &todo, &|f| keep.full(f.point), &exec, &out);
