@@ -282,12 +282,51 @@ pub fn take_signals() {
 
 /// Has SIGINT or SIGTERM reached this process? (iceoryx2 installs the handlers.) A plain
 /// atomic read: `Node::wait(0)` would cost a nanosleep, up to the 50 µs timer slack.
+///
+/// Sticky: iceoryx2's `last_signal` takes the signal it returns, so a look that did not act
+/// on it (a liveness check) would lose it for the wait that does; once seen, every later call
+/// answers it (SIGTERM wins over SIGINT). Once a signal has come, a standard output or error
+/// that was a terminal and is gone (hung up: every write fails, and the print macros panic)
+/// goes to /dev/null.
 pub fn signalled() -> Option<Wake> {
     use iceoryx2_bb_posix::signal::{NonFatalFetchableSignal, SignalHandler};
+    use std::sync::atomic::{AtomicU8, Ordering};
+    static SEEN: AtomicU8 = AtomicU8::new(0);
     match SignalHandler::last_signal() {
-        Some(NonFatalFetchableSignal::Terminate) => Some(Wake::Terminate),
-        Some(NonFatalFetchableSignal::Interrupt) => Some(Wake::Interrupt),
+        Some(NonFatalFetchableSignal::Terminate) => {
+            SEEN.store(2, Ordering::Relaxed);
+        }
+        Some(NonFatalFetchableSignal::Interrupt) => {
+            let _ = SEEN.compare_exchange(0, 1, Ordering::Relaxed, Ordering::Relaxed);
+        }
+        _ => {}
+    }
+    let seen = match SEEN.load(Ordering::Relaxed) {
+        2 => Some(Wake::Terminate),
+        1 => Some(Wake::Interrupt),
         _ => None,
+    };
+    if seen.is_some() {
+        mute_lost_terminal();
+    }
+    seen
+}
+
+/// Standard output and error, if they are a terminal that has hung up (isatty fails with
+/// EIO), go to /dev/null: the process writes its outputs and ends instead of panicking in a
+/// print macro.
+pub fn mute_lost_terminal() {
+    use std::os::fd::AsRawFd;
+    for fd in [1, 2] {
+        // SAFETY: isatty on our own standard descriptor; errno read right after.
+        let hung_up = unsafe { libc::isatty(fd) } == 0
+            && std::io::Error::last_os_error().raw_os_error() == Some(libc::EIO);
+        if hung_up {
+            if let Ok(null) = std::fs::OpenOptions::new().write(true).open("/dev/null") {
+                // SAFETY: dup2 onto our own standard descriptor from one we hold.
+                unsafe { libc::dup2(null.as_raw_fd(), fd) };
+            }
+        }
     }
 }
 
