@@ -248,10 +248,19 @@ fn a_full_disk_is_an_error_naming_the_file() {
                 "names its file: {line}"
             );
         }
+        // summary.json is whole, or absent (the run stopped at the first file it could not
+        // write, named above): never cut or empty.
         let summary = out.join("summary.json");
         if let Ok(text) = std::fs::read_to_string(&summary) {
             serde_json::from_str::<serde_json::Value>(&text).expect("a whole summary.json");
         }
+        let left: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .map(|f| f.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains(".tmp-"))
+            .collect();
+        assert!(left.is_empty(), "temporary files left: {left:?}");
         let _ = std::fs::remove_dir_all(&out);
     }
 }
