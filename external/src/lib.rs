@@ -2,6 +2,7 @@
 //! implement [`ExternalNode`], call [`serve`]. docs/protocol.md is the language-neutral
 //! description (a Python module with the same API is python/shoal_node).
 
+pub mod bounds;
 pub mod protocol;
 pub mod services;
 

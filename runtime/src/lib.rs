@@ -20,3 +20,16 @@ pub mod trace;
 pub mod transport;
 
 pub use node_runner::{NodeRunner, NodeSummary};
+
+#[cfg(test)]
+mod tests {
+    /// The world's extent is written twice, in two crates that do not know each other (the
+    /// scenario's validation, the external protocol's bounds): one value.
+    #[test]
+    fn the_world_is_one_size_for_scenarios_and_external_nodes() {
+        assert_eq!(
+            shoal_agents::config::WORLD_HALF_EXTENT_M,
+            shoal_external::protocol::WORLD_HALF_EXTENT_M
+        );
+    }
+}
