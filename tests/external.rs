@@ -720,6 +720,49 @@ fn a_node_that_stops_answering_times_out_instead_of_hanging_the_run() {
     );
 }
 
+/// Issue 24, item 6: a run with an external node, suspended (Ctrl-Z, the whole job) for
+/// longer than `external.timeout_s`, finishes on resume. It failed on the Python client,
+/// whose wait raised on the SIGCONT ("node: InterruptSignal"). (The node process's reply
+/// timeout now also counts only the time in which it ran, but this test does not tell that
+/// from the old wall-time deadline: the reply is there as soon as both resume.)
+#[test]
+fn a_suspended_run_does_not_take_its_external_node_for_late() {
+    use std::os::unix::process::CommandExt;
+    let d = TestDir::new("ext-suspended");
+    let script = python_node(&d, "node.py", "sn.serve(N())", STEADY);
+    let ext = external_python(&script).replace("timeout_s = 20.0", "timeout_s = 1.0");
+    let f = write(&d, "s.toml", &small(10.0, &ext));
+    let mut child = Command::new(SHOAL)
+        .arg("run")
+        .arg(&f)
+        .args(["-q", "--realtime=2", "--out"])
+        .arg(d.join("out"))
+        .process_group(0)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(2500));
+    let group = child.id() as i32;
+    // SAFETY: signalling the process group of our own child.
+    unsafe { libc::killpg(group, libc::SIGSTOP) };
+    std::thread::sleep(Duration::from_secs(3));
+    // SAFETY: as above.
+    unsafe { libc::killpg(group, libc::SIGCONT) };
+    let status = wait_exit(&mut child, Duration::from_secs(60)).expect("no hang");
+    let mut err = String::new();
+    use std::io::Read;
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert!(status.success(), "{status}: {err}");
+    let s = summary(&d.join("out"));
+    assert_eq!(s["completed"], true, "{err}");
+}
+
 #[test]
 fn a_medusa_controller_may_command_thrust_and_torque_and_a_unicycle_may_not() {
     let d = TestDir::new("ext-thrust");

@@ -89,7 +89,15 @@ class Link:
         return data
 
     def wait(self, ms: int) -> bool:
-        return len(self.listener.timed_wait(iox2.Duration.from_millis(ms))) > 0
+        try:
+            return len(self.listener.timed_wait(iox2.Duration.from_millis(ms))) > 0
+        except Exception as e:  # noqa: BLE001 - the binding raises a plain error on EINTR
+            # A signal interrupted the wait (SIGCONT after Ctrl-Z, SIGCHLD...): no frame yet.
+            # A termination request ends us anyway: Shoal's side goes, and the liveness check
+            # after a wait that found nothing sees it.
+            if str(e) == "InterruptSignal":
+                return False
+            raise
 
     def shoal_alive(self) -> bool:
         want = f"shoal-extlink-{self.index}"

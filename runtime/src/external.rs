@@ -97,8 +97,11 @@ impl Link {
     }
 
     /// The next frame from the external process, waiting with liveness checks: the child's
-    /// exit, the external iceoryx2 node's death (once it said hello), signals, `deadline`.
-    fn next_frame(&mut self, deadline: Option<(Instant, f64)>, waiting_for: &str) -> Vec<u8> {
+    /// exit, the external iceoryx2 node's death (once it said hello), signals, `timeout` of
+    /// wall time in which this process ran (a `StallClock`: a run suspended by Ctrl-Z does not
+    /// take its external node for late on resume).
+    fn next_frame(&mut self, timeout: Option<Duration>, waiting_for: &str) -> Vec<u8> {
+        let mut clock = crate::liveness::StallClock::new(timeout);
         loop {
             match self.ports.receive() {
                 Ok(Some(bytes)) => return bytes,
@@ -139,7 +142,8 @@ impl Link {
                     exit::FAILURE,
                 );
             }
-            if let Some((_, s)) = deadline.filter(|(d, _)| Instant::now() > *d) {
+            if clock.expired() {
+                let s = timeout.map_or(0.0, |t| t.as_secs_f64());
                 self.fail(
                     &format!("{waiting_for} did not come within {s} s (external.timeout_s)"),
                     exit::FAILURE,
@@ -275,8 +279,7 @@ impl ExternalLogic {
     /// Hello (version and kind checked), then the welcome.
     fn connect(&mut self) {
         let timeout = self.setup.hello_timeout;
-        let deadline = (Instant::now() + timeout, timeout.as_secs_f64());
-        let bytes = self.link.next_frame(Some(deadline), "its hello");
+        let bytes = self.link.next_frame(Some(timeout), "its hello");
         let (h, body) = match proto::parse_frame(&bytes) {
             Ok(x) => x,
             Err(e) => self
@@ -397,8 +400,7 @@ impl ExternalLogic {
         }
         let what = format!("its reply to tick {}", tick.tick);
         let timeout = self.setup.hello_timeout;
-        let deadline = (Instant::now() + timeout, timeout.as_secs_f64());
-        let bytes = self.link.next_frame(Some(deadline), &what);
+        let bytes = self.link.next_frame(Some(timeout), &what);
         let (h, body) = match proto::parse_frame(&bytes) {
             Ok(x) => x,
             Err(e) => self.link.fail(
