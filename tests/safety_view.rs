@@ -56,6 +56,19 @@ impl Drop for Run {
 }
 
 /// `shoal run FILE --out OUT ARGS` in a process group of its own (as a shell's job).
+/// The child starts with SIGHUP at its default, whatever this test inherited: under `nohup`
+/// (a CI started that way) it is ignored, and Shoal then rightly keeps ignoring it.
+fn sighup_default(cmd: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: between fork and exec only signal(2), async-signal-safe, runs.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::signal(libc::SIGHUP, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+}
+
 fn spawn(file: &Path, out: &Path, args: &[&str], stdout: Stdio) -> Run {
     let mut cmd = Command::new(SHOAL);
     cmd.arg("run")
@@ -66,6 +79,7 @@ fn spawn(file: &Path, out: &Path, args: &[&str], stdout: Stdio) -> Run {
         .stdout(stdout)
         .stderr(Stdio::piped());
     std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+    sighup_default(&mut cmd);
     Run(cmd.spawn().unwrap())
 }
 
@@ -652,6 +666,7 @@ fn sighup_ends_a_run_as_sigterm_does_even_with_its_terminal_gone() {
             cmd.arg("--in-process");
         }
         std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+        sighup_default(&mut cmd);
         let mut run = Run(cmd.spawn().unwrap());
         drop(cmd); // our copies of the terminal's slave end
         let kids = if in_process {
@@ -722,6 +737,7 @@ fn a_sweep_stopped_by_a_signal_says_what_it_kept_and_resumes() {
                 .stdout(Stdio::piped())
                 .stderr(Stdio::piped());
             std::os::unix::process::CommandExt::process_group(&mut c, 0);
+            sighup_default(&mut c);
             c
         };
         let mut sweep = Run(args(&[]).spawn().unwrap());
