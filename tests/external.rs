@@ -338,6 +338,21 @@ fn killing_the_python_vehicle_ends_the_run_with_exit_3_and_the_others_finish() {
 
 /// Run a small scenario with a misbehaving Python node: the run ends (no hang) with exit 3,
 /// and stderr says why.
+/// Wait (at most 60 s: a hang fails the test) for a run started with its stderr piped; its
+/// status and stderr.
+fn finish_run(child: &mut std::process::Child) -> (std::process::ExitStatus, String) {
+    use std::io::Read;
+    let status = wait_exit(child, Duration::from_secs(60)).expect("no hang");
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    (status, err)
+}
+
 fn misbehaving(tag: &str, serve: &str, body: &str) -> String {
     misbehaving_as(tag, serve, body, "controller")
 }
@@ -360,15 +375,7 @@ fn misbehaving_as(tag: &str, serve: &str, body: &str, kind: &str) -> String {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let status = wait_exit(&mut child, Duration::from_secs(60)).expect("no hang");
-    let mut err = String::new();
-    use std::io::Read;
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let (status, err) = finish_run(&mut child);
     assert_eq!(status.code(), Some(3), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     let s = summary(&out);
@@ -749,15 +756,7 @@ fn a_suspended_run_does_not_take_its_external_node_for_late() {
     std::thread::sleep(Duration::from_secs(3));
     // SAFETY: as above.
     unsafe { libc::killpg(group, libc::SIGCONT) };
-    let status = wait_exit(&mut child, Duration::from_secs(60)).expect("no hang");
-    let mut err = String::new();
-    use std::io::Read;
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    let (status, err) = finish_run(&mut child);
     assert!(status.success(), "{status}: {err}");
     let s = summary(&d.join("out"));
     assert_eq!(s["completed"], true, "{err}");

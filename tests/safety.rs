@@ -71,19 +71,25 @@ fn a_fifo_a_device_or_a_huge_file_as_the_scenario_is_refused_without_waiting() {
     }
 }
 
-#[test]
-fn a_huge_dotted_set_key_is_refused_at_once_and_not_echoed_in_full() {
-    let key = vec!["a"; 12_000].join(".");
-    let set = format!("{key}=1");
-    let o = shoal_within(
+/// `shoal check scenarios/two-lines.toml --set SET`, within 10 s.
+fn check_two_lines_with(set: &str) -> Output {
+    let two = shipped("two-lines.toml");
+    shoal_within(
         &[
             "check".as_ref(),
-            shipped("two-lines.toml").as_os_str(),
+            two.as_os_str(),
             "--set".as_ref(),
             set.as_ref(),
         ],
         Duration::from_secs(10),
-    );
+    )
+}
+
+#[test]
+fn a_huge_dotted_set_key_is_refused_at_once_and_not_echoed_in_full() {
+    let key = vec!["a"; 12_000].join(".");
+    let set = format!("{key}=1");
+    let o = check_two_lines_with(&set);
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
     assert!(e.contains("a key has at most 16 dotted parts"), "{e}");
@@ -95,15 +101,7 @@ fn a_huge_dotted_set_key_is_refused_at_once_and_not_echoed_in_full() {
     // A 300-digit number is shortened too.
     let digits = "9".repeat(300);
     let set = format!("channel.loss={digits}");
-    let o = shoal_within(
-        &[
-            "check".as_ref(),
-            shipped("two-lines.toml").as_os_str(),
-            "--set".as_ref(),
-            set.as_ref(),
-        ],
-        Duration::from_secs(10),
-    );
+    let o = check_two_lines_with(&set);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).len() < 600, "{}", stderr(&o));
 }
